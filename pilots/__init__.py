@@ -1,0 +1,20 @@
+"""pitl pilot blocks: Padé delays robust to order 500, exact delays and human-pilot models.
+
+Pure numerics: no JSBSim, no I/O. python-control and scipy are used to *build* blocks,
+never inside ``step()``.
+"""
+
+from .blocks import DISCRETISATION_METHODS, DiscreteBlock, LinearBlock, Series, discretise
+from .delays import DelaySpec, ExactDelay, PadeDelay, delay_samples
+from .models import CROSSOVER_ELEMENTS, KINDS, PilotBlock, PilotSpec
+from .pade import PadeApproximant, error_bound
+from .pade_coefficients import exact_coefficients, pade_polynomials
+from .pade_poles import scaled_poles
+from ._checks import MAX_PADE_ORDER
+
+__all__ = [
+    "CROSSOVER_ELEMENTS", "DISCRETISATION_METHODS", "DelaySpec", "DiscreteBlock", "ExactDelay",
+    "KINDS", "LinearBlock", "MAX_PADE_ORDER", "PadeApproximant", "PadeDelay", "PilotBlock",
+    "PilotSpec", "Series", "delay_samples", "discretise", "error_bound", "exact_coefficients",
+    "pade_polynomials", "scaled_poles",
+]

@@ -1,0 +1,188 @@
+r"""The continuous Padé approximant of the delay :math:`e^{-s\tau}` of order n.
+
+``PadeApproximant(tau, order)`` gives poles, zeros, frequency response, the paper's
+error bound (2.9) and a continuous state-space realisation built as a **balanced
+all-pass cascade**: each real pole :math:`-a` gives the section
+:math:`(a - z)/(a + z)` with :math:`(A, B, C, D) = (-a, \sqrt{2a}, \sqrt{2a}, -1)`,
+each pair :math:`-\sigma \pm j\omega` (radius r) gives
+:math:`(z^2 - 2\sigma z + r^2)/(z^2 + 2\sigma z + r^2)` with
+
+.. math:: A = \begin{bmatrix}-2\sigma & -r\\ r & 0\end{bmatrix},\;
+          B = \begin{bmatrix}2\sqrt\sigma\\0\end{bmatrix},\;
+          C = \begin{bmatrix}-2\sqrt\sigma & 0\end{bmatrix},\; D = 1.
+
+Every section has controllability and observability Gramians equal to the identity,
+and so does their series connection. Hence :math:`A + A^T = -BB^T \preceq 0`: the
+realisation is dissipative, :math:`\|e^{At}\|_2 \le 1`, and every exact
+discretisation of it is a contraction — stable for every order.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._checks import check_order, check_positive
+from .pade_poles import scaled_poles
+
+
+def error_bound(omega: np.ndarray | float, tau: float, order: int) -> np.ndarray:
+    r"""Upper bound (2.9) on :math:`|e^{-j\omega\tau} - P_n(j\omega)|`.
+
+    .. math:: 2\left(\frac{e\,\omega\tau}{4n}\right)^{2n+1} \text{ for }
+              \omega \le \frac{4n}{e\tau}, \quad 2 \text{ otherwise.}
+
+    Evaluated in log space, so it neither overflows nor underflows to a wrong value.
+    """
+    tau = check_positive(tau, "tau")
+    n = check_order(order)
+    w = np.abs(np.asarray(omega, dtype=float))
+    ratio = np.e * w * tau / (4 * n)
+    with np.errstate(divide="ignore"):
+        log_bound = np.log(2.0) + (2 * n + 1) * np.log(ratio)
+    return np.where(ratio <= 1.0, np.exp(np.minimum(log_bound, np.log(2.0))), 2.0)
+
+
+@functools.lru_cache(maxsize=None)
+def _scaled_cascade(order: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Balanced all-pass cascade realisation in the scaled variable z = s*tau."""
+    sections = []
+    poles = scaled_poles(order)
+    for p in poles:
+        if p.imag > 0:
+            sigma, radius = -p.real, abs(p)
+            root = np.sqrt(sigma)
+            sections.append((np.array([[-2 * sigma, -radius], [radius, 0.0]]),
+                             np.array([2 * root, 0.0]), np.array([-2 * root, 0.0]), 1.0))
+        elif p.imag == 0:
+            a = -p.real
+            root = np.sqrt(2 * a)
+            sections.append((np.array([[-a]]), np.array([root]), np.array([root]), -1.0))
+    n = order
+    A = np.zeros((n, n))
+    B = np.zeros(n)
+    C = np.zeros(n)
+    D = 1.0
+    # series connection: x' = A x + B u, y = C x + D u, section by section
+    i = 0
+    for As, Bs, Cs, Ds in sections:
+        m = As.shape[0]
+        blk = slice(i, i + m)
+        A[blk, blk] = As
+        # the section's input is the previous output y = C[:i] x + D u
+        A[blk, :i] = np.outer(Bs, C[:i])
+        B[blk] = Bs * D
+        C[:i] = Ds * C[:i]
+        C[blk] = Cs
+        D = Ds * D
+        i += m
+    for arr in (A, B, C):
+        arr.setflags(write=False)
+    return A, B, C, D
+
+
+@dataclass(frozen=True)
+class PadeApproximant:
+    r"""Diagonal [n/n] Padé approximant :math:`P_n(s)` of :math:`e^{-s\tau}`.
+
+    Parameters
+    ----------
+    tau : float
+        Delay in seconds, > 0.
+    order : int
+        Order n, 1 <= n <= 500.
+
+    Examples
+    --------
+    >>> p = PadeApproximant(0.5, 1)
+    >>> p.poles
+    array([-4.+0.j])
+    >>> round(float(abs(p.frequency_response(3.0))), 12)
+    1.0
+    """
+
+    tau: float
+    order: int
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "tau", check_positive(self.tau, "tau"))
+        object.__setattr__(self, "order", check_order(self.order))
+
+    @property
+    def poles(self) -> np.ndarray:
+        """Poles in s (rad/s): the scaled poles divided by tau."""
+        return scaled_poles(self.order) / self.tau
+
+    @property
+    def zeros(self) -> np.ndarray:
+        """Zeros in s: the mirror images ``-poles`` (all-pass)."""
+        return -self.poles
+
+    def frequency_response(self, omega: np.ndarray | float) -> np.ndarray:
+        """:math:`P_n(j\\omega)` as a product of all-pass factors (stable to n = 500)."""
+        jw = 1j * np.asarray(omega, dtype=float)[..., None] * self.tau
+        z = scaled_poles(self.order)
+        return np.prod((-jw - z) / (jw - z), axis=-1)
+
+    def phase(self, omega: np.ndarray | float) -> np.ndarray:
+        """Unwrapped phase of :math:`P_n(j\\omega)` in rad, as a sum of factor angles."""
+        w = np.asarray(omega, dtype=float)[..., None] * self.tau
+        z = scaled_poles(self.order)
+        # angle of (-jw - z)/(jw - z) = angle(-jw - z) - angle(jw - z), each factor
+        # continuous in w because Re(-z) > 0
+        return np.sum(np.angle(-1j * w - z) - np.angle(1j * w - z), axis=-1)
+
+    def error(self, omega: np.ndarray | float) -> np.ndarray:
+        r""":math:`|e^{-j\omega\tau} - P_n(j\omega)|`, accurate down to ~1e-15.
+
+        Both terms have modulus 1, so the error is :math:`2|\sin(\Delta\phi/2)|` with
+        :math:`\Delta\phi` the phase error, computed without cancellation.
+        """
+        w = np.asarray(omega, dtype=float)
+        dphi = self.phase(w) + w * self.tau
+        return 2.0 * np.abs(np.sin(0.5 * dphi))
+
+    def error_bound(self, omega: np.ndarray | float) -> np.ndarray:
+        """The paper's bound (2.9) at ``omega``; see :func:`error_bound`."""
+        return error_bound(omega, self.tau, self.order)
+
+    def accurate_band(self, tolerance: float = 1e-9) -> float:
+        """Largest ω such that the error stays below ``tolerance`` on [0, ω] (rad/s)."""
+        tolerance = check_positive(tolerance, "tolerance")
+        lo, hi = 0.0, 1.0 / self.tau
+        while self.error(hi) < tolerance:
+            lo, hi = hi, 2 * hi
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            if self.error(mid) < tolerance:
+                lo = mid
+            else:
+                hi = mid
+            if hi - lo <= 1e-12 * hi:
+                break
+        return lo
+
+    def state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Balanced all-pass cascade ``(A, B, C, D)``; B is n×1, C is 1×n, D is 1×1."""
+        Az, Bz, Cz, Dz = _scaled_cascade(self.order)
+        root = np.sqrt(self.tau)
+        return (Az / self.tau, (Bz / root)[:, None], (Cz / root)[None, :],
+                np.array([[Dz]]))
+
+    def to_control(self, form: str = "ss"):
+        """python-control object: ``"ss"`` (balanced cascade, default) or ``"tf"``.
+
+        The transfer function is built from the accurate poles and zeros; its
+        coefficients share float64's limits (fine below n ~ 100).
+        """
+        import control
+
+        if form == "ss":
+            return control.ss(*self.state_space())
+        if form == "tf":
+            num = np.real(np.poly(self.zeros))
+            den = np.real(np.poly(self.poles))
+            return control.tf(num * (-1) ** self.order, den)
+        raise ValueError(f"form must be 'ss' or 'tf', got {form!r}")

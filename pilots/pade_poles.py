@@ -1,0 +1,203 @@
+r"""Poles of the diagonal [n/n] Padé approximant of :math:`e^{-z}`, robust to n = 500.
+
+The denominator of the Padé approximant in the scaled variable :math:`z = s\tau` is
+
+.. math:: D_n(z) = \sum_{k=0}^{n} c_k z^k = {}_1F_1(-n; -2n; z),
+
+(eq. 2.8 of the seed paper).  It satisfies Kummer's equation
+:math:`z D'' - (2n + z) D' + n D = 0`, so at each zero :math:`z_k` we have
+:math:`D''(z_k)/D'(z_k) = 2n/z_k + 1`, and since
+:math:`D''(z_k)/D'(z_k) = \sum_{j \ne k} 2/(z_k - z_j)` the zeros solve the
+*electrostatic equations*
+
+.. math:: F_k(z) = \sum_{j \ne k} \frac{1}{z_k - z_j} - \frac{n}{z_k} - \frac12 = 0.
+
+We solve them by Newton's method (full complex Jacobian), seeded from the poles of a
+lower order mapped onto the same asymptotic curve, and grow the order geometrically.
+No coefficient polynomial is ever root-found and no ill-conditioned eigenvalue
+problem is solved, so the relative accuracy is ~1e-16 for every order up to 500
+(the coefficients themselves under/overflow float64 beyond n ~ 130).
+
+The poles do not depend on :math:`\tau`: the poles in ``s`` are :math:`z_k/\tau`.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from ._checks import check_order
+from .pade_coefficients import exact_coefficients
+
+_SMALL_ORDERS = 8
+_GROWTH = 2.5
+_MAX_NEWTON = 60
+
+
+def scaled_poles(order: int) -> np.ndarray:
+    """Poles of the [n/n] Padé approximant of ``exp(-z)`` in the scaled variable ``z = s*tau``.
+
+    Parameters
+    ----------
+    order : int
+        Approximation order n, 1 <= n <= 500.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``n`` complex poles, all with negative real part, closed under conjugation
+        (conjugate pairs adjacent, upper member first, real pole last for odd n),
+        sorted by increasing imaginary part magnitude. Read-only.
+
+    Examples
+    --------
+    >>> scaled_poles(1)
+    array([-2.+0.j])
+    """
+    return _poles(check_order(order))
+
+
+@functools.lru_cache(maxsize=None)
+def _poles(order: int) -> np.ndarray:
+    if order == 1:
+        z = np.array([-2.0 + 0.0j])
+    elif order <= _SMALL_ORDERS:
+        z = _newton(_small_order_seed(order), order)
+    else:
+        lower = max(_SMALL_ORDERS, int(order / _GROWTH))
+        z = _newton(_seed_from(_poles(lower), order), order)
+    z = _canonical(z, order)
+    z.setflags(write=False)
+    return z
+
+
+def _small_order_seed(order: int) -> np.ndarray:
+    """Seeds for n <= 8 from the companion matrix of the exact coefficients.
+
+    At these orders the coefficient polynomial is benign (condition < 1e4); the seeds
+    are then polished by the same Newton iteration as every other order.
+    """
+    coeffs = [float(c) for c in exact_coefficients(order)]
+    return np.roots(coeffs[::-1]).astype(complex)
+
+
+def _upper_half(z: np.ndarray) -> np.ndarray:
+    """Poles with Im >= 0 (real pole included), sorted by imaginary part."""
+    half = z[z.imag >= -1e-300]
+    half = half[np.argsort(half.imag)]
+    return half
+
+
+def _seed_from(lower_poles: np.ndarray, order: int) -> np.ndarray:
+    """Map the poles of a lower order onto initial guesses for ``order``.
+
+    The scaled zeros ``z/(n+1)`` lie close to a fixed curve, and the k-th zero of the
+    upper half plane sits near the parameter ``u = (2k + (n+1) mod 2) / n`` along it.
+    We interpolate the lower order's curve in ``u`` (cubic, extrapolating at the ends)
+    and read off the new order's zeros.
+    """
+    m = lower_poles.size
+    half_m = _upper_half(lower_poles)
+    u_m = (2 * np.arange(half_m.size) + (m + 1) % 2) / m
+    w_m = half_m / (m + 1)
+    n_half = (order + 1) // 2
+    u_n = (2 * np.arange(n_half) + (order + 1) % 2) / order
+    if half_m.size >= 4:
+        deg = 3
+    else:
+        deg = max(half_m.size - 1, 0)
+    w_n = _local_poly_interp(u_m, w_m, u_n, deg)
+    upper = w_n * (order + 1)
+    if order % 2:
+        upper[0] = upper[0].real + 0.0j
+        seeds = np.concatenate([upper, np.conj(upper[1:])])
+    else:
+        upper = np.where(upper.imag <= 0, upper.real + 1e-3j * abs(upper), upper)
+        seeds = np.concatenate([upper, np.conj(upper)])
+    return seeds
+
+
+def _local_poly_interp(x: np.ndarray, y: np.ndarray, x_new: np.ndarray, deg: int) -> np.ndarray:
+    """Piecewise polynomial interpolation of complex data through ``deg+1`` nearest nodes."""
+    if x.size == 1:
+        return np.full(x_new.shape, y[0], dtype=complex)
+    out = np.empty(x_new.shape, dtype=complex)
+    npts = deg + 1
+    for i, xi in enumerate(x_new):
+        j = int(np.searchsorted(x, xi))
+        lo = min(max(j - npts // 2, 0), x.size - npts)
+        xs, ys = x[lo:lo + npts], y[lo:lo + npts]
+        # Lagrange form: stable enough for 4 nodes
+        acc = 0.0j
+        for a in range(npts):
+            weight = 1.0
+            for b in range(npts):
+                if b != a:
+                    weight *= (xi - xs[b]) / (xs[a] - xs[b])
+            acc += weight * ys[a]
+        out[i] = acc
+    return out
+
+
+def _residual_and_jacobian(z: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+    diff = z[:, None] - z[None, :]
+    np.fill_diagonal(diff, 1.0)
+    inv = 1.0 / diff
+    np.fill_diagonal(inv, 0.0)
+    residual = inv.sum(axis=1) - order / z - 0.5
+    jac = inv * inv
+    np.fill_diagonal(jac, 0.0)
+    diag = -jac.sum(axis=1) + order / (z * z)
+    np.fill_diagonal(jac, diag)
+    return residual, jac
+
+
+def _newton(z: np.ndarray, order: int) -> np.ndarray:
+    """Damped Newton iteration on the electrostatic equations."""
+    z = z.astype(complex).copy()
+    res, jac = _residual_and_jacobian(z, order)
+    norm = np.linalg.norm(res)
+    final = False
+    for _ in range(_MAX_NEWTON):
+        step = np.linalg.solve(jac, res)
+        lam = 1.0
+        while True:
+            trial = z - lam * step
+            if np.all(np.isfinite(trial)) and np.unique(trial).size == trial.size:
+                t_res, t_jac = _residual_and_jacobian(trial, order)
+                t_norm = np.linalg.norm(t_res)
+                if t_norm < norm or lam < 1e-3 or norm < 1e-10:
+                    break
+            lam *= 0.5
+        z, res, jac, norm = trial, t_res, t_jac, t_norm
+        if final:
+            return z
+        # quadratic convergence: once a full step is below 1e-7 relative, one more
+        # step brings the error to rounding level
+        final = lam == 1.0 and np.max(np.abs(step) / np.abs(z)) < 1e-7
+    if not np.max(np.abs(res) * np.abs(z)) < 1e-9 * order:
+        raise ArithmeticError(f"Padé pole iteration did not converge for order {order}")
+    return z
+
+
+def _canonical(z: np.ndarray, order: int) -> np.ndarray:
+    """Enforce exact conjugate symmetry and a canonical ordering."""
+    z = z[np.argsort(np.abs(z.imag))]
+    n_pairs = order // 2
+    out = []
+    real = None
+    if order % 2:
+        real, z = z[0].real, z[1:]
+    pairs = z[z.imag > 0]
+    lower = z[z.imag < 0]
+    if pairs.size != n_pairs or lower.size != n_pairs:
+        raise ArithmeticError(f"Padé poles of order {order} are not conjugate-closed")
+    # average each pair with its partner for exact symmetry
+    for p in pairs[np.argsort(pairs.imag)]:
+        partner = lower[np.argmin(np.abs(lower - np.conj(p)))]
+        q = 0.5 * (p + np.conj(partner))
+        out.extend([q, np.conj(q)])
+    if real is not None:
+        out.append(complex(real, 0.0))
+    return np.array(out, dtype=complex)
