@@ -172,12 +172,13 @@ class DelaySpec:
         if text in ("exact", "none"):
             return cls(text, tau, None, method)
         if text.startswith("pade:"):
+            check_positive(tau, "tau")
             raw = text[5:]
             try:
-                order = int(raw)
-            except ValueError:
-                raise ValueError(f"delay {text!r}: order must be an integer in 1..500, got {raw!r}") from None
-            return cls("pade", tau, order, method)
+                return cls("pade", tau, int(raw), method)
+            except (ValueError, TypeError):
+                raise ValueError(f"delay {text!r}: the Padé order must be an integer in 1..500, "
+                                 f"got {raw!r}") from None
         raise ValueError(f"delay must be 'exact', 'none' or 'pade:N' (N in 1..500), got {text!r}")
 
     @property

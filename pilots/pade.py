@@ -135,7 +135,7 @@ class PadeApproximant:
         return np.sum(np.angle(-1j * w - z) - np.angle(1j * w - z), axis=-1)
 
     def error(self, omega: np.ndarray | float) -> np.ndarray:
-        r""":math:`|e^{-j\omega\tau} - P_n(j\omega)|`, accurate down to ~1e-15.
+        r""":math:`|e^{-j\omega\tau} - P_n(j\omega)|`, accurate down to ~eps·(n + ωτ).
 
         Both terms have modulus 1, so the error is :math:`2|\sin(\Delta\phi/2)|` with
         :math:`\Delta\phi` the phase error, computed without cancellation.

@@ -1,0 +1,21 @@
+"""`make bench`: run every benchmark and print its table (markdown)."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+BENCHMARKS = ["bench.bench_pade"]
+
+
+def main() -> None:
+    for name in BENCHMARKS:
+        print(importlib.import_module(name).main())
+        print()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,127 @@
+"""Discrete delay blocks: exact ring buffer and Padé-n state space."""
+
+import functools
+
+import mpmath
+import numpy as np
+import pytest
+import scipy.linalg
+
+from pilots import DelaySpec, ExactDelay, PadeApproximant, PadeDelay, exact_coefficients, scaled_poles
+
+DT = 1 / 120
+
+
+def test_exact_delay_shifts_by_whole_samples():
+    rng = np.random.default_rng(1)
+    u = rng.normal(size=500)
+    d = ExactDelay(0.3, DT)
+    assert (d.samples, d.fraction) == (36, 0.0)
+    y = d.run(u)
+    np.testing.assert_array_equal(y[36:], u[:-36])
+    np.testing.assert_array_equal(y[:36], 0.0)
+
+
+def test_exact_delay_interpolates_fractional_samples():
+    d = ExactDelay(0.025, 0.01)  # 2.5 samples
+    assert d.samples == 2 and d.fraction == pytest.approx(0.5)
+    ramp = np.arange(10.0)
+    y = d.run(ramp)
+    # a ramp is delayed exactly by linear interpolation
+    np.testing.assert_allclose(y[3:], ramp[3:] - 2.5)
+
+
+def test_exact_delay_reset():
+    d = ExactDelay(0.02, 0.01)
+    d.run([1.0, 2.0, 3.0])
+    d.reset()
+    assert d.run([5.0, 6.0, 7.0]).tolist() == [0.0, 0.0, 5.0]
+
+
+def horner(coeffs, z):
+    """Polynomial (highest power first) at z."""
+    acc = 0
+    for c in coeffs:
+        acc = acc * z + c
+    return acc
+
+
+@functools.lru_cache(maxsize=None)
+def mp_step_response(order: int, tau: float, times: tuple) -> np.ndarray:
+    """Continuous Padé step response by residues in high precision (independent of pitl's matrices)."""
+    mpmath.mp.dps = 60 + 3 * order
+    c = [mpmath.mpf(x.numerator) / x.denominator for x in exact_coefficients(order)]
+    den = [ck * mpmath.mpf(tau) ** k for k, ck in enumerate(c)][::-1]
+    num = [ck * (-mpmath.mpf(tau)) ** k for k, ck in enumerate(c)][::-1]
+    dden = [d * (len(den) - 1 - i) for i, d in enumerate(den[:-1])]
+    poles = []
+    for z0 in scaled_poles(order) / tau:
+        z = mpmath.mpc(z0.real, z0.imag)
+        for _ in range(8):
+            z -= horner(den, z) / horner(dden, z)
+        poles.append(z)
+    # y(t) = P(0) + sum_k N(p_k)/(p_k D'(p_k)) e^{p_k t}
+    weights = [horner(num, p) / (p * horner(dden, p)) for p in poles]
+    out = [1 + sum(wk * mpmath.exp(p * t) for wk, p in zip(weights, poles)) for t in times]
+    return np.array([float(mpmath.re(v)) for v in out])
+
+
+@pytest.mark.parametrize("order", [1, 2, 3, 5, 10, 20, 40])
+def test_zoh_samples_equal_continuous_step_response(order):
+    times = tuple(k * DT for k in range(180))
+    y = PadeDelay(0.5, order, DT, "zoh").run(np.ones(180))
+    np.testing.assert_allclose(y, mp_step_response(order, 0.5, times), atol=1e-10, rtol=0)
+
+
+@pytest.mark.parametrize("order", [100, 200, 350, 500])
+def test_zoh_samples_equal_continuous_step_response_high_order(order):
+    # reference: the continuous system evaluated at each instant with its own expm
+    A, B, C, D = PadeApproximant(0.5, order).state_space()
+    y = PadeDelay(0.5, order, DT, "zoh").run(np.ones(121))
+    for k in (0, 1, 7, 30, 59, 60, 61, 90, 120):
+        M = np.zeros((order + 1, order + 1))
+        M[:order, :order], M[:order, order:] = A * k * DT, B * k * DT
+        ref = (C @ scipy.linalg.expm(M)[:order, order:] + D)[0, 0]
+        assert abs(y[k] - ref) <= 1e-10, k
+
+
+@pytest.mark.parametrize("method", ["foh", "zoh", "tustin"])
+@pytest.mark.parametrize("order", [1, 2, 9, 64, 200, 333, 500])
+def test_discrete_block_is_stable(order, method):
+    Ad = PadeDelay(0.5, order, DT, method).matrices[0]
+    assert np.max(np.abs(np.linalg.eigvals(Ad))) < 1
+    # the balanced realisation makes Ad a contraction: no transient growth either
+    assert np.linalg.norm(Ad, 2) <= 1 + 1e-9
+
+
+def test_delay_zone_sign_changes_equal_order():
+    # The step response of P_n starts at (-1)^n and changes sign n times (counting the
+    # final crossing to +1) before settling: n sign changes over the delay zone and just after.
+    tau, dt = 0.5, 1e-4
+    for order in (1, 2, 3, 4, 5, 6, 7):
+        y = PadeDelay(tau, order, dt, "zoh").run(np.ones(int(2 * tau / dt)))
+        s = np.sign(y[np.abs(y) > 1e-12])
+        assert np.count_nonzero(np.diff(s)) == order, order
+        # and it settles to the delayed input
+        tail = PadeDelay(tau, order, 0.01, "zoh").run(np.ones(1000))[-1]
+        assert abs(tail - 1.0) < 1e-12, order
+
+
+@pytest.mark.parametrize("method", ["foh", "zoh", "tustin"])
+def test_pade_delay_tracks_a_slow_sine_like_the_exact_delay(method):
+    t = np.arange(2400) * DT
+    u = np.sin(2 * t)
+    exact = ExactDelay(0.3, DT).run(u)
+    pade = PadeDelay(0.3, 20, DT, method).run(u)
+    err = np.max(np.abs(pade[600:] - exact[600:]))
+    limits = {"foh": 5e-5, "zoh": 2e-2, "tustin": 5e-3}
+    assert err < limits[method]
+
+
+def test_delay_spec_parse_and_build():
+    assert DelaySpec.parse("exact", 0.3).build(DT).samples == 36
+    assert isinstance(DelaySpec.parse("pade:4", 0.3).build(DT), PadeDelay)
+    assert DelaySpec.parse("none", 0.3).build(DT) is None
+    for bad in ("pade:0", "pade:x", "pade:501", "pade:2.5", "exact:2", "padé"):
+        with pytest.raises(ValueError, match="pade"):
+            DelaySpec.parse(bad, 0.3)
