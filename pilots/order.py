@@ -354,6 +354,8 @@ class OrderResult:
         Per-order components for ``signed`` and ``abs``.
     omega_x : float or None
         Step-1 frequency (rad/s) for ``bound``.
+    log10_errors : tuple or None
+        For ``bound``: log10 of ``errors`` (which underflow to 0 at large orders).
     """
 
     criterion: str
@@ -367,6 +369,7 @@ class OrderResult:
     dP: tuple[float, ...] | None = None
     dQ: tuple[float, ...] | None = None
     omega_x: float | None = None
+    log10_errors: tuple[float, ...] | None = None
 
     def to_dict(self) -> dict:
         """JSON-ready dict: ``order``, ``criterion``, ``errors``, ``orders`` and the inputs."""
@@ -377,6 +380,8 @@ class OrderResult:
             data["dP"], data["dQ"] = list(self.dP), list(self.dQ)
         if self.omega_x is not None:
             data["omega_x"] = self.omega_x
+        if self.log10_errors is not None:
+            data["log10_errors"] = list(self.log10_errors)
         return data
 
 
@@ -482,5 +487,6 @@ def _bound_order(plant: Plant, tau: float, delta: float, w_max: float,
         found = hi
     orders = tuple(sorted(tried))
     errors = tuple(float(math.exp(tried[n])) for n in orders)
+    log10 = tuple(float(tried[n] / math.log(10.0)) for n in orders)
     return OrderResult("bound", "fine", delta, tau, w_max, found, orders, errors,
-                       omega_x=omega_x)
+                       omega_x=omega_x, log10_errors=log10)
