@@ -80,7 +80,10 @@ def mpmath_poles(order: int, tau: float = TAU) -> np.ndarray:
 
     with mpmath.workdps(30 + order):
         coeffs = [mpmath.mpf(c.numerator) / c.denominator for c in exact_coefficients(order)]
-        roots = mpmath.polyroots(coeffs[::-1], maxsteps=200, extraprec=4 * order)
+        try:  # mpmath >= 1.4 takes ascending coefficients with asc=True
+            roots = mpmath.polyroots(coeffs, maxsteps=200, extraprec=4 * order, asc=True)
+        except TypeError:
+            roots = mpmath.polyroots(coeffs[::-1], maxsteps=200, extraprec=4 * order)
         return np.array([complex(r) for r in roots]) / tau
 
 
