@@ -71,13 +71,14 @@ def test_high_order_low_n_agrees():
     row = compare_order(10)
     assert row.control_status == "ok"
     assert row.control_pole_error < 1e-9 and row.control_rhp_poles == 0
-    assert row.control_step_error < 1e-6
+    assert row.control_step_error < 1e-6 and row.control_freq_error < 1e-12
     assert row.pitl_norm <= 1 + 1e-12 and row.pitl_spectral_radius < 1
 
 
 def test_high_order_failures_are_reported_not_raised():
     row = compare_order(20)
     assert "c2d" in row.control_status and math.isnan(row.control_step_error)
+    assert row.control_freq_error < 1e-11  # the frequency response hides the failure
     assert row.control_pole_error > 1e-9  # the coefficient route has lost digits
     row = compare_order(200)
     assert row.control_status.startswith("pade:") and row.control_rhp_poles == -1

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 import tempfile
 import time
 from pathlib import Path
@@ -36,7 +35,6 @@ def writable_directory(path: str) -> Path:
 
 def handle(args: argparse.Namespace) -> int:
     out = writable_directory(args.out)
-    os.environ.setdefault("MPLBACKEND", "Agg")
     from sim.paper import write_paper
 
     start = time.perf_counter()

@@ -24,6 +24,7 @@ DT = 1.0 / 120.0
 ORDERS = (10, 20, 30, 50, 68, 100, 200, 500)
 MPMATH_ORDERS = (10, 20)
 STEP_SECONDS = 2.0
+FREQ_MAX = 40.0
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,9 @@ class HighOrderRow:
         Largest |eigenvalue| of the discrete A (≥ 1: unstable).
     control_step_error : float
         Max |y_control − y_pitl| over the 120 Hz step response (inf/nan if it blew up).
+    control_freq_error : float
+        Max |num(jω)/den(jω) − P_n(jω)| of ``control.pade``'s coefficients on
+        0 ≤ ω ≤ :data:`FREQ_MAX` rad/s.
     pitl_max_real : float
         Largest real part of pitl's poles (rad/s).
     pitl_spectral_radius, pitl_norm : float
@@ -58,6 +62,7 @@ class HighOrderRow:
     control_rhp_poles: int
     control_spectral_radius: float
     control_step_error: float
+    control_freq_error: float
     pitl_max_real: float
     pitl_spectral_radius: float
     pitl_norm: float
@@ -128,10 +133,15 @@ def compare_order(order: int, tau: float = TAU, dt: float = DT,
     mp_err = matched_relative_error(reference, mpmath_poles(order, tau)) if with_mpmath else nan
 
     problems: list[str] = []
-    pole_err, rhp, radius, step_err = nan, -1, nan, nan
+    pole_err, rhp, radius, step_err, freq_err = nan, -1, nan, nan, nan
     tf = _stage("pade", problems, control.pade, tau, order)
     if tf is not None and not all(np.all(np.isfinite(c)) for c in tf):
         problems.append("pade: non-finite coefficients")
+    elif tf is not None:
+        w = np.linspace(0.0, FREQ_MAX, 2001)
+        with np.errstate(all="ignore"):
+            h = np.polyval(tf[0], 1j * w) / np.polyval(tf[1], 1j * w)
+        freq_err = float(np.max(np.abs(h - approx.frequency_response(w))))
     ss = _stage("tf2ss", problems, control.tf2ss, *tf) if tf is not None else None
     if ss is not None:
         A = np.asarray(ss.A, dtype=float)
@@ -154,6 +164,7 @@ def compare_order(order: int, tau: float = TAU, dt: float = DT,
             else:
                 problems.append("c2d: NaN/inf in the discrete matrices")
     return HighOrderRow(order, "; ".join(problems) or "ok", pole_err, rhp, radius, step_err,
+                        freq_err,
                         float(reference.real.max()),
                         float(np.exp(reference.real.max() * dt)),
                         float(np.linalg.norm(Ad, 2)), mp_err)

@@ -135,6 +135,7 @@ def _high_order_section(rows: Sequence[HighOrderRow], breaks: Breakpoints) -> st
     body = [[r.order, r.control_status, _g(r.control_pole_error, 3),
              r.control_rhp_poles if r.control_rhp_poles >= 0 else "—",
              _g(r.control_spectral_radius, 6), _g(r.control_step_error, 3),
+             _g(r.control_freq_error, 2),
              _g(r.pitl_max_real, 5), _g(r.pitl_spectral_radius, 6), f"{r.pitl_norm:.12f}",
              _g(r.pitl_mpmath_error, 2)] for r in rows]
     return f"""## High orders: "pade.m fails above n ≈ 68"
@@ -146,22 +147,26 @@ python-control route that mirrors it — `control.pade(0.5, n)` → `control.tf2
 are relative, matched one to one against pitl's poles (mpmath `polyroots` agrees with
 those to ~2·10⁻¹⁶ where checked); the step error is the worst difference over 2 s of
 the 120 Hz step response against pitl's ZOH `PadeDelay`, which equals the continuous
-step response of P_n at the samples.
+step response of P_n at the samples; the frequency error is the worst
+|num(jω)/den(jω) − P_n(jω)| of `control.pade`'s coefficients on 0 ≤ ω ≤ 40 rad/s.
 
 {_table(["n", "python-control status", "pole rel. error", "RHP poles", "discrete ρ(A)",
-         "step error", "pitl max Re p (rad/s)", "pitl ρ(A_d)", "pitl ‖A_d‖₂",
+         "step error", "freq. error", "pitl max Re p (rad/s)", "pitl ρ(A_d)", "pitl ‖A_d‖₂",
          "pitl vs mpmath"], body)}
 
 First order at which each symptom appears (scan n = {breaks.scanned[0]}..{breaks.scanned[1]}):
 step response off by > 10⁻⁶ at n = {_g(breaks.step_error_1e6)}; `c2d` returns NaN/inf at
 n = {_g(breaks.c2d_nonfinite)}; pole error > 10⁻³ at n = {_g(breaks.pole_error_1e3)};
 right-half-plane poles at n = {_g(breaks.rhp_pole)}; `control.pade` raises at
-n = {_g(breaks.pade_fails)}. MATLAB's `pade.m`/`step` chain scales and balances
-differently from python-control, so the two limits need not coincide; what they share
-is that the coefficient route ends with right-half-plane poles in the 70s, close to the
-paper's n ≈ 68. For 120 Hz time responses, though, the python-control route is already
-wrong from n ≈ 14 and unusable (NaN) from n ≈ 19, while its frequency response still
-looks plausible: check poles and time responses, not Bode plots. pitl's poles
+n = {_g(breaks.pade_fails)}. MATLAB's `pade.m` and `step` scale and balance differently
+from python-control, so the limits need not coincide, and we cannot rerun MATLAB. The
+python-control symptom nearest the paper's n ≈ 68 is right-half-plane poles from
+n = {_g(breaks.rhp_pole)}. But the coefficients' *frequency response* stays accurate
+(< 10⁻¹² up to n = 68, column "freq. error") while the poles are off by 9 % at n = 30
+and by O(1) from n = 50, and
+the 120 Hz time response is wrong from n = {_g(breaks.step_error_1e6)} and NaN from
+n = {_g(breaks.c2d_nonfinite)}: a Bode or Nyquist check cannot detect the failure;
+check poles and time responses. pitl's poles
 (electrostatic Newton solve) and balanced all-pass realisation stay accurate and
 contractive (‖A_d‖₂ = 1 to rounding) up to n = 500.
 """
