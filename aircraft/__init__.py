@@ -1,0 +1,87 @@
+"""The aircraft catalogue: one TOML file per aircraft in this folder.
+
+Each file names its JSBSim model, named trim points (``cruise`` and ``approach`` at
+least), the elevator sign, the default pilot (a stable, well-damped pitch loop with
+tau = 0.3 s) and the pitch-step targets that pilot meets.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping
+
+from scenarios.schema import ConfigError, Field, MapOf, load_toml, number, string, validate
+
+TRIM_SCHEMA = {
+    "altitude_ft": number(), "speed_kts": number(), "flaps": number(0.0),
+    "gear": number(1.0), "gamma_deg": number(0.0),
+}
+SCHEMA = {
+    "name": string(), "model": string(), "description": string(""),
+    "elevator_sign": Field((float, int), -1.0, (-1.0, 1.0, -1, 1)),
+    "default_trim": string("cruise"),
+    "trim": MapOf(TRIM_SCHEMA),
+    "pilot": {"kind": string(), "params": MapOf(Field((float, int, str)), {})},
+    "targets": {"max_overshoot_pct": number(), "max_settling_time_s": number()},
+}
+
+
+@dataclass(frozen=True)
+class TrimPoint:
+    """A named flight condition to trim at."""
+
+    name: str
+    altitude_ft: float
+    speed_kts: float
+    flaps: float = 0.0
+    gear: float = 1.0
+    gamma_deg: float = 0.0
+
+
+@dataclass(frozen=True)
+class Aircraft:
+    """One catalogue entry."""
+
+    name: str
+    model: str
+    description: str
+    elevator_sign: float
+    default_trim: str
+    trim_points: Mapping[str, TrimPoint]
+    pilot_kind: str
+    pilot_params: Mapping[str, Any]
+    targets: Mapping[str, float] = field(default_factory=dict)
+
+    def trim_point(self, name: str | None = None) -> TrimPoint:
+        """The named trim point (default: ``default_trim``)."""
+        name = name or self.default_trim
+        if name not in self.trim_points:
+            raise ConfigError(f"aircraft {self.name!r} has no trim point {name!r}; "
+                              f"known: {', '.join(self.trim_points)}")
+        return self.trim_points[name]
+
+
+def _folder() -> Path:
+    return Path(str(resources.files(__name__)))
+
+
+def names() -> list[str]:
+    """Names of the catalogue aircraft, sorted."""
+    return sorted(p.stem for p in _folder().glob("*.toml"))
+
+
+def load(name: str) -> Aircraft:
+    """Load and validate the catalogue entry ``name``."""
+    path = _folder() / f"{name}.toml"
+    if not path.exists():
+        raise ConfigError(f"unknown aircraft {name!r}; known: {', '.join(names())}")
+    data = validate(load_toml(path), SCHEMA, str(path))
+    points = {k: TrimPoint(k, **v) for k, v in data["trim"].items()}
+    for required in ("cruise", "approach"):
+        if required not in points:
+            raise ConfigError(f"{path}: missing trim point {required!r}")
+    return Aircraft(data["name"], data["model"], data["description"], float(data["elevator_sign"]),
+                    data["default_trim"], points, data["pilot"]["kind"], data["pilot"]["params"],
+                    data["targets"])

@@ -16,6 +16,8 @@ from .common import UsageError
 # subcommand name -> module (relative to this package) with register(subparsers)
 COMMANDS = {
     "pade": ".pade_cmd",
+    "run": ".run_cmd",
+    "aircraft": ".aircraft_cmd",
     "order": ".order_cmd",
     "paper": ".paper_cmd",
 }

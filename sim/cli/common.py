@@ -40,3 +40,18 @@ def _fmt(value: Any) -> str:
     if isinstance(value, float):
         return f"{value:.6g}"
     return str(value)
+
+
+def writable_dir(path: str) -> "Path":
+    """Create ``path`` if needed and check it is a writable folder (UsageError otherwise)."""
+    import os
+    from pathlib import Path
+
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"output folder {path!r} cannot be created: {exc.strerror}") from None
+    if not folder.is_dir() or not os.access(folder, os.W_OK):
+        raise UsageError(f"output folder {path!r} is not a writable folder")
+    return folder

@@ -1,0 +1,114 @@
+"""A small validator for TOML configuration: unknown keys and wrong types are errors.
+
+A schema is a dict mapping each key to a :class:`Field` (a value) or to another schema
+dict (a table). :class:`MapOf` accepts any key names with one value schema (e.g. the
+named trim points). Errors name the key path and the file.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+REQUIRED = object()
+
+
+class ConfigError(ValueError):
+    """A configuration file or override that does not match its schema."""
+
+
+@dataclass(frozen=True)
+class Field:
+    """One value: allowed Python types, default (or REQUIRED) and optional choices."""
+
+    types: tuple[type, ...]
+    default: Any = REQUIRED
+    choices: tuple[Any, ...] | None = None
+
+    def describe(self) -> str:
+        if self.choices:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        names = {float: "a number", int: "an integer", str: "a string", bool: "true/false",
+                 dict: "a table", list: "a list"}
+        return " or ".join(names.get(t, t.__name__) for t in self.types)
+
+
+@dataclass(frozen=True)
+class MapOf:
+    """A table with free key names, each value following ``schema``."""
+
+    schema: Any
+    default: Any = REQUIRED
+
+
+def number(default: Any = REQUIRED) -> Field:
+    """A float field (integers accepted)."""
+    return Field((float, int), default)
+
+
+def string(default: Any = REQUIRED, choices: tuple[str, ...] | None = None) -> Field:
+    """A string field."""
+    return Field((str,), default, choices)
+
+
+def load_toml(path: Path) -> dict:
+    """Read a TOML file; syntax errors become :class:`ConfigError` naming the file."""
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: invalid TOML: {exc}") from None
+
+
+def validate(data: Mapping[str, Any], schema: Mapping[str, Any], source: str,
+             prefix: str = "") -> dict:
+    """Check ``data`` against ``schema``; return a copy with defaults filled in."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{source}: {prefix.rstrip('.') or 'top level'} must be a table")
+    for key in data:
+        if key not in schema:
+            allowed = ", ".join(sorted(schema)) or "none"
+            raise ConfigError(f"{source}: unknown key '{prefix}{key}' (allowed: {allowed})")
+    out: dict[str, Any] = {}
+    for key, sub in schema.items():
+        path = f"{prefix}{key}"
+        if key not in data:
+            default = getattr(sub, "default", {}) if not isinstance(sub, Mapping) else {}
+            if default is REQUIRED:
+                raise ConfigError(f"{source}: missing key {path!r}")
+            if isinstance(sub, Mapping):
+                out[key] = validate({}, sub, source, path + ".")
+            elif default is not None:
+                out[key] = _copy(default)
+            continue
+        out[key] = _check(data[key], sub, source, path)
+    return out
+
+
+def _check(value: Any, sub: Any, source: str, path: str) -> Any:
+    if isinstance(sub, Mapping):
+        return validate(value, sub, source, path + ".")
+    if isinstance(sub, MapOf):
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{source}: {path!r} must be a table, got {value!r}")
+        return {k: _check(v, sub.schema, source, f"{path}.{k}") for k, v in value.items()}
+    ok = isinstance(value, sub.types) and not (isinstance(value, bool) and bool not in sub.types)
+    if not ok:
+        raise ConfigError(f"{source}: {path!r} must be {sub.describe()}, got {value!r}")
+    if sub.choices is not None and value not in sub.choices:
+        raise ConfigError(f"{source}: {path!r} must be {sub.describe()}, got {value!r}")
+    if float in sub.types and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return _copy(value)
+
+
+def _copy(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _copy(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_copy(v) for v in value]
+    return value

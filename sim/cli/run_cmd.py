@@ -1,0 +1,98 @@
+"""``pitl run``: fly one scenario (or one per delay variant with --compare)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from pilots import DelaySpec
+
+from ..compare import compare, deviation, parse_variants, plot_comparison
+from ..run import run
+from ..spec import RunSpec
+from .common import UsageError, format_table, print_json, usage_checked, writable_dir
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("run", help="fly a scenario with JSBSim in the loop",
+                       description="Fly a scenario (a .toml file or a shipped name such as "
+                                   "pitch_step) and print its metrics.")
+    p.add_argument("scenario", help="scenario file or shipped scenario name")
+    p.add_argument("--aircraft", help="catalogue aircraft (see `pitl aircraft`)")
+    p.add_argument("--pilot", help="pilot kind, e.g. P-TD, PD-1O-TD, or package.module:Class")
+    p.add_argument("--delay", help="exact | none | pade:N")
+    p.add_argument("--tau", type=float, help="pilot reaction delay in s")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key, e.g. pilot.params.Kp=0.05 (repeatable)")
+    p.add_argument("--duration", type=float, help="run length in s")
+    p.add_argument("--out", default="out", help="output folder (default: out)")
+    p.add_argument("--compare", metavar="DELAYS",
+                   help="comma list of delays, e.g. exact,pade:1,pade:2,pade:4,pade:8")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(handler=handle)
+
+
+def _spec(args: argparse.Namespace) -> RunSpec:
+    if args.duration is not None and not args.duration > 0:
+        raise UsageError(f"--duration must be > 0 s, got {args.duration:g}")
+    if args.tau is not None and not args.tau > 0:
+        raise UsageError(f"--tau must be > 0 s, got {args.tau:g}")
+    return usage_checked(RunSpec.from_scenario, args.scenario, args.set, aircraft=args.aircraft,
+                         pilot=args.pilot, delay=args.delay, tau=args.tau, duration=args.duration)
+
+
+def handle(args: argparse.Namespace) -> int:
+    spec = _spec(args)
+    out = writable_dir(args.out)
+    if args.compare:
+        return _compare(args, spec, out)
+    result = usage_checked(run, spec, out / "jsbsim")
+    if args.json:
+        print_json({"status": result.status, "reason": result.reason, "metrics": result.metrics,
+                    "spec": spec.to_dict()})
+    else:
+        print(f"{spec.name}: {result.status} ({result.reason})")
+        print(format_table(["metric", "value"], _flatten(result.metrics)))
+    return 0 if result.ok else 1
+
+
+def _compare(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
+    delay = spec.delay
+    variants = usage_checked(parse_variants, args.compare, delay.tau, delay.method)
+    progress = None
+    if sys.stderr.isatty() and not args.json:
+        def progress(done: int, total: int, label: str) -> None:
+            print(f"\r[{done}/{total}] {label:<10}", end="" if done < total else "\n",
+                  file=sys.stderr, flush=True)
+    baseline, results = usage_checked(compare, spec, variants, out / "jsbsim", progress=progress)
+    labels = [v.label for v in variants]
+    png = out / f"{spec.name}_compare.png"
+    plot_comparison(results, labels, png, f"{spec.name}: exact delay vs Padé orders "
+                                          f"(τ = {delay.tau:g} s, {spec.config['aircraft']})")
+    runs = []
+    for res, label in zip(results, labels):
+        if label == "exact":
+            continue
+        runs.append({"delay": label, "status": res.status, "reason": res.reason,
+                     "metrics": res.metrics, "deviation": deviation(res, baseline)})
+    if args.json:
+        print_json({"baseline": "exact", "baseline_status": baseline.status,
+                    "baseline_metrics": baseline.metrics, "runs": runs, "plot": str(png)})
+    else:
+        rows = [[r["delay"], r["status"], r["deviation"]["max_abs_dtheta_deg"],
+                 r["deviation"]["rms_dtheta_deg"], r["deviation"]["max_abs_delevator"]] for r in runs]
+        print(f"{spec.name}: deviation from the exact-delay run ({baseline.status})")
+        print(format_table(["delay", "status", "max|Δθ| deg", "rms Δθ deg", "max|Δδe|"], rows))
+        print(f"plot: {png}")
+    return 0 if all(r.ok for r in results) else 1
+
+
+def _flatten(metrics: dict, prefix: str = "") -> list[list]:
+    rows = []
+    for key, value in metrics.items():
+        if isinstance(value, dict):
+            rows += _flatten(value, f"{prefix}{key}.")
+        else:
+            rows.append([f"{prefix}{key}", "-" if value is None else value])
+    return rows

@@ -1,0 +1,130 @@
+"""RunSpec: everything that defines one run, resolved from a scenario and overrides.
+
+A RunSpec is a frozen, JSON-serialisable description. Two equal specs give
+bit-identical runs; ``run_id`` is a hash of the canonical JSON.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from typing import Any, Iterable, Mapping
+
+import aircraft as catalogue
+import scenarios
+from pilots import DelaySpec, PilotSpec
+
+
+def _frozen(value: Any) -> Any:
+    return json.loads(json.dumps(value))
+
+
+def delay_from_config(cfg: Mapping[str, Any]) -> DelaySpec:
+    """DelaySpec from a validated ``delay`` table."""
+    return DelaySpec(cfg["kind"], cfg["tau"], cfg.get("order"), cfg["method"])
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """A validated scenario configuration, with the aircraft's defaults applied.
+
+    Build with :meth:`from_scenario`; ``config`` is the full (canonical) configuration.
+    """
+
+    config: Mapping[str, Any]
+
+    @classmethod
+    def from_scenario(cls, scenario: str, overrides: Iterable[str] = (), *,
+                      aircraft: str | None = None, pilot: str | None = None,
+                      delay: str | None = None, tau: float | None = None,
+                      duration: float | None = None) -> "RunSpec":
+        """Load ``scenario`` (a path or shipped name), apply CLI-style overrides and checks."""
+        extra = list(overrides)
+        if aircraft is not None:
+            extra.insert(0, f'aircraft="{aircraft}"')
+        if pilot is not None:
+            extra.insert(0, f'pilot.kind="{pilot}"')
+        if duration is not None:
+            extra.append(f"duration_s={float(duration)!r}")
+        if tau is not None:
+            extra.append(f"pilot.delay.tau={float(tau)!r}")
+        config = scenarios.load(scenario, extra)
+        if delay is not None:
+            parsed = DelaySpec.parse(delay, config["pilot"]["delay"]["tau"],
+                                     config["pilot"]["delay"]["method"])
+            config["pilot"]["delay"].update(kind=parsed.kind, order=parsed.order)
+        return cls.from_config(config)
+
+    @classmethod
+    def from_config(cls, config: Mapping[str, Any]) -> "RunSpec":
+        """Resolve defaults (aircraft pilot, trim point) and check the pilot."""
+        config = _frozen(config)
+        entry = catalogue.load(config["aircraft"])
+        config["trim"] = config["trim"] or entry.default_trim
+        entry.trim_point(config["trim"])
+        pilot = config["pilot"]
+        if not pilot["kind"]:
+            pilot["kind"] = entry.pilot_kind
+            pilot["params"] = {**entry.pilot_params, **pilot["params"]}
+        spec = cls(config)
+        spec.pilot_spec()  # validates kind and parameters (ValueError naming them)
+        if config["task"]["type"] == "glide_path":
+            outer = config["task"]["outer_pilot"]
+            PilotSpec(outer["kind"], outer["params"], delay_from_config(outer["delay"]))
+        return spec
+
+    # -- derived views --------------------------------------------------------------
+    @property
+    def name(self) -> str:
+        return self.config["name"]
+
+    @property
+    def dt(self) -> float:
+        """JSBSim integration step (s)."""
+        return 1.0 / self.config["rate_hz"]
+
+    @property
+    def pilot_dt(self) -> float:
+        """Pilot sample time: a whole multiple of the JSBSim step."""
+        return self.dt * self.config["pilot_divisor"]
+
+    @property
+    def aircraft(self) -> catalogue.Aircraft:
+        return catalogue.load(self.config["aircraft"])
+
+    @property
+    def delay(self) -> DelaySpec:
+        return delay_from_config(self.config["pilot"]["delay"])
+
+    @property
+    def is_custom_pilot(self) -> bool:
+        """A user class ``package.module:ClassName`` instead of a built-in kind."""
+        return ":" in self.config["pilot"]["kind"]
+
+    def pilot_spec(self) -> PilotSpec | None:
+        """The built-in pilot spec (None for a custom pilot class)."""
+        if self.is_custom_pilot:
+            return None
+        p = self.config["pilot"]
+        return PilotSpec(p["kind"], p["params"], self.delay)
+
+    def with_delay(self, delay: DelaySpec) -> "RunSpec":
+        """The same run with another pilot delay."""
+        config = _frozen(self.config)
+        config["pilot"]["delay"].update(kind=delay.kind, order=delay.order, tau=delay.tau,
+                                        method=delay.method)
+        return RunSpec(config)
+
+    def to_dict(self) -> dict:
+        """The canonical configuration (a plain JSON-able dict)."""
+        return _frozen(self.config)
+
+    def to_json(self) -> str:
+        """Canonical JSON (sorted keys)."""
+        return json.dumps(self.config, sort_keys=True, separators=(",", ":"))
+
+    @property
+    def run_id(self) -> str:
+        """Stable id: the first 16 hex digits of the SHA-256 of the canonical JSON."""
+        return hashlib.sha256(self.to_json().encode()).hexdigest()[:16]
