@@ -153,6 +153,10 @@ class LinearBlock:
         """Current state vector x_k (a copy)."""
         return self._current[:self._n].copy()
 
+    def state_values(self) -> list[float]:
+        """Current state as a list (cheap; for per-step logging)."""
+        return self._current[:self._n].tolist()
+
     def reset(self) -> None:
         """Zero the state."""
         self._current[:] = 0.0
@@ -213,6 +217,14 @@ class Series:
         return np.concatenate([b.state for b in self.blocks]) if self.blocks else np.zeros(0)
 
     run = run
+
+    def state_values(self) -> list[float]:
+        """Concatenated states as a list (cheap; for per-step logging)."""
+        out: list[float] = []
+        for block in self.blocks:
+            values = getattr(block, "state_values", None)
+            out += values() if values else np.asarray(block.state, dtype=float).tolist()
+        return out
 
     def reset(self) -> None:
         """Reset every block."""

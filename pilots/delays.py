@@ -75,6 +75,11 @@ class ExactDelay:
 
     run = run
 
+    def state_values(self) -> list[float]:
+        """Buffered samples, newest first, as a list."""
+        b, h = self._buffer, self._head
+        return b[h - 1::-1] + b[:h - 1:-1] if h else b[::-1]
+
     def reset(self) -> None:
         """Fill the buffer with zeros."""
         self._buffer = [0.0] * self._size

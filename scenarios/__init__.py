@@ -31,6 +31,8 @@ PILOT_SCHEMA = {
 TOP_SCHEMA = {
     "name": string(""), "description": string(""),
     "aircraft": string("c172p"), "trim": string(""),
+    "trim_overrides": {"altitude_ft": number(None), "speed_kts": number(None), "flaps": number(None),
+                       "gear": number(None), "gamma_deg": number(None)},
     "duration_s": number(20.0), "rate_hz": number(120.0),
     "pilot_divisor": Field((int,), 1), "seed": Field((int,), 0),
     "task": Field((dict,)),  # checked by its own type's schema below

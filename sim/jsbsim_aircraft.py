@@ -30,8 +30,8 @@ class PropertyError(KeyError):
         return str(self.args[0])
 
 
-class TrimError(RuntimeError):
-    """JSBSim could not trim the aircraft at the requested point."""
+class TrimError(ValueError):
+    """JSBSim could not trim the aircraft at the requested point (a bad-input error)."""
 
 
 class _QuietLogger(jsbsim.FGLogger):

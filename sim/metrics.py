@@ -95,7 +95,7 @@ def glide_metrics(signals: Mapping[str, np.ndarray], spec) -> dict[str, Any]:
             at_ft[key], at_deg[key] = float(dev_ft[idx[0]]), float(dev_deg[idx[0]])
         else:
             at_ft[key] = at_deg[key] = None
-    speed_err = signals["airspeed"] - spec.aircraft.trim_point(spec.config["trim"]).speed_kts
+    speed_err = signals["airspeed"] - spec.trim_point.speed_kts
     window = (agl <= 1000) & (agl >= 200)
     return {"glide_dev_ft_at_agl": at_ft, "glide_dev_deg_at_agl": at_deg,
             "glide_dev_max_abs_ft_1000_200": float(np.max(np.abs(dev_ft[window]))) if window.any() else None,

@@ -96,7 +96,7 @@ def run(spec: RunSpec, output_dir: str | os.PathLike | None = None,
             return run(spec, tmp, recorder)
     cfg = spec.config
     entry = spec.aircraft
-    trim = entry.trim_point(cfg["trim"])
+    trim = spec.trim_point
     dt, divisor = spec.dt, cfg["pilot_divisor"]
     task = make_task(cfg["task"], trim, cfg["duration_s"], dt)
     ac = JSBSimAircraft(entry.model, output_dir, dt)
@@ -130,35 +130,49 @@ def run(spec: RunSpec, output_dir: str | os.PathLike | None = None,
     throttle = throttle_trim
     dev_ft = dev_deg = math.nan
     state = (0.0,) * n_states
+    r_theta, r_q, r_alpha, r_phi, r_psi, r_p = (read[k] for k in ("theta", "q", "alpha", "phi", "psi", "p"))
+    r_speed, r_alt, r_agl, r_hdot, r_lat, r_lon = (read[k] for k in ("airspeed", "altitude", "agl", "hdot", "lat", "lon"))
+    r_elev = read["elevator_pos"]
+    pilot_step = pilot.step
+    state_values = getattr(pilot, "state_values", None) or (lambda: np.asarray(pilot.state, dtype=float).tolist())
+    glide, task_end, task_command, task_throttle = task.glide, task.end, task.command, task.throttle
+    has_glide, append = task.has_glide_path, rows.append
+    theta_lo, theta_hi = theta_trim - ENVELOPE["theta_dev_deg"], theta_trim + ENVELOPE["theta_dev_deg"]
+    speed_lo, speed_hi = ENVELOPE["speed_ratio"][0] * speed_trim, ENVELOPE["speed_ratio"][1] * speed_trim
+    phi_max, alpha_max = ENVELOPE["phi_deg"], ENVELOPE["alpha_deg"]
     try:
         for k in range(steps + 1):
             t = k * dt
-            obs.t = t
-            obs.theta = read["theta"](); obs.q = read["q"]() * RAD2DEG; obs.alpha = read["alpha"]()
-            obs.phi = read["phi"](); obs.psi = read["psi"](); obs.p = read["p"]() * RAD2DEG
-            obs.airspeed = read["airspeed"](); obs.altitude = read["altitude"](); obs.agl = read["agl"]()
-            obs.hdot = read["hdot"](); obs.lat = read["lat"](); obs.lon = read["lon"]()
-            if task.has_glide_path:
-                dev_ft, dev_deg = task.glide(obs)
-            ended = _check(obs, theta_trim, speed_trim) or task.end(obs, dev_ft)
-            if k % divisor == 0 and not ended:
-                command = task.command(k, obs)
-                pilot_out = pilot.step(command - obs.theta)
+            theta = r_theta(); q = r_q() * RAD2DEG; alpha = r_alpha(); phi = r_phi()
+            psi = r_psi(); airspeed = r_speed(); agl = r_agl()
+            obs.t, obs.theta, obs.q, obs.alpha, obs.phi, obs.psi = t, theta, q, alpha, phi, psi
+            obs.p, obs.airspeed, obs.agl = r_p() * RAD2DEG, airspeed, agl
+            obs.altitude, obs.hdot, obs.lat, obs.lon = r_alt(), r_hdot(), r_lat(), r_lon()
+            if has_glide:
+                dev_ft, dev_deg = glide(obs)
+            # fast in-envelope test; the detailed check names the reason
+            if (theta_lo < theta < theta_hi and -phi_max < phi < phi_max and -alpha_max < alpha < alpha_max
+                    and speed_lo <= airspeed <= speed_hi and agl > 3.0 and q == q):
+                ended = task_end(obs, dev_ft) if has_glide else None
+            else:
+                ended = _check(obs, theta_trim, speed_trim) or task_end(obs, dev_ft)
+            if ended is None and k % divisor == 0:
+                command = task_command(k, obs)
+                pilot_out = pilot_step(command - theta)
                 total = elevator_trim + sign * pilot_out
-                clipped = min(1.0, max(-1.0, total))
-                saturated = float(clipped != total)
-                elevator_cmd = clipped
+                elevator_cmd = 1.0 if total > 1.0 else (-1.0 if total < -1.0 else total)
+                saturated = 0.0 if elevator_cmd == total else 1.0
                 if n_states:
-                    state = tuple(np.asarray(pilot.state, dtype=float).tolist())
-                thr = task.throttle(obs)
-                if thr is not None:
-                    throttle = thr
-                    for w in throttles:
-                        w(throttle)
-            rows.append((t, command, obs.theta, command - obs.theta, pilot_out, elevator_cmd,
-                         read["elevator_pos"](), obs.theta, obs.q, obs.alpha, obs.airspeed,
-                         obs.altitude, obs.agl, obs.hdot, obs.phi, obs.psi, obs.lat, obs.lon,
-                         throttle, dev_ft, dev_deg, saturated) + state)
+                    state = tuple(state_values())
+                if has_glide:
+                    thr = task_throttle(obs)
+                    if thr is not None:
+                        throttle = thr
+                        for w in throttles:
+                            w(throttle)
+            append((t, command, theta, command - theta, pilot_out, elevator_cmd, r_elev(), theta, q,
+                    alpha, airspeed, obs.altitude, agl, obs.hdot, phi, psi, obs.lat, obs.lon,
+                    throttle, dev_ft, dev_deg, saturated) + state)
             if recorder is not None and len(rows) - flushed >= flush_every:
                 recorder.write(rows[flushed:])
                 flushed = len(rows)

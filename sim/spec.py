@@ -62,7 +62,8 @@ class RunSpec:
         config = _frozen(config)
         entry = catalogue.load(config["aircraft"])
         config["trim"] = config["trim"] or entry.default_trim
-        entry.trim_point(config["trim"])
+        spec_trim = entry.trim_point(config["trim"])
+        del spec_trim
         pilot = config["pilot"]
         if not pilot["kind"]:
             pilot["kind"] = entry.pilot_kind
@@ -92,6 +93,15 @@ class RunSpec:
     @property
     def aircraft(self) -> catalogue.Aircraft:
         return catalogue.load(self.config["aircraft"])
+
+    @property
+    def trim_point(self) -> catalogue.TrimPoint:
+        """The aircraft's named trim point with the scenario's ``trim_overrides`` applied."""
+        import dataclasses
+
+        point = self.aircraft.trim_point(self.config["trim"])
+        overrides = {k: v for k, v in self.config.get("trim_overrides", {}).items() if v is not None}
+        return dataclasses.replace(point, **overrides)
 
     @property
     def delay(self) -> DelaySpec:

@@ -1,0 +1,61 @@
+"""Closed loop (Padé-10 pilot, no logging) vs a bare JSBSim loop, side by side.
+
+Both include the same set-up (load the c172p, initial condition, trim) and, per step,
+the same property reads and writes; the closed loop adds the task, the pilot block, the
+checks and the in-memory signal rows. Best of 5, alternating.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+
+from bench.common import table
+from sim.jsbsim_aircraft import JSBSimAircraft
+from sim.run import READS, run
+from sim.spec import RunSpec
+from sim.tasks import PitchTask
+
+DURATION = 60.0
+
+
+def bare_loop(spec: RunSpec, out: str) -> int:
+    """Load, trim, then step with the run loop's reads and writes; returns steps."""
+    trim = spec.trim_point
+    task = PitchTask(spec.config["task"], trim, spec.config["duration_s"], spec.dt)
+    ac = JSBSimAircraft(spec.aircraft.model, out, spec.dt)
+    ac.set_initial_condition(task.initial_condition())
+    ac.trim("bench")
+    reads = [ac.reader(name) for name in READS.values()]
+    elevator, aileron = ac.writer("fcs/elevator-cmd-norm"), ac.writer("fcs/aileron-cmd-norm")
+    steps = int(round(spec.config["duration_s"] / spec.dt))
+    for _ in range(steps):
+        values = [r() for r in reads]
+        elevator(0.0 * values[0])
+        aileron(0.0)
+        ac.step()
+    return steps
+
+
+def main() -> str:
+    spec = RunSpec.from_scenario("pitch_step", delay="pade:10", duration=DURATION)
+    steps = int(round(DURATION / spec.dt))
+    best_bare = best_loop = float("inf")
+    with tempfile.TemporaryDirectory() as out:
+        for _ in range(5):
+            t0 = time.perf_counter()
+            bare_loop(spec, out)
+            t1 = time.perf_counter()
+            result = run(spec, out)
+            t2 = time.perf_counter()
+            assert result.status == "completed"
+            best_bare, best_loop = min(best_bare, t1 - t0), min(best_loop, t2 - t1)
+    rows = [["bare JSBSim loop (same reads/writes)", f"{steps / best_bare:,.0f}", "1.00"],
+            ["closed loop, Padé-10 pilot, no logging", f"{steps / best_loop:,.0f}",
+             f"{best_bare / best_loop:.2f}"]]
+    return (f"### Closed loop vs bare JSBSim (c172p, {DURATION:g} s at 120 Hz, set-up included)\n\n"
+            + table(["loop", "steps/s", "ratio"], rows))
+
+
+if __name__ == "__main__":
+    print(main())

@@ -1,0 +1,77 @@
+"""`pitl run` and `pitl aircraft` through the console script."""
+
+import json
+
+import pytest
+
+
+def test_compare_json_and_png(pitl, tmp_path):
+    out = pitl("run", "pitch_step", "--compare", "exact,pade:1,pade:2,pade:4,pade:8",
+               "--duration", "10", "--out", tmp_path, "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["baseline"] == "exact"
+    assert [r["delay"] for r in data["runs"]] == ["pade:1", "pade:2", "pade:4", "pade:8"]
+    devs = [r["deviation"]["max_abs_dtheta_deg"] for r in data["runs"]]
+    assert devs == sorted(devs, reverse=True)
+    for r in data["runs"]:
+        assert set(r["deviation"]) == {"max_abs_dtheta_deg", "rms_dtheta_deg", "max_abs_delevator"}
+    png = tmp_path / "pitch_step_compare.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_single_run_json(pitl, tmp_path):
+    out = pitl("run", "pitch_step", "--delay", "pade:3", "--tau", "0.25", "--duration", "5",
+               "--out", tmp_path, "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert set(data) >= {"status", "reason", "metrics", "spec"}
+    assert data["spec"]["pilot"]["delay"] == {"kind": "pade", "order": 3, "tau": 0.25, "method": "foh"}
+
+
+def test_glide_path_json_has_gates(pitl, tmp_path):
+    out = pitl("run", "glide_path_c172p", "--out", tmp_path, "--json")
+    assert out.returncode == 0, out.stderr
+    gates = json.loads(out.stdout)["metrics"]["glide_dev_ft_at_agl"]
+    assert set(gates) == {"1000", "500", "200", "100"}
+    assert all(abs(v) < 15 for v in gates.values())
+
+
+def test_failed_run_exits_1(pitl, tmp_path):
+    out = pitl("run", "pitch_step", "--set", "pilot.params.Kp=0.12", "--duration", "30", "--out", tmp_path)
+    assert out.returncode == 1
+    assert "diverged" in out.stdout
+
+
+def test_aircraft_list(pitl):
+    out = pitl("aircraft")
+    assert out.returncode == 0
+    for name in ("c172p", "c172x", "f16", "737", "global5000"):
+        assert name in out.stdout
+
+
+@pytest.mark.parametrize("args, shown", [
+    (["--aircraft", "b52"], "unknown aircraft 'b52'"),
+    (["--set", "task.command.amplitud=3"], "unknown key 'task.command.amplitud'"),
+    (["--set", "duration_s=\"long\""], "'duration_s' must be a number"),
+    (["--pilot", "PID"], "unknown pilot kind 'PID'"),
+    (["--pilot", "nosuchmodule:Pilot"], "cannot import module 'nosuchmodule'"),
+    (["--delay", "pade:0"], "'pade:0'"),
+    (["--delay", "pade:x"], "'pade:x'"),
+    (["--delay", "fast"], "'fast'"),
+    (["--duration", "-5"], "--duration must be > 0 s, got -5"),
+    (["--tau", "0"], "--tau must be > 0 s"),
+    (["--set", "trim_overrides.speed_kts=25"], "cannot be trimmed"),
+    (["--compare", "pade:1,pade:1"], "twice"),
+])
+def test_bad_input_is_one_line_exit_2(pitl, tmp_path, args, shown):
+    out = pitl("run", "pitch_step", "--out", tmp_path, *args)
+    assert out.returncode == 2, out.stdout + out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and shown in lines[0], out.stderr
+    assert out.stdout == ""
+
+
+def test_unknown_scenario_file(pitl, tmp_path):
+    out = pitl("run", tmp_path / "nope.toml", "--out", tmp_path)
+    assert out.returncode == 2 and "not found" in out.stderr

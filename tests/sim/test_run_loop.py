@@ -1,0 +1,104 @@
+"""Closed-loop runs with real JSBSim: tracking, Padé convergence, PIO, glide path, determinism."""
+
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+import aircraft as catalogue
+from sim.compare import deviation
+from sim.run import run
+from sim.spec import RunSpec
+
+
+@pytest.mark.parametrize("name", [n for n in catalogue.names() if n != "c172x"])
+def test_pitch_step_meets_the_aircraft_targets(name, tmp_path):
+    result = run(RunSpec.from_scenario("pitch_step", aircraft=name), tmp_path)
+    targets = catalogue.load(name).targets
+    m = result.metrics
+    assert result.status == "completed", result.reason
+    assert m["overshoot_pct"] <= targets["max_overshoot_pct"]
+    assert m["settling_time_s"] is not None and m["settling_time_s"] <= targets["max_settling_time_s"]
+    assert m["final_value_deg"] > 0.5  # it moved towards the 2 deg command
+    assert not m["pio"]["detected"]
+
+
+def test_deviation_from_exact_shrinks_with_pade_order(tmp_path):
+    spec = RunSpec.from_scenario("pitch_step")
+    exact = run(spec, tmp_path)
+    devs = [deviation(run(RunSpec.from_scenario("pitch_step", delay=f"pade:{n}"), tmp_path), exact)
+            ["max_abs_dtheta_deg"] for n in (1, 2, 4, 8)]
+    assert devs[0] > devs[1] > devs[2] > devs[3] > 0
+    assert devs[3] < 0.01
+
+
+def test_gain_above_critical_ends_in_pio_or_divergence(tmp_path):
+    # c172p critical gain with tau = 0.3 s is ~0.07/deg; 0.09 is well above it
+    result = run(RunSpec.from_scenario("pitch_step", ["pilot.params.Kp=0.09"], duration=30), tmp_path)
+    assert result.status == "diverged" or result.metrics["pio"]["detected"]
+    assert result.metrics["pio"]["detected"]
+    assert 0.9 < result.metrics["pio"]["period_s"] < 1.7
+
+
+def test_gain_below_critical_has_no_pio(tmp_path):
+    result = run(RunSpec.from_scenario("pitch_step", ["pilot.params.Kp=0.05"], duration=30), tmp_path)
+    assert result.status == "completed" and not result.metrics["pio"]["detected"]
+
+
+def test_glide_path_c172p_stays_on_the_beam(tmp_path):
+    result = run(RunSpec.from_scenario("glide_path_c172p"), tmp_path)
+    assert result.status == "completed", result.reason
+    assert "100 ft AGL" in result.reason
+    m = result.metrics
+    assert m["glide_dev_max_abs_ft_1000_200"] <= 15.0
+    assert set(m["glide_dev_ft_at_agl"]) == {"1000", "500", "200", "100"}
+    assert m["airspeed_error_max_kt"] < 10
+    s = result.signals
+    assert s["gs_dev_ft"][0] == pytest.approx(100.0, abs=1.0)  # starts 100 ft above the beam
+    assert s["agl"][0] == pytest.approx(5 * 6076.1 * np.tan(np.radians(3)) + 100 + 22, abs=5)
+
+
+def test_runs_are_bit_identical(tmp_path):
+    spec = RunSpec.from_scenario("pitch_sum_of_sines", delay="pade:6", duration=10)
+    a, b = run(spec, tmp_path / "a"), run(spec, tmp_path / "b")
+    for name in a.signals:
+        np.testing.assert_array_equal(a.signals[name], b.signals[name])
+    assert a.spec.run_id == b.spec.run_id
+
+
+def test_pilot_at_a_multiple_of_the_jsbsim_rate(tmp_path):
+    result = run(RunSpec.from_scenario("pitch_step", ["pilot_divisor=4"], duration=5), tmp_path)
+    out = result.signals["pilot_output"]
+    assert result.status == "completed"
+    # the output changes only every 4th frame
+    changes = np.nonzero(np.diff(out))[0] + 1
+    assert changes.size > 10 and np.all(changes % 4 == 0)
+
+
+def test_saturation_is_counted(tmp_path):
+    result = run(RunSpec.from_scenario("pitch_step", ["task.command.amplitude_deg=40.0"], duration=3), tmp_path)
+    assert result.metrics["saturation_fraction"] > 0
+    assert np.max(np.abs(result.signals["elevator_cmd"])) <= 1.0
+
+
+def test_a_user_pilot_class_flies(tmp_path, monkeypatch):
+    (tmp_path / "my_pilots.py").write_text(textwrap.dedent("""
+        class DelayedGain:
+            def __init__(self, dt, gain, delay_steps):
+                self.dt, self.gain, self.n = dt, gain, int(delay_steps)
+                self.reset()
+            def reset(self):
+                self.buffer = [0.0] * self.n
+            def step(self, error):
+                self.buffer.append(self.gain * error)
+                return self.buffer.pop(0)
+    """))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    spec = RunSpec.from_scenario("pitch_step", ['pilot.kind="my_pilots:DelayedGain"',
+                                                "pilot.params={gain=0.04, delay_steps=36}"])
+    custom = run(spec, tmp_path)
+    builtin = run(RunSpec.from_scenario("pitch_step"), tmp_path)
+    assert custom.status == "completed"
+    # a 36-sample delayed gain is exactly the built-in P-TD with the exact 0.3 s delay
+    np.testing.assert_allclose(custom.signals["theta"], builtin.signals["theta"], atol=1e-9)
