@@ -3,6 +3,7 @@
 import functools
 
 import mpmath
+from mp_reference import horner
 import numpy as np
 import pytest
 import scipy.linalg
@@ -36,14 +37,6 @@ def test_exact_delay_reset():
     d.run([1.0, 2.0, 3.0])
     d.reset()
     assert d.run([5.0, 6.0, 7.0]).tolist() == [0.0, 0.0, 5.0]
-
-
-def horner(coeffs, z):
-    """Polynomial (highest power first) at z."""
-    acc = 0
-    for c in coeffs:
-        acc = acc * z + c
-    return acc
 
 
 @functools.lru_cache(maxsize=None)

@@ -3,18 +3,11 @@
 import functools
 
 import mpmath
+from mp_reference import horner
 import numpy as np
 import pytest
 
 from pilots import MAX_PADE_ORDER, PadeApproximant, exact_coefficients, scaled_poles
-
-
-def horner(coeffs, z):
-    """Polynomial (highest power first) at z."""
-    acc = 0
-    for c in coeffs:
-        acc = acc * z + c
-    return acc
 
 
 @functools.lru_cache(maxsize=None)
