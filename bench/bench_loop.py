@@ -17,6 +17,7 @@ from sim.spec import RunSpec
 from sim.tasks import PitchTask
 
 DURATION = 60.0
+AIRCRAFT = ("c172p", "c172x", "737")
 
 
 def bare_loop(spec: RunSpec, out: str) -> int:
@@ -37,8 +38,9 @@ def bare_loop(spec: RunSpec, out: str) -> int:
     return steps
 
 
-def main() -> str:
-    spec = RunSpec.from_scenario("pitch_step", delay="pade:10", duration=DURATION)
+def measure(aircraft: str) -> tuple[int, float, float]:
+    """(steps, best bare seconds, best closed-loop seconds) for one aircraft."""
+    spec = RunSpec.from_scenario("pitch_step", aircraft=aircraft, delay="pade:10", duration=DURATION)
     steps = int(round(DURATION / spec.dt))
     best_bare = best_loop = float("inf")
     with tempfile.TemporaryDirectory() as out:
@@ -48,13 +50,21 @@ def main() -> str:
             t1 = time.perf_counter()
             result = run(spec, out)
             t2 = time.perf_counter()
-            assert result.status == "completed"
+            assert result.status == "completed", result.reason
             best_bare, best_loop = min(best_bare, t1 - t0), min(best_loop, t2 - t1)
-    rows = [["bare JSBSim loop (same reads/writes)", f"{steps / best_bare:,.0f}", "1.00"],
-            ["closed loop, Padé-10 pilot, no logging", f"{steps / best_loop:,.0f}",
-             f"{best_bare / best_loop:.2f}"]]
-    return (f"### Closed loop vs bare JSBSim (c172p, {DURATION:g} s at 120 Hz, set-up included)\n\n"
-            + table(["loop", "steps/s", "ratio"], rows))
+    return steps, best_bare, best_loop
+
+
+def main() -> str:
+    rows = []
+    for aircraft in AIRCRAFT:
+        steps, bare, loop = measure(aircraft)
+        rows.append([aircraft, f"{steps / bare:,.0f}", f"{steps / loop:,.0f}",
+                     f"{(loop - bare) / steps * 1e6:.1f}", f"{bare / loop:.2f}"])
+    return (f"### Closed loop (Padé-10 pilot, no logging) vs bare JSBSim loop "
+            f"({DURATION:g} s at 120 Hz, set-up included)\n\n"
+            + table(["aircraft", "bare steps/s", "closed-loop steps/s", "loop overhead µs/step",
+                     "ratio"], rows))
 
 
 if __name__ == "__main__":
