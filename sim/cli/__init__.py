@@ -20,6 +20,7 @@ COMMANDS = {
     "aircraft": ".aircraft_cmd",
     "order": ".order_cmd",
     "paper": ".paper_cmd",
+    "review": ".review_cmd",
 }
 
 
