@@ -17,8 +17,8 @@ from sim.recorder import SIGNALS_SCHEMA, SIGNALS_TOPIC, McapRecorder, signals_sc
 from sim.run import run
 from sim.spec import RunSpec
 
-SCENARIO = "pitch_step"
-DELAY = "pade:4"
+CASES = [("pitch_step", "pade:4", None), ("glide_path_c172p", "pade:4", 60.0)]
+"""(scenario, delay, duration override): a 20-s pitch step and a minute of ILS approach."""
 REPEAT = 5
 
 
@@ -56,35 +56,64 @@ class NaiveRecorder:
         self.stream.close()
 
 
-def _time(spec: RunSpec, make_recorder) -> float:
+class Timed:
+    """Wraps a recorder and adds up the wall time spent inside its calls."""
+
+    def __init__(self, inner) -> None:
+        self.inner, self.seconds = inner, 0.0
+
+    def _call(self, name, *args):
+        start = time.perf_counter()
+        getattr(self.inner, name)(*args)
+        self.seconds += time.perf_counter() - start
+
+    def begin(self, *args):
+        self._call("begin", *args)
+
+    def write(self, *args):
+        self._call("write", *args)
+
+    def end(self, *args):
+        self._call("end", *args)
+
+
+def _time(spec: RunSpec, make_recorder) -> tuple[float, float]:
     with tempfile.TemporaryDirectory(prefix="pitl-bench-") as tmp:
-        recorder = make_recorder(Path(tmp) / "run.mcap")
+        inner = make_recorder(Path(tmp) / "run.mcap")
+        recorder = None if inner is None else Timed(inner)
         start = time.perf_counter()
         run(spec, tmp, recorder)
-        return time.perf_counter() - start
+        return time.perf_counter() - start, 0.0 if recorder is None else recorder.seconds
 
 
-def measure(spec: RunSpec, repeat: int = REPEAT) -> dict[str, float]:
-    """Best wall time (s) of ``run(spec)`` per variant."""
+def measure(spec: RunSpec, repeat: int = REPEAT) -> dict[str, tuple[float, float]]:
+    """Best (run wall time, time inside the recorder) in s per variant."""
     variants = {"unlogged": lambda p: None, "McapRecorder": McapRecorder, "naive protobuf": NaiveRecorder}
-    best = {k: float("inf") for k in variants}
+    best = {k: (float("inf"), float("inf")) for k in variants}
     _time(spec, lambda p: None)  # warm up JSBSim and imports
     for _ in range(repeat):
         for name, make in variants.items():
-            best[name] = min(best[name], _time(spec, make))
+            total, inside = _time(spec, make)
+            best[name] = (min(best[name][0], total), min(best[name][1], inside))
     return best
 
 
 def main() -> str:
-    spec = RunSpec.from_scenario(SCENARIO, delay=DELAY)
-    steps = int(round(spec.config["duration_s"] * spec.config["rate_hz"])) + 1
-    best = measure(spec)
-    base = best["unlogged"]
-    rows = [[name, f"{t * 1e3:.1f}", f"{t / base:.3f}", f"{(t - base) / steps * 1e6:.1f}"]
-            for name, t in best.items()]
-    return (f"### MCAP logging cost ({SCENARIO}, {DELAY}, {steps} steps at "
-            f"{spec.config['rate_hz']:g} Hz, best of {REPEAT})\n\n"
-            + table(["variant", "run ms", "ratio to unlogged", "extra µs/step"], rows))
+    rows = []
+    for scenario, delay, duration in CASES:
+        spec = RunSpec.from_scenario(scenario, delay=delay, duration=duration)
+        steps = int(round(spec.config["duration_s"] * spec.config["rate_hz"])) + 1
+        best = measure(spec)
+        base = best["unlogged"][0]
+        label = f"{scenario} ({delay}, {spec.config['duration_s']:g} s, {steps} steps)"
+        rows += [[label, name, f"{t * 1e3:.1f}", f"{t / base:.3f}", f"{(t - base) / steps * 1e6:.2f}",
+                  f"{inside * 1e3:.1f}", f"{1 + inside / base:.3f}"]
+                 for name, (t, inside) in best.items()]
+    return (f"### MCAP logging cost (full rate, best of {REPEAT}; goal: logged/unlogged ≤ 1.15)\n\n"
+            "'in recorder' is the time spent inside begin/write/end; the rest of the difference "
+            "is the run loop's own logging work (row building, pilot states).\n\n"
+            + table(["run", "variant", "run ms", "ratio to unlogged", "extra µs/step",
+                     "in recorder ms", "1 + recorder/unlogged"], rows))
 
 
 if __name__ == "__main__":

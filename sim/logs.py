@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from mcap.exceptions import EndOfFile
 from mcap.records import Attachment, Channel, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
@@ -175,7 +176,9 @@ def _build(path: Path, state: dict[str, Any]) -> RunLog:
         status, reason = end["status"], end["reason"]
     else:
         status = "incomplete"
-        why = "ends mid-record" if state["error"] is not None else "has no end record"
+        error = state["error"]
+        why = "ends mid-record" if error is not None and not isinstance(error, EndOfFile) \
+            else "has no end record"
         reason = (f"log truncated (the file {why}; writer killed?): recovered "
                   f"{table.shape[0]} steps up to t = {t_last:.3f} s")
         warnings.warn(f"{path}: {reason}", TruncatedLogWarning, stacklevel=3)
