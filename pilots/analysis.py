@@ -1,0 +1,428 @@
+r"""Linear pilot-vehicle analysis: margins, crossover, critical gain and PIO frequency.
+
+The open loop is :math:`L(s) = Y_p(s)\,Y_c(s) = E(s)\,D(s)\,Y_c(s)` with the pilot's
+equaliser E, its reaction delay D (exact :math:`e^{-s\tau}` or Padé-n :math:`P_n`) and
+the controlled element :math:`Y_c` (the plant, with the sign that makes the loop a
+*negative* feedback loop: input pitch error, output pitch attitude). The closed loop is
+:math:`L/(1 + L)`.
+
+Every rational factor is kept as zeros, poles and gain, so :math:`\log|L(j\omega)|` and the
+*unwrapped* phase :math:`\angle L(j\omega)` are continuous, analytic sums (no grid
+unwrapping): the exact delay adds :math:`-\omega\tau`, a Padé delay its factor angles
+(:meth:`pilots.PadeApproximant.phase`). Crossings are bracketed on a dense log grid (plus a
+linear grid fine enough for the delay's phase) and refined with ``brentq``.
+
+Definitions (``None`` in a :class:`Margins` means "does not exist", e.g. no gain crossover):
+
+* gain crossovers: :math:`|L(j\omega)| = 1`; the reported ``crossover_rad_s`` is the one
+  with the smallest phase margin, ``phase_margin_deg`` = :math:`180° + \angle L` there,
+  wrapped into (−180°, 180°].
+* phase crossovers: :math:`L(j\omega)` on the negative real axis (phase = −180° mod 360°).
+  ``gain_margin`` is the smallest :math:`1/|L|` over them, ``pio_freq_rad_s`` where it
+  occurs: multiplying the pilot gain by the gain margin puts the Nyquist curve on −1 and
+  the loop oscillates at that frequency. ``critical_gain`` = gain margin × Kp.
+
+For an open-loop-stable L (and a stable nominal loop) the critical gain is the stability
+limit; :func:`closed_loop_poles` of the Padé-n loop tells whether the loop is stable.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Iterable, Mapping
+
+import numpy as np
+from scipy.linalg import eigvals
+from scipy.optimize import brentq
+
+from ._checks import check_order, check_positive
+from .models import PilotSpec
+from .pade import PadeApproximant
+
+DEFAULT_ORDERS = (1, 2, 4, 8)
+_PER_DECADE = 250
+_MAX_LINEAR_POINTS = 200_000
+
+
+# -- the plant -------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Plant:
+    """A validated SISO, proper, continuous-time plant as zeros, poles and gain.
+
+    Build with :func:`as_plant`. ``matrices`` is a state-space realisation (for poles of
+    the closed loop).
+    """
+
+    zeros: np.ndarray
+    poles: np.ndarray
+    gain: float
+    matrices: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] = field(repr=False)
+
+    def log_magnitude(self, omega: np.ndarray) -> np.ndarray:
+        """:math:`\\ln|Y_c(j\\omega)|`."""
+        return _zpk_logmag(self.zeros, self.poles, self.gain, omega)
+
+    def phase(self, omega: np.ndarray) -> np.ndarray:
+        """Continuous phase of :math:`Y_c(j\\omega)` in rad (sum of factor angles)."""
+        return _zpk_phase(self.zeros, self.poles, self.gain, omega)
+
+    def frequency_response(self, omega: np.ndarray | float) -> np.ndarray:
+        """:math:`Y_c(j\\omega)`."""
+        w = np.asarray(omega, dtype=float)
+        return np.exp(self.log_magnitude(w) + 1j * self.phase(w))
+
+
+def as_plant(plant: object) -> Plant:
+    """Validate a plant: a python-control SISO system or a ``(num, den)`` pair.
+
+    Raises
+    ------
+    ValueError
+        Empty or all-zero numerator/denominator, improper (numerator degree above the
+        denominator's), non-finite coefficients, not SISO, or discrete-time.
+    """
+    if isinstance(plant, Plant):
+        return plant
+    import control
+
+    if isinstance(plant, control.StateSpace):
+        _check_continuous_siso(plant)
+        A, B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (plant.A, plant.B, plant.C, plant.D))
+        return _plant_from_ss(A, B, C, D)
+    if isinstance(plant, control.TransferFunction):
+        _check_continuous_siso(plant)
+        num, den = plant.num[0][0], plant.den[0][0]
+    elif isinstance(plant, (tuple, list)) and len(plant) == 2:
+        num, den = plant
+    else:
+        raise TypeError(f"plant must be a python-control system or a (num, den) pair, got {plant!r}")
+    return _plant_from_tf(num, den)
+
+
+def _check_continuous_siso(sys) -> None:
+    if sys.ninputs != 1 or sys.noutputs != 1:
+        raise ValueError(f"plant must be SISO, got {sys.noutputs} outputs and {sys.ninputs} inputs")
+    if sys.dt not in (0, None):
+        raise ValueError(f"plant must be continuous-time (dt = 0), got dt = {sys.dt}")
+
+
+def _trimmed(coeffs: object, name: str) -> np.ndarray:
+    c = np.atleast_1d(np.asarray(coeffs, dtype=float)).ravel()
+    if c.size == 0:
+        raise ValueError(f"plant {name} is empty")
+    if not np.all(np.isfinite(c)):
+        raise ValueError(f"plant {name} has non-finite coefficients: {c.tolist()}")
+    nonzero = np.nonzero(c)[0]
+    if nonzero.size == 0:
+        raise ValueError(f"plant {name} is zero")
+    return c[nonzero[0]:]
+
+
+def _plant_from_tf(num: object, den: object) -> Plant:
+    from scipy.signal import tf2ss
+
+    n, d = _trimmed(num, "numerator"), _trimmed(den, "denominator")
+    if n.size > d.size:
+        raise ValueError(f"plant is improper: numerator degree {n.size - 1} > denominator degree "
+                         f"{d.size - 1}")
+    A, B, C, D = tf2ss(n, d) if d.size > 1 else (np.zeros((0, 0)), np.zeros((0, 1)),
+                                                  np.zeros((1, 0)), np.array([[n[0] / d[0]]]))
+    return Plant(np.roots(n), np.roots(d), float(n[0] / d[0]), (A, B, C, D))
+
+
+def _plant_from_ss(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray) -> Plant:
+    n = A.shape[0]
+    if A.size == 0 or n == 0:
+        if D.size == 0 or D[0, 0] == 0:
+            raise ValueError("plant is empty (no states and zero feedthrough)")
+        return Plant(np.zeros(0, complex), np.zeros(0, complex), float(D[0, 0]), (A, B, C, D))
+    if not all(np.all(np.isfinite(m)) for m in (A, B, C, D)):
+        raise ValueError("plant state-space matrices have non-finite entries")
+    poles = np.linalg.eigvals(A)
+    # transmission zeros: finite generalised eigenvalues of the Rosenbrock pencil
+    M = np.block([[A, B], [C, D]])
+    N = np.zeros_like(M)
+    N[:n, :n] = np.eye(n)
+    alpha, beta = eigvals(M, N, homogeneous_eigvals=True)
+    scale = np.max(np.abs(M))
+    finite = np.abs(beta) > 1e-10 * np.maximum(np.abs(alpha), 1e-300) * max(1.0, 1.0 / scale)
+    zeros = alpha[finite] / beta[finite]
+    zeros = zeros[np.abs(zeros) < 1e8 * max(1.0, np.max(np.abs(poles)))]
+    # gain: match the response at a frequency away from poles and zeros
+    w0 = 1.234567 * max(1.0, float(np.median(np.abs(np.concatenate([poles, zeros, [1.0]])))))
+    g = (C @ np.linalg.solve(1j * w0 * np.eye(n) - A, B) + D)[0, 0]
+    if g == 0:
+        raise ValueError("plant is zero (no path from input to output)")
+    shape = np.exp(_zpk_logmag(zeros, poles, 1.0, np.array([w0]))
+                   + 1j * _zpk_phase(zeros, poles, 1.0, np.array([w0])))[0]
+    gain = g / shape
+    return Plant(zeros, poles, float(gain.real), (A, B, C, D))
+
+
+def _zpk_logmag(zeros: np.ndarray, poles: np.ndarray, gain: float, omega: np.ndarray) -> np.ndarray:
+    jw = 1j * np.asarray(omega, dtype=float)[..., None]
+    with np.errstate(divide="ignore"):
+        return (np.log(abs(gain)) + np.sum(np.log(np.abs(jw - zeros)), axis=-1)
+                - np.sum(np.log(np.abs(jw - poles)), axis=-1))
+
+
+def _zpk_phase(zeros: np.ndarray, poles: np.ndarray, gain: float, omega: np.ndarray) -> np.ndarray:
+    # angle(jw - z) is continuous in w >= 0 unless z lies on the positive imaginary axis
+    jw = 1j * np.asarray(omega, dtype=float)[..., None]
+    base = 0.0 if gain > 0 else -math.pi
+    return (base + np.sum(np.angle(jw - zeros), axis=-1) - np.sum(np.angle(jw - poles), axis=-1))
+
+
+# -- the open loop ---------------------------------------------------------------------
+class OpenLoop:
+    """:math:`L(j\\omega)` of a pilot and a plant, with the exact delay or Padé-n.
+
+    Parameters
+    ----------
+    spec : PilotSpec
+        The pilot (its ``delay`` gives τ; the delay's own kind is not used).
+    plant : Plant or python-control system or (num, den)
+        The controlled element Yc (negative-feedback sign).
+    order : int, optional
+        Padé order; ``None`` uses the exact delay :math:`e^{-j\\omega\\tau}`.
+    """
+
+    def __init__(self, spec: PilotSpec, plant: object, order: int | None = None) -> None:
+        self.spec = spec
+        self.plant = as_plant(plant)
+        self.order = None if order is None else check_order(order)
+        num, den = spec.equaliser_polynomials()
+        n, d = _trimmed(num, "pilot numerator"), _trimmed(den, "pilot denominator")
+        self._eq = (np.roots(n), np.roots(d), float(n[0] / d[0]))
+        self.tau = 0.0 if spec.delay.kind == "none" else check_positive(spec.delay.tau, "tau")
+        if self.order is not None and self.tau == 0.0:
+            raise ValueError("a Padé model needs a pilot delay, but the pilot's delay kind is 'none'")
+        self._pade = PadeApproximant(self.tau, self.order) if self.order is not None else None
+
+    @property
+    def kp(self) -> float:
+        """The pilot gain Kp."""
+        return float(self.spec.params["Kp"])
+
+    def log_magnitude(self, omega: np.ndarray | float) -> np.ndarray:
+        """:math:`\\ln|L(j\\omega)|` (the delay is all-pass)."""
+        w = np.asarray(omega, dtype=float)
+        return _zpk_logmag(*self._eq, w) + self.plant.log_magnitude(w)
+
+    def phase(self, omega: np.ndarray | float) -> np.ndarray:
+        """Unwrapped, continuous phase of :math:`L(j\\omega)` in rad."""
+        w = np.asarray(omega, dtype=float)
+        value = _zpk_phase(*self._eq, w) + self.plant.phase(w)
+        if self._pade is not None:
+            return value + self._pade.phase(w)
+        return value - w * self.tau
+
+    def frequency_response(self, omega: np.ndarray | float) -> np.ndarray:
+        """:math:`L(j\\omega)`."""
+        w = np.asarray(omega, dtype=float)
+        return np.exp(self.log_magnitude(w) + 1j * self.phase(w))
+
+    def corner_frequencies(self) -> np.ndarray:
+        """|poles| and |zeros| of the rational factors (nonzero ones), rad/s."""
+        parts = [self._eq[0], self._eq[1], self.plant.zeros, self.plant.poles]
+        c = np.abs(np.concatenate([np.asarray(p, dtype=complex) for p in parts] + [np.zeros(0)]))
+        return c[c > 0]
+
+    def grid(self) -> np.ndarray:
+        """Dense analysis grid: log-spaced over all corners ± 2 decades, plus linear steps
+        of 0.2/τ up to 10× the highest rational corner (the delay's phase is resolved)."""
+        corners = self.corner_frequencies()
+        extra = [1.0 / self.tau] if self.tau > 0 else [1.0]
+        if self._pade is not None:
+            extra.append(float(np.max(np.abs(self._pade.poles))))
+        c = np.concatenate([corners, extra])
+        lo, hi = float(np.min(c)) / 100.0, float(np.max(c)) * 100.0
+        decades = math.log10(hi / lo)
+        parts = [np.geomspace(lo, hi, max(200, int(decades * _PER_DECADE)))]
+        if self.tau > 0:
+            top = 10.0 * max(float(np.max(c[: corners.size])) if corners.size else 0.0, 20.0 / self.tau)
+            step = 0.2 / self.tau
+            count = min(_MAX_LINEAR_POINTS, int(top / step) + 1)
+            parts.append(np.linspace(step, top, count))
+        return np.unique(np.concatenate(parts))
+
+
+@dataclass(frozen=True)
+class Margins:
+    """Stability margins of one open loop (``None``: does not exist)."""
+
+    crossover_rad_s: float | None
+    phase_margin_deg: float | None
+    gain_margin: float | None
+    critical_gain: float | None
+    pio_freq_rad_s: float | None
+    gain_crossings_rad_s: tuple[float, ...] = ()
+    phase_crossings_rad_s: tuple[float, ...] = ()
+
+    def to_dict(self) -> dict[str, float | None]:
+        """The five headline numbers (JSON-ready)."""
+        return {"crossover_rad_s": self.crossover_rad_s, "phase_margin_deg": self.phase_margin_deg,
+                "gain_margin": self.gain_margin, "critical_gain": self.critical_gain,
+                "pio_freq_rad_s": self.pio_freq_rad_s}
+
+
+def _roots(f, w: np.ndarray, values: np.ndarray) -> list[float]:
+    """Roots of continuous f bracketed by sign changes of ``values`` on grid ``w``."""
+    out = []
+    s = np.sign(values)
+    for i in np.nonzero(s[:-1] * s[1:] <= 0)[0]:
+        if values[i] == 0:
+            out.append(float(w[i]))
+        elif values[i + 1] != 0:
+            out.append(float(brentq(f, w[i], w[i + 1], xtol=1e-14 * w[i + 1], rtol=1e-14)))
+    return sorted(set(out))
+
+
+def margins(loop: OpenLoop) -> Margins:
+    """Crossover, phase margin, gain margin, critical gain and PIO frequency of ``loop``."""
+    w = loop.grid()
+    logmag = loop.log_magnitude(w)
+    gains = _roots(lambda x: float(loop.log_magnitude(x)), w, logmag)
+    phase = loop.phase(w)
+    # phase crossovers: phase = -pi (mod 2 pi); find every target between grid points
+    k = np.floor((phase + math.pi) / (2 * math.pi))
+    phases = []
+    for i in np.nonzero(k[:-1] != k[1:])[0]:
+        a, b = sorted((k[i], k[i + 1]))
+        for j in np.arange(a + 1, b + 1):
+            target = -math.pi + 2 * math.pi * j
+            phases.append(float(brentq(lambda x: float(loop.phase(x)) - target, w[i], w[i + 1],
+                                       xtol=1e-14 * w[i + 1], rtol=1e-14)))
+    phases = sorted(set(phases))
+    crossover = pm = None
+    if gains:
+        pms = [_wrap_deg(math.degrees(float(loop.phase(x))) + 180.0) for x in gains]
+        i = int(np.argmin(pms))
+        crossover, pm = gains[i], pms[i]
+    gm = pio = crit = None
+    if phases:
+        inv = [math.exp(-float(loop.log_magnitude(x))) for x in phases]
+        i = int(np.argmin(inv))
+        gm, pio = inv[i], phases[i]
+        crit = gm * loop.kp
+    return Margins(crossover, pm, gm, crit, pio, tuple(gains), tuple(phases))
+
+
+def _wrap_deg(angle: float) -> float:
+    wrapped = (angle + 180.0) % 360.0 - 180.0
+    return 180.0 if wrapped == -180.0 else wrapped
+
+
+# -- closed loop (Padé-n) ---------------------------------------------------------------
+Matrices = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _series(first: Matrices, second: Matrices) -> Matrices:
+    """y = second(first(u)) for SISO (A, B, C, D)."""
+    A1, B1, C1, D1 = first
+    A2, B2, C2, D2 = second
+    n1, n2 = A1.shape[0], A2.shape[0]
+    A = np.block([[A1, np.zeros((n1, n2))], [B2 @ C1, A2]])
+    B = np.vstack([B1, B2 @ D1])
+    C = np.hstack([D2 @ C1, C2])
+    return A, B, C, D2 @ D1
+
+
+def open_loop_state_space(spec: PilotSpec, plant: object, order: int) -> Matrices:
+    """(A, B, C, D) of E(s)·P_n(s)·Yc(s): equaliser, balanced Padé cascade, plant."""
+    from scipy.signal import tf2ss
+
+    p = as_plant(plant)
+    num, den = spec.equaliser_polynomials()
+    n, d = _trimmed(num, "pilot numerator"), _trimmed(den, "pilot denominator")
+    if d.size > 1:
+        eq = tuple(np.atleast_2d(m) for m in tf2ss(n, d))
+    else:
+        eq = (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[n[0] / d[0]]]))
+    delay = PadeApproximant(check_positive(spec.delay.tau, "tau"), check_order(order)).state_space()
+    A, B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in p.matrices)
+    return _series(_series(eq, delay), (A, B.reshape(-1, 1), C.reshape(1, -1), D.reshape(1, 1)))
+
+
+def closed_loop_poles(spec: PilotSpec, plant: object, order: int) -> np.ndarray:
+    """Poles of L/(1 + L) with the Padé-n delay, sorted by decreasing real part.
+
+    Raises
+    ------
+    ValueError
+        If the loop is algebraically ill-posed (1 + D = 0).
+    """
+    A, B, C, D = open_loop_state_space(spec, plant, order)
+    den = 1.0 + D[0, 0]
+    if abs(den) < 1e-12:
+        raise ValueError("the closed loop is ill-posed: the open loop's feedthrough is -1")
+    poles = np.linalg.eigvals(A - B @ C / den)
+    return poles[np.lexsort((-poles.imag, -poles.real))]
+
+
+# -- analysis of a set of orders --------------------------------------------------------
+@dataclass(frozen=True)
+class PadeLoop:
+    """Margins and closed-loop poles with the Padé-n delay."""
+
+    order: int
+    margins: Margins
+    closed_loop_poles: np.ndarray = field(repr=False)
+
+    @property
+    def stable(self) -> bool:
+        """All closed-loop poles in the open left half-plane."""
+        return bool(np.all(self.closed_loop_poles.real < 0))
+
+    def to_dict(self) -> dict:
+        out = self.margins.to_dict()
+        out["closed_loop_poles"] = [[float(p.real), float(p.imag)] for p in self.closed_loop_poles]
+        return out
+
+
+@dataclass(frozen=True)
+class LoopAnalysis:
+    """Exact-delay margins and one :class:`PadeLoop` per Padé order."""
+
+    spec: PilotSpec
+    exact: Margins
+    orders: Mapping[int, PadeLoop]
+
+    def to_dict(self) -> dict:
+        """``{"exact": {...}, "orders": {"2": {... "closed_loop_poles": [[re, im], ...]}}}``."""
+        return {"exact": self.exact.to_dict(),
+                "orders": {str(n): loop.to_dict() for n, loop in self.orders.items()}}
+
+
+def analyze(spec: PilotSpec, plant: object, orders: Iterable[int] = DEFAULT_ORDERS) -> LoopAnalysis:
+    """Margins with the exact delay and, per Padé order, margins and closed-loop poles.
+
+    Examples
+    --------
+    >>> from pilots import DelaySpec, PilotSpec
+    >>> spec = PilotSpec("P-TD", {"Kp": 2.0}, DelaySpec("exact", 0.2))
+    >>> a = analyze(spec, ([1.0], [1.0, 0.0]), orders=[4])
+    >>> round(a.exact.phase_margin_deg, 6), round(a.exact.gain_margin, 6)
+    (67.081688, 3.926991)
+    """
+    p = as_plant(plant)
+    exact = margins(OpenLoop(spec, p))
+    rows = {}
+    for n in orders:
+        n = check_order(n)
+        rows[n] = PadeLoop(n, margins(OpenLoop(spec, p, n)), closed_loop_poles(spec, p, n))
+    return LoopAnalysis(spec, exact, rows)
+
+
+def gain_for_crossover(spec: PilotSpec, plant: object, omega_c: float) -> PilotSpec:
+    """The pilot with Kp chosen so that :math:`|L(j\\omega_c)| = 1` (crossover at ωc).
+
+    L is linear in Kp and the delay is all-pass, so Kp_new = Kp / |L(jωc)|.
+    """
+    omega_c = check_positive(omega_c, "crossover frequency")
+    loop = OpenLoop(spec, plant)
+    kp = loop.kp / math.exp(float(loop.log_magnitude(omega_c)))
+    if not math.isfinite(kp) or kp == 0:
+        raise ValueError(f"no finite pilot gain gives a crossover at {omega_c:g} rad/s")
+    return spec.with_params(Kp=kp)
