@@ -135,7 +135,6 @@ class LinearBlock:
         self._matrix.setflags(write=False)
         self._gain = float(Dd[0, 0])
         self._current = np.zeros(n + 1)
-        self._next = np.zeros(n + 1)
 
     @property
     def order(self) -> int:
@@ -153,14 +152,23 @@ class LinearBlock:
         """Current state vector x_k (a copy)."""
         return self._current[:self._n].copy()
 
+    @property
+    def augmented_state(self) -> np.ndarray:
+        """The internal array ``[x_{k+1}; y_k]`` produced by the last step (no copy).
+
+        ``step()`` replaces this array instead of updating it, so its first ``order``
+        entries stay a valid snapshot of the state; only its last entry is reused (it
+        takes the next input). For cheap per-step logging; do not modify it.
+        """
+        return self._current
+
     def state_values(self) -> list[float]:
         """Current state as a list (cheap; for per-step logging)."""
         return self._current[:self._n].tolist()
 
     def reset(self) -> None:
         """Zero the state."""
-        self._current[:] = 0.0
-        self._next[:] = 0.0
+        self._current = np.zeros(self._n + 1)
 
     def step(self, u: float) -> float:
         """Take ``u_k``, return ``y_k`` and advance the state to ``x_{k+1}``."""
@@ -168,9 +176,9 @@ class LinearBlock:
             return self._gain * u
         cur = self._current
         cur[-1] = u
-        np.dot(self._matrix, cur, out=self._next)
-        self._current, self._next = self._next, cur
-        return float(self._current[-1])
+        # [x_{k+1}; y_k] = M [x_k; u_k]; the last entry is overwritten by u_{k+1} next step
+        self._current = nxt = self._matrix.dot(cur)
+        return nxt.item(-1)
 
     run = run
 
@@ -230,6 +238,10 @@ class Series:
         """Reset every block."""
         for block in self.blocks:
             block.reset()
+
+    def stepper(self):
+        """The cheapest callable equivalent to :meth:`step` (one block: its own step)."""
+        return self.blocks[0].step if len(self.blocks) == 1 else self.step
 
     def step(self, u: float) -> float:
         """Step every block in order."""

@@ -464,7 +464,7 @@ class McapRecorder:
         self._pose_stride = max(1, int(round(1.0 / (spec.dt * self.pose_rate_hz))))
         self._stream.flush()
 
-    def write(self, rows: list[tuple[float, ...]]) -> None:
+    def write(self, rows: "list[tuple[float, ...]] | np.ndarray") -> None:
         """Encode a block of rows (and their poses) as one chunk and flush it to disk.
 
         One ``struct.pack`` places every value of the block at its offset in the message
@@ -474,9 +474,20 @@ class McapRecorder:
         n = len(rows)
         if not n:
             return
-        buf = bytearray(self._packer(n).pack(*chain.from_iterable(rows)))
-        np.frombuffer(buf, np.uint8).reshape(n, -1)[:, self._const_pos] = self._const_val
-        rec = np.frombuffer(buf, self._record_dtype)
+        if isinstance(rows, np.ndarray):
+            # vectorised: the doubles go straight into their (unaligned) slots
+            buf = bytearray(n * self._record_dtype.itemsize)
+            np.frombuffer(buf, np.uint8).reshape(n, -1)[:, self._const_pos] = self._const_val
+            rec = np.frombuffer(buf, self._record_dtype)
+            start = 0
+            for name in rec.dtype["msg"].names:
+                count = rec.dtype["msg"][name].shape[0]
+                rec["msg"][name]["v"] = rows[:, start:start + count]
+                start += count
+        else:
+            buf = bytearray(self._packer(n).pack(*chain.from_iterable(rows)))
+            np.frombuffer(buf, np.uint8).reshape(n, -1)[:, self._const_pos] = self._const_val
+            rec = np.frombuffer(buf, self._record_dtype)
         ns = np.round(rec["msg"]["g0"]["v"][:, 0] * 1e9).astype(np.int64)
         seq = np.arange(self.rows, self.rows + n)
         rec["seq"], rec["lt"], rec["pt"] = seq, ns, ns

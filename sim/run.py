@@ -18,6 +18,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from pilots import LinearBlock
+
 from .custom_pilot import build_custom_pilot
 from .jsbsim_aircraft import JSBSimAircraft
 from .metrics import compute_metrics
@@ -46,15 +48,19 @@ READS = {
 ENVELOPE = {"theta_dev_deg": 45.0, "phi_deg": 60.0, "alpha_deg": 25.0, "speed_ratio": (0.5, 2.0)}
 CRASH = {"sink_fps": 10.0, "theta_deg": 20.0, "phi_deg": 20.0}
 FLUSH_EVERY_S = 1.0
+LEVELLER_DIVISOR = 4  # the lateral wings leveller runs every 4th step (30 Hz at 120 Hz)
 RAD2DEG = 180.0 / math.pi
 
 
 class Recorder(Protocol):
-    """Receives a run's rows in blocks (about once a second) and its end."""
+    """Receives a run's rows in blocks (about once a second) and its end.
+
+    ``write`` gets a (rows, columns) float64 array in ``columns`` order.
+    """
 
     def begin(self, spec: RunSpec, columns: list[tuple[str, str]]) -> None: ...
 
-    def write(self, rows: list[tuple[float, ...]]) -> None: ...
+    def write(self, rows: np.ndarray) -> None: ...
 
     def end(self, status: str, reason: str, t_end: float, metrics: dict) -> None: ...
 
@@ -121,78 +127,85 @@ def run(spec: RunSpec, output_dir: str | os.PathLike | None = None,
     heading_ref = task.heading
     steps = int(round(cfg["duration_s"] / dt))
     flush_every = max(1, int(round(FLUSH_EVERY_S / dt)))
-    rows: list[tuple[float, ...]] = []
+    raw: list[tuple[float, ...]] = []  # per step: RAW_COLUMNS (+ pilot state when logged)
     flushed = 0
-    obs = Observation()
-    status, reason, t = "completed", f"reached the end of the run ({cfg['duration_s']:g} s)", 0.0
+    status, reason, k = "completed", f"reached the end of the run ({cfg['duration_s']:g} s)", 0
     command = pilot_out = elevator_cmd = 0.0
-    saturated = 0.0
     throttle = throttle_trim
     dev_ft = dev_deg = math.nan
-    state = (0.0,) * n_states
-    r_theta, r_q, r_alpha, r_phi, r_psi, r_p = (read[k] for k in ("theta", "q", "alpha", "phi", "psi", "p"))
-    r_speed, r_alt, r_agl, r_hdot, r_lat, r_lon = (read[k] for k in ("airspeed", "altitude", "agl", "hdot", "lat", "lon"))
-    r_elev = read["elevator_pos"]
-    pilot_step = pilot.step
+    log_states = recorder is not None and n_states > 0
+    snaps: list = []  # per step: a snapshot of the pilot state (logged runs only)
+    linear = _single_linear_block(pilot)
+    snap = np.zeros(n_states + 1)
+    r = [read[name] for name in ("theta", "q", "alpha", "phi", "psi", "p", "airspeed", "altitude",
+                                 "agl", "hdot", "lat", "lon", "elevator_pos")]
+    r_theta, r_q, r_alpha, r_phi, r_psi, r_p, r_speed, r_alt, r_agl, r_hdot, r_lat, r_lon, r_elev = r
+    pilot_step = pilot.stepper() if hasattr(pilot, "stepper") else pilot.step
+    step_fdm = ac.step
     state_values = getattr(pilot, "state_values", None) or (lambda: np.asarray(pilot.state, dtype=float).tolist())
-    glide, task_end, task_command, task_throttle = task.glide, task.end, task.command, task.throttle
-    has_glide, append = task.has_glide_path, rows.append
+    commands = task.command_sequence()  # precomputed (pitch) or None (computed per update)
+    has_glide, append = task.has_glide_path, raw.append
     theta_lo, theta_hi = theta_trim - ENVELOPE["theta_dev_deg"], theta_trim + ENVELOPE["theta_dev_deg"]
     speed_lo, speed_hi = ENVELOPE["speed_ratio"][0] * speed_trim, ENVELOPE["speed_ratio"][1] * speed_trim
     phi_max, alpha_max = ENVELOPE["phi_deg"], ENVELOPE["alpha_deg"]
+    lim = 1.0 - elevator_trim, -1.0 - elevator_trim  # limits of the change about trim
     try:
         for k in range(steps + 1):
-            t = k * dt
-            theta = r_theta(); q = r_q() * RAD2DEG; alpha = r_alpha(); phi = r_phi()
-            psi = r_psi(); airspeed = r_speed(); agl = r_agl()
-            obs.t, obs.theta, obs.q, obs.alpha, obs.phi, obs.psi = t, theta, q, alpha, phi, psi
-            obs.p, obs.airspeed, obs.agl = r_p() * RAD2DEG, airspeed, agl
-            obs.altitude, obs.hdot, obs.lat, obs.lon = r_alt(), r_hdot(), r_lat(), r_lon()
+            theta = r_theta(); q = r_q(); alpha = r_alpha(); phi = r_phi(); psi = r_psi(); p = r_p()
+            airspeed = r_speed(); alt = r_alt(); agl = r_agl(); hdot = r_hdot(); lat = r_lat(); lon = r_lon()
+            ended = None
             if has_glide:
-                dev_ft, dev_deg = glide(obs)
-            # fast in-envelope test; the detailed check names the reason
-            if (theta_lo < theta < theta_hi and -phi_max < phi < phi_max and -alpha_max < alpha < alpha_max
+                obs = _observation(k * dt, theta, q, alpha, phi, psi, p, airspeed, alt, agl, hdot, lat, lon)
+                dev_ft, dev_deg = task.glide(obs)
+            # fast in-envelope test at 30 Hz; the detailed check names the reason
+            if (k & 3 == 0 or has_glide) and not (theta_lo < theta < theta_hi and -phi_max < phi < phi_max and -alpha_max < alpha < alpha_max
                     and speed_lo <= airspeed <= speed_hi and agl > 3.0 and q == q):
-                ended = task_end(obs, dev_ft) if has_glide else None
-            else:
-                ended = _check(obs, theta_trim, speed_trim) or task_end(obs, dev_ft)
-            if ended is None and k % divisor == 0:
-                command = task_command(k, obs)
+                obs = _observation(k * dt, theta, q, alpha, phi, psi, p, airspeed, alt, agl, hdot, lat, lon)
+                ended = _check(obs, theta_trim, speed_trim)
+            if has_glide and ended is None:
+                ended = task.end(obs, dev_ft)
+            if ended is None and (divisor == 1 or k % divisor == 0):
+                command = commands[k] if commands is not None else task.command(k, obs)
                 pilot_out = pilot_step(command - theta)
-                total = elevator_trim + sign * pilot_out
-                elevator_cmd = 1.0 if total > 1.0 else (-1.0 if total < -1.0 else total)
-                saturated = 0.0 if elevator_cmd == total else 1.0
-                if n_states:
-                    state = tuple(state_values())
+                change = sign * pilot_out
+                elevator_cmd = lim[0] if change > lim[0] else (lim[1] if change < lim[1] else change)
+                if log_states:
+                    snap = linear.augmented_state if linear is not None else tuple(state_values())
                 if has_glide:
-                    thr = task_throttle(obs)
+                    thr = task.throttle(obs)
                     if thr is not None:
                         throttle = thr
                         for w in throttles:
                             w(throttle)
-            append((t, command, theta, command - theta, pilot_out, elevator_cmd, r_elev(), theta, q,
-                    alpha, airspeed, obs.altitude, agl, obs.hdot, phi, psi, obs.lat, obs.lon,
-                    throttle, dev_ft, dev_deg, saturated) + state)
-            if recorder is not None and len(rows) - flushed >= flush_every:
-                recorder.write(rows[flushed:])
-                flushed = len(rows)
+            append((command, pilot_out, elevator_cmd, theta, q, alpha, airspeed, alt, agl, hdot, phi, psi,
+                    lat, lon, r_elev(), throttle, dev_ft, dev_deg))
+            if log_states:
+                snaps.append(snap)
+            if recorder is not None and len(raw) - flushed >= flush_every:
+                recorder.write(_log_rows(raw, snaps, flushed, dt, elevator_trim, sign, n_states))
+                flushed = len(raw)
             if ended:
                 status, reason = ended
                 break
             if k == steps:
                 break
-            set_elevator(elevator_cmd - elevator_trim)  # the FCS adds the pitch trim
-            if wings_leveller:
-                set_aileron(_level_wings(obs, heading_ref))
-            ac.step()
+            set_elevator(elevator_cmd)  # a change about trim: the FCS adds the pitch trim
+            if wings_leveller and k % LEVELLER_DIVISOR == 0:  # lateral helper, 30 Hz: hold heading
+                heading_error = (heading_ref - psi + 180.0) % 360.0 - 180.0
+                phi_cmd = 10.0 if heading_error > 10.0 else (-10.0 if heading_error < -10.0 else heading_error)
+                aileron = 0.03 * (phi_cmd - phi) - 0.01 * RAD2DEG * p
+                set_aileron(0.3 if aileron > 0.3 else (-0.3 if aileron < -0.3 else aileron))
+            step_fdm()
     except KeyboardInterrupt:
         status, reason = "interrupted", "interrupted by the user"
     finally:
-        signals = _columns(rows, columns)
-        metrics = compute_metrics(signals, spec, theta_trim) if rows else {}
+        t = min(k, max(len(raw) - 1, 0)) * dt
+        table = _table(raw, snaps, 0, dt, elevator_trim, sign, n_states if log_states else 0)
+        signals = {name: table[:, i].copy() for i, (name, _) in enumerate(columns[:table.shape[1]])}
+        metrics = compute_metrics(signals, spec, theta_trim) if raw else {}
         if recorder is not None:
-            if len(rows) > flushed:
-                recorder.write(rows[flushed:])
+            if len(raw) > flushed:
+                recorder.write(_log_rows(raw, snaps, flushed, dt, elevator_trim, sign, n_states))
             recorder.end(status, reason, t, metrics)
     return RunResult(spec, status, f"{reason} at t = {t:.3f} s", t, metrics, signals)
 
@@ -218,15 +231,46 @@ def _check(obs: Observation, theta_trim: float, speed_trim: float) -> tuple[str,
     return None
 
 
-def _level_wings(obs: Observation, heading_ref: float) -> float:
-    """Lateral helper (not the pilot under study): hold heading with small bank."""
-    heading_error = (heading_ref - obs.psi + 180.0) % 360.0 - 180.0
-    phi_cmd = max(-10.0, min(10.0, 1.0 * heading_error))
-    return max(-0.3, min(0.3, 0.03 * (phi_cmd - obs.phi) - 0.01 * obs.p))
+RAW_COLUMNS = ("command", "pilot_output", "elevator_change", "theta", "q_rad", "alpha", "airspeed",
+               "altitude", "agl", "hdot", "phi", "psi", "lat", "lon", "elevator_pos", "throttle",
+               "gs_dev_ft", "gs_dev_deg")
+"""What the loop stores per step; the logged SIGNALS are derived from it in blocks."""
 
 
-def _columns(rows: list[tuple[float, ...]], columns: list[tuple[str, str]]) -> dict[str, np.ndarray]:
-    if not rows:
-        return {name: np.zeros(0) for name, _ in columns}
-    table = np.array(rows, dtype=float)
-    return {name: table[:, i].copy() for i, (name, _) in enumerate(columns)}
+def _single_linear_block(pilot):
+    """The pilot's only LinearBlock (state snapshots without copies), or None."""
+    blocks = getattr(pilot, "blocks", None)
+    if blocks is not None and len(blocks) == 1 and isinstance(blocks[0], LinearBlock):
+        return blocks[0]
+    return pilot if isinstance(pilot, LinearBlock) else None
+
+
+def _table(raw: list[tuple[float, ...]], snaps: list, start: int, dt: float, elevator_trim: float,
+           sign: float, n_states: int) -> np.ndarray:
+    """Rows ``raw[start:]`` as a (rows, columns) array in SIGNALS order (+ pilot states)."""
+    block = np.array(raw[start:], dtype=float).reshape(len(raw) - start, len(RAW_COLUMNS))
+    n = block.shape[0]
+    if n == 0:
+        return np.zeros((0, len(SIGNALS) + n_states))
+    c = {name: block[:, i] for i, name in enumerate(RAW_COLUMNS)}
+    total = elevator_trim + sign * c["pilot_output"]
+    out = np.empty((n, len(SIGNALS) + n_states))
+    derived = {
+        "time": (start + np.arange(n)) * dt, "tracked": c["theta"], "error": c["command"] - c["theta"],
+        "elevator_cmd": elevator_trim + c["elevator_change"], "q": c["q_rad"] * RAD2DEG,
+        "saturated": (np.abs(total) > 1.0).astype(float),
+    }
+    for i, (name, _) in enumerate(SIGNALS):
+        out[:, i] = derived[name] if name in derived else c[name]
+    if n_states:
+        out[:, len(SIGNALS):] = [s[:n_states] for s in snaps[start:start + n]]
+    return out
+
+
+def _log_rows(raw, snaps, start, dt, elevator_trim, sign, n_states) -> np.ndarray:
+    """The block of rows from ``start`` for the recorder: a C-contiguous (rows, columns) array."""
+    return np.ascontiguousarray(_table(raw, snaps, start, dt, elevator_trim, sign, n_states))
+
+
+def _observation(t, theta, q, alpha, phi, psi, p, airspeed, alt, agl, hdot, lat, lon) -> Observation:
+    return Observation(t, theta, q * RAD2DEG, alpha, phi, psi, p * RAD2DEG, airspeed, alt, agl, hdot, lat, lon)

@@ -67,6 +67,10 @@ class PitchTask:
         """Pitch-attitude command (deg) at step k."""
         return self.theta_trim + self.delta[min(k, self.delta.size - 1)]
 
+    def command_sequence(self) -> list[float]:
+        """The whole command (deg), one value per JSBSim step (it does not depend on the state)."""
+        return (self.theta_trim + self.delta).tolist()
+
     def throttle(self, obs: Observation) -> float | None:
         return None
 
@@ -124,6 +128,10 @@ class GlidePathTask:
         dev_ft = up - dist * self.tan_gs
         dev_deg = math.degrees(math.atan2(up, dist)) - self.task["glide_slope_deg"]
         return dev_ft, dev_deg
+
+    def command_sequence(self) -> None:
+        """The command depends on the state: computed at each pilot update."""
+        return None
 
     def command(self, k: int, obs: Observation) -> float:
         dev = self.last_dev

@@ -156,7 +156,7 @@ SCRIPT = textwrap.dedent("""
     class Slow(McapRecorder):  # ~20 simulated seconds per wall second
         def write(self, rows):
             super().write(rows)
-            print(f"flushed {rows[-1][0]!r}", flush=True)
+            print(f"flushed {float(rows[-1][0])!r}", flush=True)
             time.sleep(0.05)
 
     spec = RunSpec.from_scenario("pitch_step", duration=300.0)
