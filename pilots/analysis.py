@@ -14,9 +14,10 @@ linear grid fine enough for the delay's phase) and refined with ``brentq``.
 
 Definitions (``None`` in a :class:`Margins` means "does not exist", e.g. no gain crossover):
 
-* gain crossovers: :math:`|L(j\omega)| = 1`; the reported ``crossover_rad_s`` is the one
-  with the smallest phase margin, ``phase_margin_deg`` = :math:`180° + \angle L` there,
-  wrapped into (−180°, 180°].
+* gain crossovers: :math:`|L(j\omega)| = 1`. ``phase_margin_deg`` = :math:`180° + \angle L`
+  wrapped into (−180°, 180°] (its size is the angular distance of L from −1); the
+  reported ``crossover_rad_s`` is the crossing closest to −1 (smallest \|PM\|), e.g. not
+  a very-low-frequency crossing far from −1 caused by phugoid or altitude zeros.
 * phase crossovers: :math:`L(j\omega)` on the negative real axis (phase = −180° mod 360°).
   ``gain_margin`` is the smallest :math:`1/|L|` over them, ``pio_freq_rad_s`` where it
   occurs: multiplying the pilot gain by the gain margin puts the Nyquist curve on −1 and
@@ -298,7 +299,7 @@ def margins(loop: OpenLoop) -> Margins:
     crossover = pm = None
     if gains:
         pms = [_wrap_deg(math.degrees(float(loop.phase(x))) + 180.0) for x in gains]
-        i = int(np.argmin(pms))
+        i = int(np.argmin(np.abs(pms)))
         crossover, pm = gains[i], pms[i]
     gm = pio = crit = None
     if phases:

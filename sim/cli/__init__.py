@@ -18,9 +18,11 @@ COMMANDS = {
     "pade": ".pade_cmd",
     "run": ".run_cmd",
     "aircraft": ".aircraft_cmd",
+    "demo": ".demo_cmd",
     "order": ".order_cmd",
     "paper": ".paper_cmd",
     "review": ".review_cmd",
+    "analyze": ".analyze_cmd",
 }
 
 

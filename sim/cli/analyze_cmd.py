@@ -1,0 +1,254 @@
+"""``pitl analyze``: linear pilot-vehicle margins, exact delay vs Padé orders, with plots."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+
+from pilots import DelaySpec, PilotSpec
+from pilots.analysis import DEFAULT_ORDERS, LoopAnalysis, OpenLoop, analyze, as_plant, gain_for_crossover
+
+from .common import UsageError, format_table, print_json, usage_checked, writable_dir
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "analyze", help="linear margins, critical gain and PIO frequency of the pilot loop",
+        description="Open loop L = Yp*Yc with the exact delay and with Padé orders: crossover, "
+                    "phase and gain margin, critical pilot gain, PIO frequency, Padé closed-loop "
+                    "poles; Bode, Nyquist and Nichols PNGs. The plant is JSBSim's theta/elevator "
+                    "linearisation at a scenario's trim point, or --num/--den.")
+    p.add_argument("scenario", nargs="?", help="scenario file or shipped name (e.g. pitch_step)")
+    p.add_argument("--num", help="plant numerator, highest power first, e.g. 1 or '2,1'")
+    p.add_argument("--den", help="plant denominator, highest power first, e.g. '1,0' for 1/s")
+    p.add_argument("--pilot", help="pilot kind (default: the scenario's, or P-TD with --num/--den)")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="pilot parameter, e.g. Kp=0.04 (repeatable)")
+    p.add_argument("--tau", type=float, help="pilot reaction delay in s (default: the scenario's, or 0.3)")
+    p.add_argument("--aircraft", help="catalogue aircraft (scenario mode)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key (scenario mode, repeatable)")
+    p.add_argument("--orders", default=",".join(map(str, DEFAULT_ORDERS)),
+                   help="comma list of Padé orders (default: 1,2,4,8)")
+    p.add_argument("--crossover", type=float, metavar="W",
+                   help="first set Kp so that the crossover frequency is W rad/s")
+    p.add_argument("--out", default="out", help="folder for the PNGs (default: out)")
+    p.add_argument("--no-plots", action="store_true", help="do not write PNGs")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(handler=handle)
+
+
+def _numbers(text: str, name: str) -> list[float]:
+    parts = [t for t in re.split(r"[,\s]+", text.strip()) if t]
+    if not parts:
+        raise UsageError(f"{name} is empty: give coefficients such as '1,0'")
+    try:
+        values = [float(t) for t in parts]
+    except ValueError:
+        raise UsageError(f"{name} must be numbers separated by commas, got {text!r}") from None
+    return values
+
+
+def _orders(text: str) -> list[int]:
+    parts = [t for t in text.split(",") if t.strip()]
+    try:
+        orders = [int(t) for t in parts]
+    except ValueError:
+        raise UsageError(f"--orders must be a comma list of integers such as 1,2,4,8, got {text!r}") from None
+    bad = [n for n in orders if not 1 <= n <= 500]
+    if bad:
+        raise UsageError(f"--orders: Padé orders must be in 1..500, got {bad[0]}")
+    return sorted(set(orders))
+
+
+def _params(items: list[str]) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for item in items:
+        name, sep, raw = item.partition("=")
+        if not sep or not name.strip():
+            raise UsageError(f"--param must look like NAME=VALUE, got {item!r}")
+        try:
+            out[name.strip()] = float(raw)
+        except ValueError:
+            out[name.strip()] = raw.strip()
+    return out
+
+
+def _toml_value(value: object) -> str:
+    return repr(value) if isinstance(value, float) else f'"{value}"'
+
+
+def _setup(args: argparse.Namespace) -> tuple[PilotSpec, object, str, dict]:
+    """(pilot spec, plant, name, plant description) from the arguments."""
+    if args.tau is not None and not args.tau > 0:
+        raise UsageError(f"--tau must be a number > 0 s, got {args.tau:g}")
+    params = _params(args.param)
+    if (args.num is None) != (args.den is None):
+        raise UsageError("--num and --den go together")
+    if args.num is not None:
+        if args.scenario:
+            raise UsageError("give either a SCENARIO or --num/--den, not both")
+        num, den = _numbers(args.num, "--num"), _numbers(args.den, "--den")
+        plant = usage_checked(as_plant, (num, den))
+        kind = args.pilot or "P-TD"
+        tau = 0.3 if args.tau is None else args.tau
+        spec = usage_checked(lambda: PilotSpec(kind, params, DelaySpec("exact", tau)))
+        return spec, plant, "plant", {"source": "user", "num": num, "den": den}
+    if not args.scenario:
+        raise UsageError("give a SCENARIO (e.g. pitch_step) or a plant with --num and --den")
+    from ..linear import linearise
+    from ..spec import RunSpec
+
+    overrides = list(args.set) + [f"pilot.params.{k}={_toml_value(v)}" for k, v in params.items()]
+    run_spec = usage_checked(RunSpec.from_scenario, args.scenario, overrides, aircraft=args.aircraft,
+                             pilot=args.pilot, tau=args.tau)
+    spec = run_spec.pilot_spec()
+    if spec is None:
+        raise UsageError("pitl analyze needs a built-in pilot kind, not a custom pilot class")
+    model = usage_checked(linearise, run_spec)
+    info = {"source": f"jsbsim:{run_spec.config['aircraft']}:{run_spec.config['trim']}",
+            "states": list(model.state_names), "theta_trim_deg": model.theta_trim_deg,
+            "elevator_sign": model.elevator_sign,
+            "poles": [[float(p.real), float(p.imag)] for p in model.poles]}
+    return spec, model.loop_plant(), run_spec.name, info
+
+
+def handle(args: argparse.Namespace) -> int:
+    orders = _orders(args.orders)
+    spec, plant, name, plant_info = _setup(args)
+    tuning = None
+    if args.crossover is not None:
+        spec = usage_checked(gain_for_crossover, spec, plant, args.crossover)
+        tuning = {"target_crossover_rad_s": args.crossover, "Kp": float(spec.params["Kp"])}
+    result = usage_checked(analyze, spec, plant, orders)
+    plots = [] if args.no_plots else plot_loops(spec, plant, result, writable_dir(args.out), name)
+    if args.json:
+        data = result.to_dict()
+        data["pilot"] = {"kind": spec.kind, "params": dict(spec.params), "tau": spec.delay.tau}
+        data["plant"] = plant_info
+        if tuning:
+            data["crossover_tuning"] = tuning
+        data["plots"] = [str(p) for p in plots]
+        print_json(_json_safe(data))
+        return 0
+    params = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in spec.params.items())
+    print(f"{name}: {spec.kind} pilot ({params}), delay τ = {spec.delay.tau:g} s; plant "
+          f"{plant_info['source']}")
+    if tuning:
+        print(f"crossover tuning: Kp = {tuning['Kp']:.6g} gives a crossover at {args.crossover:g} rad/s")
+    rows = [_row("exact", result.exact.to_dict(), None)]
+    for n, loop in result.orders.items():
+        rows.append(_row(f"pade:{n}", loop.margins.to_dict(), loop))
+    print(format_table(["delay", "ωc rad/s", "PM deg", "GM", "critical Kp", "ω_PIO rad/s",
+                        "PIO period s", "CL stable", "max Re(pole)"], rows))
+    if result.exact.critical_gain is not None:
+        print(f"critical pilot gain (exact delay): {result.exact.critical_gain:.6g} "
+              f"(Kp × GM); PIO at {result.exact.pio_freq_rad_s:.4g} rad/s, period "
+              f"{2 * math.pi / result.exact.pio_freq_rad_s:.4g} s")
+    for png in plots:
+        print(f"plot: {png}")
+    return 0
+
+
+def _row(label: str, m: dict, loop) -> list:
+    def v(x):
+        return "-" if x is None else x
+
+    period = None if m["pio_freq_rad_s"] is None else 2 * math.pi / m["pio_freq_rad_s"]
+    stable = "-" if loop is None else ("yes" if loop.stable else "no")
+    max_re = "-" if loop is None else float(loop.closed_loop_poles.real.max())
+    return [label, v(m["crossover_rad_s"]), v(m["phase_margin_deg"]), v(m["gain_margin"]),
+            v(m["critical_gain"]), v(m["pio_freq_rad_s"]), v(period), stable, max_re]
+
+
+def _json_safe(value):
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def plot_loops(spec: PilotSpec, plant, result: LoopAnalysis, out: Path, name: str) -> list[Path]:
+    """Bode, Nyquist and Nichols PNGs of the exact-delay loop and every Padé order."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    freqs = [f for f in (result.exact.crossover_rad_s, result.exact.pio_freq_rad_s) if f]
+    lo = min(freqs) / 30 if freqs else 1e-2
+    hi = max(freqs) * 10 if freqs else 1e2
+    w = np.geomspace(lo, hi, 3000)
+    loops = [("exact", OpenLoop(spec, plant))] + [(f"pade:{n}", OpenLoop(spec, plant, n))
+                                                  for n in result.orders]
+    curves = [(label, loop.log_magnitude(w) * 20 / math.log(10), np.degrees(loop.phase(w)),
+               loop.frequency_response(w)) for label, loop in loops]
+    title = f"{name}: {spec.kind}, τ = {spec.delay.tau:g} s, exact delay vs Padé"
+    paths = []
+
+    def figure(size):
+        fig = Figure(figsize=size, dpi=110)
+        FigureCanvasAgg(fig)
+        return fig
+
+    def style(label):
+        return {"lw": 2.4, "color": "black", "zorder": 5} if label == "exact" else {"lw": 1.1}
+
+    fig = figure((9, 7))
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    for label, db, ph, _ in curves:
+        ax1.semilogx(w, db, label=label, **style(label))
+        ax2.semilogx(w, ph, label=label, **style(label))
+    ax1.axhline(0, color="grey", lw=0.8)
+    for k in range(-1, -int(np.ceil(-min(c[2].min() for c in curves) / 360)) - 1, -1):
+        ax2.axhline(180 + 360 * k, color="grey", lw=0.8, ls="--")
+    ax1.set_ylabel("|L| (dB)")
+    ax1.set_title(title)
+    ax1.legend(fontsize=8, ncol=3)
+    ax2.set_ylabel("phase of L (deg)")
+    ax2.set_xlabel("ω (rad/s)")
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    paths.append(out / f"{name}_bode.png")
+    fig.savefig(paths[-1])
+
+    fig = figure((7, 7))
+    ax = fig.subplots()
+    for label, _, _, L in curves:
+        ax.plot(L.real, L.imag, label=label, **style(label))
+    ax.plot([-1], [0], "r+", ms=14, mew=2, label="−1")
+    ax.set_xlim(-2.5, 1.0)
+    ax.set_ylim(-2.0, 1.5)
+    ax.set_aspect("equal")
+    ax.set_xlabel("Re L(jω)")
+    ax.set_ylabel("Im L(jω)")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    paths.append(out / f"{name}_nyquist.png")
+    fig.savefig(paths[-1])
+
+    fig = figure((8, 6))
+    ax = fig.subplots()
+    for label, db, ph, _ in curves:
+        ax.plot(ph, db, label=label, **style(label))
+    ax.plot([-180], [0], "r+", ms=14, mew=2, label="(−180°, 0 dB)")
+    lowest = min(float(c[2].min()) for c in curves)
+    ax.set_xlim(max(-720.0, lowest), max(0.0, max(float(c[2].max()) for c in curves)) + 10)
+    ax.set_ylim(-30, 20)
+    ax.set_xlabel("open-loop phase (deg)")
+    ax.set_ylabel("open-loop gain (dB)")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    paths.append(out / f"{name}_nichols.png")
+    fig.savefig(paths[-1])
+    return paths
