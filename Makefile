@@ -23,7 +23,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/run_all.py
 
 demo: $(STAMP)
-	$(BIN)/pitl run pitch_step --compare exact,pade:1,pade:2,pade:4,pade:7 --out demo
+	$(BIN)/pitl demo --out demo
 
 clean:
 	rm -rf $(VENV) build *.egg-info

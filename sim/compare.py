@@ -39,13 +39,20 @@ def parse_variants(text: str, tau: float, method: str = "foh") -> list[DelaySpec
 
 
 def compare(spec: RunSpec, variants: Sequence[DelaySpec], output_dir: Path,
-            recorder_factory=None, progress=None) -> tuple[RunResult, list[RunResult]]:
-    """Run ``spec`` once per delay variant; returns (exact baseline, all runs in order)."""
+            log_dir: Path | None = None, progress=None) -> tuple[RunResult, list[RunResult]]:
+    """Run ``spec`` once per delay variant; returns (exact baseline, all runs in order).
+
+    With ``log_dir`` every run is logged to ``log_dir/<scenario>_<aircraft>_<delay>.mcap``.
+    """
+    from .recorder import run_logged
+
     results = []
     for i, delay in enumerate(variants):
         variant = spec.with_delay(delay)
-        recorder = recorder_factory(variant, delay) if recorder_factory else None
-        results.append(run(variant, output_dir, recorder))
+        if log_dir is None:
+            results.append(run(variant, output_dir))
+        else:
+            results.append(run_logged(variant, log_dir, output_dir=output_dir))
         if progress:
             progress(i + 1, len(variants), delay.label)
     baseline = next(r for r, d in zip(results, variants) if d.kind == "exact")

@@ -9,7 +9,9 @@ from pathlib import Path
 from pilots import DelaySpec
 
 from ..compare import compare, deviation, parse_variants, plot_comparison
+from ..recorder import run_logged
 from ..run import run
+from ..signals import interrupts_as_keyboard_interrupt
 from ..spec import RunSpec
 from .common import UsageError, format_table, print_json, usage_checked, writable_dir
 
@@ -29,6 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="out", help="output folder (default: out)")
     p.add_argument("--compare", metavar="DELAYS",
                    help="comma list of delays, e.g. exact,pade:1,pade:2,pade:4,pade:8")
+    p.add_argument("--no-log", action="store_true", help="do not write the .mcap run logs")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(handler=handle)
 
@@ -45,15 +48,22 @@ def _spec(args: argparse.Namespace) -> RunSpec:
 def handle(args: argparse.Namespace) -> int:
     spec = _spec(args)
     out = writable_dir(args.out)
-    if args.compare:
-        return _compare(args, spec, out)
-    result = usage_checked(run, spec, out / "jsbsim")
+    with interrupts_as_keyboard_interrupt():
+        if args.compare:
+            return _compare(args, spec, out)
+        if args.no_log:
+            result = usage_checked(run, spec, out / "jsbsim")
+        else:
+            result = usage_checked(run_logged, spec, out, output_dir=out / "jsbsim")
+    data = {"status": result.status, "reason": result.reason, "metrics": result.metrics,
+            "spec": spec.to_dict(), "log": str(result.log_path) if result.log_path else None}
     if args.json:
-        print_json({"status": result.status, "reason": result.reason, "metrics": result.metrics,
-                    "spec": spec.to_dict()})
+        print_json(data)
     else:
         print(f"{spec.name}: {result.status} ({result.reason})")
         print(format_table(["metric", "value"], _flatten(result.metrics)))
+        if result.log_path:
+            print(f"log: {result.log_path}")
     return 0 if result.ok else 1
 
 
@@ -65,7 +75,8 @@ def _compare(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
         def progress(done: int, total: int, label: str) -> None:
             print(f"\r[{done}/{total}] {label:<10}", end="" if done < total else "\n",
                   file=sys.stderr, flush=True)
-    baseline, results = usage_checked(compare, spec, variants, out / "jsbsim", progress=progress)
+    baseline, results = usage_checked(compare, spec, variants, out / "jsbsim",
+                                      None if args.no_log else out, progress=progress)
     labels = [v.label for v in variants]
     png = out / f"{spec.name}_compare.png"
     plot_comparison(results, labels, png, f"{spec.name}: exact delay vs Padé orders "
@@ -75,7 +86,8 @@ def _compare(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
         if label == "exact":
             continue
         runs.append({"delay": label, "status": res.status, "reason": res.reason,
-                     "metrics": res.metrics, "deviation": deviation(res, baseline)})
+                     "metrics": res.metrics, "deviation": deviation(res, baseline),
+                     "log": str(res.log_path) if res.log_path else None})
     if args.json:
         print_json({"baseline": "exact", "baseline_status": baseline.status,
                     "baseline_metrics": baseline.metrics, "runs": runs, "plot": str(png)})
