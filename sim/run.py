@@ -135,6 +135,7 @@ def run(spec: RunSpec, output_dir: str | os.PathLike | None = None,
     dev_ft = dev_deg = math.nan
     log_states = recorder is not None and n_states > 0
     snaps: list = []  # per step: a snapshot of the pilot state (logged runs only)
+    logged: list[np.ndarray] = []  # blocks already passed to the recorder
     linear = _single_linear_block(pilot)
     snap = np.zeros(n_states + 1)
     r = [read[name] for name in ("theta", "q", "alpha", "phi", "psi", "p", "airspeed", "altitude",
@@ -182,7 +183,8 @@ def run(spec: RunSpec, output_dir: str | os.PathLike | None = None,
             if log_states:
                 snaps.append(snap)
             if recorder is not None and len(raw) - flushed >= flush_every:
-                recorder.write(_log_rows(raw, snaps, flushed, dt, elevator_trim, sign, n_states))
+                logged.append(_log_rows(raw, snaps, flushed, dt, elevator_trim, sign, n_states))
+                recorder.write(logged[-1])
                 flushed = len(raw)
             if ended:
                 status, reason = ended
@@ -200,12 +202,17 @@ def run(spec: RunSpec, output_dir: str | os.PathLike | None = None,
         status, reason = "interrupted", "interrupted by the user"
     finally:
         t = min(k, max(len(raw) - 1, 0)) * dt
-        table = _table(raw, snaps, 0, dt, elevator_trim, sign, n_states if log_states else 0)
+        if recorder is not None:
+            if len(raw) > flushed:
+                logged.append(_log_rows(raw, snaps, flushed, dt, elevator_trim, sign, n_states))
+                recorder.write(logged[-1])
+            # the logged blocks are the signals: no second conversion
+            table = np.concatenate(logged) if logged else np.zeros((0, len(columns)))
+        else:
+            table = _table(raw, snaps, 0, dt, elevator_trim, sign, 0)
         signals = {name: table[:, i].copy() for i, (name, _) in enumerate(columns[:table.shape[1]])}
         metrics = compute_metrics(signals, spec, theta_trim) if raw else {}
         if recorder is not None:
-            if len(raw) > flushed:
-                recorder.write(_log_rows(raw, snaps, flushed, dt, elevator_trim, sign, n_states))
             recorder.end(status, reason, t, metrics)
     return RunResult(spec, status, f"{reason} at t = {t:.3f} s", t, metrics, signals)
 
