@@ -144,7 +144,7 @@ def handle(args: argparse.Namespace) -> int:
     for n, loop in result.orders.items():
         rows.append(_row(f"pade:{n}", loop.margins.to_dict(), loop))
     print(format_table(["delay", "ωc rad/s", "PM deg", "GM", "critical Kp", "ω_PIO rad/s",
-                        "PIO period s", "CL stable", "max Re(pole)"], rows))
+                        "PIO period s", "CL stable", "min ζ (CL)"], rows))
     if result.exact.critical_gain is not None:
         print(f"critical pilot gain (exact delay): {result.exact.critical_gain:.6g} "
               f"(Kp × GM); PIO at {result.exact.pio_freq_rad_s:.4g} rad/s, period "
@@ -160,9 +160,15 @@ def _row(label: str, m: dict, loop) -> list:
 
     period = None if m["pio_freq_rad_s"] is None else 2 * math.pi / m["pio_freq_rad_s"]
     stable = "-" if loop is None else ("yes" if loop.stable else "no")
-    max_re = "-" if loop is None else float(loop.closed_loop_poles.real.max())
+    max_re = "-" if loop is None else _least_damping(loop.closed_loop_poles)
     return [label, v(m["crossover_rad_s"]), v(m["phase_margin_deg"]), v(m["gain_margin"]),
             v(m["critical_gain"]), v(m["pio_freq_rad_s"]), v(period), stable, max_re]
+
+
+def _least_damping(poles: np.ndarray) -> float | str:
+    """Smallest damping ratio -Re/|p| of the oscillatory closed-loop poles."""
+    osc = poles[poles.imag > 1e-9]
+    return "-" if osc.size == 0 else float(np.min(-osc.real / np.abs(osc)))
 
 
 def _json_safe(value):
