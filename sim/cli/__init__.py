@@ -23,6 +23,7 @@ COMMANDS = {
     "paper": ".paper_cmd",
     "review": ".review_cmd",
     "analyze": ".analyze_cmd",
+    "sweep": ".sweep_cmd",
 }
 
 

@@ -1,0 +1,123 @@
+"""``pitl sweep``: Padé order × delay (× grid) sweeps with exact-delay baselines."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+from ..signals import interrupts_as_keyboard_interrupt
+from ..sweep import DEFAULT_TOLERANCES, Progress, build_points, parse_grid, parse_orders, parse_taus, run_sweep
+from ..sweep_plots import plot_deviation, plot_heatmap, write_min_order
+from .common import UsageError, usage_checked, writable_dir
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("sweep", help="sweep Padé order × delay against the exact delay",
+                       description="Fly SCENARIO for every Padé order and delay τ (and every "
+                                   "--grid combination), each against its exact-delay baseline.")
+    p.add_argument("scenario", help="scenario file or shipped scenario name")
+    p.add_argument("--orders", required=True, help="Padé orders: 1-10 or 1,2,4")
+    p.add_argument("--taus", required=True, help="delays in s: 0.1:0.5:0.05 (stop included) or 0.2,0.3")
+    p.add_argument("--exact", action="store_true",
+                   help="run the exact-delay baselines (always on: deviations need them)")
+    p.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2",
+                   help="also sweep a scenario key, e.g. pilot.params.Kp=0.04,0.08 (repeatable)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="fixed scenario override (repeatable)")
+    p.add_argument("--duration", type=float, help="run length in s")
+    p.add_argument("--tolerances", default=",".join(f"{t:g}" for t in DEFAULT_TOLERANCES),
+                   help="max|Δθ| tolerances in deg for min_order.csv (default 0.1,0.01,0.001)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", type=int, help="local worker processes (default: CPU count)")
+    g.add_argument("--scheduler", metavar="ADDRESS", help="existing dask.distributed scheduler")
+    g.add_argument("--dask-local", type=int, metavar="N", help="start a Dask LocalCluster of N workers")
+    p.add_argument("--out", required=True, help="sweep folder")
+    p.add_argument("--resume", action="store_true", help="run only the runs missing from summary.csv")
+    p.set_defaults(handler=handle)
+
+
+def _tolerances(text: str) -> list[float]:
+    try:
+        tols = [float(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        raise UsageError(f"--tolerances must be a comma list of numbers, got {text!r}") from None
+    if not tols or any(not t > 0 for t in tols):
+        raise UsageError(f"--tolerances must be > 0 deg, got {text!r}")
+    return tols
+
+
+def _pool(args: argparse.Namespace):
+    from ..sweep_pool import DaskPool, LocalPool
+
+    if args.scheduler or args.dask_local is not None:
+        if args.dask_local is not None and args.dask_local < 1:
+            raise UsageError(f"--dask-local must be >= 1, got {args.dask_local}")
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise UsageError("Dask is not installed: pip install 'pitl[dask]'") from None
+        try:
+            return DaskPool(args.scheduler, args.dask_local)
+        except OSError as exc:
+            raise UsageError(str(exc)) from None
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    if workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {workers}")
+    return LocalPool(workers)
+
+
+def _reporter(stream):
+    tty = stream.isatty()
+    state = {"last": 0.0}
+
+    def report(p: Progress) -> None:
+        eta = "-" if p.eta_s is None else f"{p.eta_s:.0f}s"
+        if tty:
+            width = 30
+            fill = int(width * p.done / p.total) if p.total else width
+            stream.write(f"\r[{'#' * fill}{'.' * (width - fill)}] {p.done}/{p.total} "
+                         f"failed {p.failures} ETA {eta}   ")
+            stream.flush()
+        elif (time.monotonic() - state["last"] >= 5.0 and p.done < p.total) or \
+                (p.done == p.total and not state.get("final")):
+            state["last"] = time.monotonic()
+            state["final"] = p.done == p.total
+            stream.write(f"sweep: {p.done}/{p.total} done, {p.failures} failed, ETA {eta}\n")
+            stream.flush()
+
+    return report
+
+
+def handle(args: argparse.Namespace) -> int:
+    orders = usage_checked(parse_orders, args.orders)
+    taus = usage_checked(parse_taus, args.taus)
+    grid = usage_checked(parse_grid, args.grid)
+    tolerances = _tolerances(args.tolerances)
+    if args.duration is not None and not args.duration > 0:
+        raise UsageError(f"--duration must be > 0 s, got {args.duration:g}")
+    points = usage_checked(build_points, args.scenario, orders, taus, grid, overrides=args.set,
+                           duration=args.duration)
+    out = writable_dir(args.out)
+    if (out / "summary.csv").exists() and not args.resume:
+        raise UsageError(f"{out / 'summary.csv'} exists: add --resume or use another --out")
+    pool = _pool(args)
+    report = _reporter(sys.stderr)
+    try:
+        with interrupts_as_keyboard_interrupt():
+            rows = usage_checked(run_sweep, points, out, pool, resume=args.resume, progress=report)
+    finally:
+        pool.close()
+        if sys.stderr.isatty():
+            sys.stderr.write("\n")
+    write_min_order(rows, out / "min_order.csv", tolerances)
+    plot_heatmap(rows, out / "heatmap.png")
+    plot_deviation(rows, out / "deviation.png")
+    failed = [r for r in rows if r["status"] != "completed"]
+    print(f"sweep: {len(rows)} runs ({len(failed)} not completed) -> {out / 'summary.csv'}")
+    for r in failed[:10]:
+        print(f"  {r['run_id']} {r['delay']} tau={r['tau']}: {r['status']} ({r['reason']})")
+    print(f"min order per τ: {out / 'min_order.csv'}; plots: heatmap.png, deviation.png")
+    return 0 if not failed else 1

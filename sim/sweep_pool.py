@@ -1,0 +1,174 @@
+"""Executors for sweeps: local worker processes that survive a dead worker, and Dask.
+
+Both expose ``capacity``, ``submit(key, task)``, ``poll(timeout) -> [(key, row)]`` and
+``close()``. A task whose worker dies comes back as a row with status ``worker_died``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from multiprocessing.connection import Connection, wait
+from typing import Any, Mapping
+
+from .sweep_worker import execute
+
+
+def _worker_main(conn: Connection) -> None:
+    while True:
+        try:
+            task = conn.recv()
+        except (EOFError, KeyboardInterrupt):
+            return
+        if task is None:
+            return
+        conn.send(execute(task))
+
+
+def _died(task: Mapping[str, Any], why: str) -> dict[str, Any]:
+    return {"run_id": task["run_id"], "status": "worker_died", "reason": why, "metrics": {},
+            "log": ""}
+
+
+class _Worker:
+    def __init__(self, ctx) -> None:
+        self.conn, child = ctx.Pipe()
+        self.process = ctx.Process(target=_worker_main, args=(child,), daemon=True)
+        self.process.start()
+        child.close()
+        self.key: Any = None
+        self.task: Mapping[str, Any] | None = None
+
+
+class LocalPool:
+    """``workers`` long-lived processes; a dead one is replaced, its task reported failed.
+
+    Parameters
+    ----------
+    workers : int
+    start_method : str
+        multiprocessing start method (``spawn`` is safe with threads in the parent).
+    """
+
+    def __init__(self, workers: int, start_method: str = "spawn") -> None:
+        self._ctx = mp.get_context(start_method)
+        self.capacity = workers
+        self._workers = [_Worker(self._ctx) for _ in range(workers)]
+        self.restarts = 0
+
+    def submit(self, key: Any, task: Mapping[str, Any]) -> None:
+        """Send ``task`` to an idle worker (the caller keeps at most ``capacity`` in flight)."""
+        worker = next(w for w in self._workers if w.task is None)
+        worker.key, worker.task = key, task
+        worker.conn.send(dict(task))
+
+    def poll(self, timeout: float | None) -> list[tuple[Any, dict[str, Any]]]:
+        """Finished tasks (waiting at most ``timeout`` s for the first)."""
+        busy = [w for w in self._workers if w.task is not None]
+        if not busy:
+            return []
+        handles: dict[Any, _Worker] = {}
+        for w in busy:
+            handles[w.conn] = w
+            handles[w.process.sentinel] = w
+        done: list[tuple[Any, dict[str, Any]]] = []
+        for handle in wait(list(handles), timeout):
+            w = handles[handle]
+            if w.task is None:
+                continue
+            row = None
+            if w.conn.poll():
+                try:
+                    row = w.conn.recv()
+                except (EOFError, OSError):
+                    row = None
+            if row is None:
+                w.process.join(1.0)
+                row = _died(w.task, f"worker process died (exit code {w.process.exitcode})")
+                self._replace(w)
+            done.append((w.key, row))
+            w.key, w.task = None, None
+        return done
+
+    def _replace(self, worker: _Worker) -> None:
+        worker.conn.close()
+        self._workers[self._workers.index(worker)] = _Worker(self._ctx)
+        self.restarts += 1
+
+    def close(self) -> None:
+        """Stop every worker (busy ones are terminated)."""
+        for w in self._workers:
+            try:
+                if w.task is None:
+                    w.conn.send(None)
+                else:
+                    w.process.terminate()
+            except (OSError, BrokenPipeError):
+                pass
+        for w in self._workers:
+            w.process.join(2.0)
+            if w.process.is_alive():
+                w.process.kill()
+                w.process.join(1.0)
+            w.conn.close()
+
+
+class DaskPool:
+    """Submit to a ``dask.distributed`` scheduler (an address, or a new LocalCluster).
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        Address such as ``tcp://host:8786``.
+    local_workers : int, optional
+        Start a LocalCluster with this many single-threaded worker processes.
+    connect_timeout : float
+        Seconds to wait for the scheduler before raising ``OSError``.
+    """
+
+    def __init__(self, scheduler: str | None = None, local_workers: int | None = None,
+                 connect_timeout: float = 3.0) -> None:
+        import dask
+        from distributed import Client, LocalCluster
+
+        dask.config.set({"distributed.scheduler.allowed-failures": 0})
+        self._cluster = None
+        if local_workers:
+            self._cluster = LocalCluster(n_workers=local_workers, threads_per_worker=1,
+                                         processes=True, dashboard_address=None)
+            self._client = Client(self._cluster)
+        else:
+            try:
+                self._client = Client(scheduler, timeout=connect_timeout)
+            except (OSError, TimeoutError) as exc:
+                raise OSError(f"cannot reach Dask scheduler {scheduler!r}: {exc}") from None
+        threads = sum(self._client.nthreads().values())
+        self.capacity = max(1, threads) * 2
+        self._futures: dict[Any, tuple[Any, Mapping[str, Any]]] = {}
+
+    def submit(self, key: Any, task: Mapping[str, Any]) -> None:
+        fut = self._client.submit(execute, dict(task), pure=False, retries=0)
+        self._futures[fut] = (key, task)
+
+    def poll(self, timeout: float | None) -> list[tuple[Any, dict[str, Any]]]:
+        from distributed import wait as dwait
+
+        if not self._futures:
+            return []
+        try:
+            dwait(list(self._futures), timeout=timeout, return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            return []
+        done = []
+        for fut in [f for f in self._futures if f.done()]:
+            key, task = self._futures.pop(fut)
+            try:
+                row = fut.result()
+            except Exception as exc:  # noqa: BLE001 - KilledWorker and friends
+                row = _died(task, f"{type(exc).__name__}: {exc}".splitlines()[0])
+            done.append((key, row))
+        return done
+
+    def close(self) -> None:
+        self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
