@@ -293,8 +293,10 @@ def margins(loop: OpenLoop) -> Margins:
         a, b = sorted((k[i], k[i + 1]))
         for j in np.arange(a + 1, b + 1):
             target = -math.pi + 2 * math.pi * j
-            phases.append(float(brentq(lambda x: float(loop.phase(x)) - target, w[i], w[i + 1],
-                                       xtol=1e-14 * w[i + 1], rtol=1e-14)))
+            x = float(brentq(lambda x: float(loop.phase(x)) - target, w[i], w[i + 1],
+                             xtol=1e-14 * w[i + 1], rtol=1e-14))
+            if abs(float(loop.phase(x)) - target) < 1e-6:  # not a jump at an imaginary-axis pole
+                phases.append(x)
     phases = sorted(set(phases))
     crossover = pm = None
     if gains:
