@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
+from pathlib import Path
 from typing import Any, Callable, TypeVar
 
 T = TypeVar("T")
@@ -42,11 +44,8 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
-def writable_dir(path: str) -> "Path":
+def writable_dir(path: str) -> Path:
     """Create ``path`` if needed and check it is a writable folder (UsageError otherwise)."""
-    import os
-    from pathlib import Path
-
     folder = Path(path)
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -55,3 +54,9 @@ def writable_dir(path: str) -> "Path":
     if not folder.is_dir() or not os.access(folder, os.W_OK):
         raise UsageError(f"output folder {path!r} is not a writable folder")
     return folder
+
+
+def tty_progress(done: int, total: int, label: str) -> None:
+    """One self-overwriting progress line on stderr (use only when stderr is a terminal)."""
+    print(f"\r[{done}/{total}] {label:<12}", end="" if done < total else "\n",
+          file=sys.stderr, flush=True)

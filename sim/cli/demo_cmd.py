@@ -6,7 +6,7 @@ import argparse
 import sys
 import time
 
-from .common import format_table, print_json, writable_dir
+from .common import format_table, print_json, tty_progress, writable_dir
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -24,11 +24,7 @@ def handle(args: argparse.Namespace) -> int:
     from sim.signals import interrupts_as_keyboard_interrupt
 
     out = writable_dir(args.out)
-    progress = None
-    if sys.stderr.isatty() and not args.json:
-        def progress(done: int, total: int, label: str) -> None:
-            print(f"\r[{done}/{total}] flew {label:<8}", end="" if done < total else "\n",
-                  file=sys.stderr, flush=True)
+    progress = tty_progress if sys.stderr.isatty() and not args.json else None
     start = time.perf_counter()
     with interrupts_as_keyboard_interrupt():
         result = run_demo(out, progress=progress)

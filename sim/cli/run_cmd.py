@@ -6,14 +6,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from pilots import DelaySpec
-
 from ..compare import compare, deviation, parse_variants, plot_comparison
 from ..recorder import run_logged
 from ..run import run
 from ..signals import interrupts_as_keyboard_interrupt
 from ..spec import RunSpec
-from .common import UsageError, format_table, print_json, usage_checked, writable_dir
+from .common import UsageError, format_table, print_json, tty_progress, usage_checked, writable_dir
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -70,11 +68,7 @@ def handle(args: argparse.Namespace) -> int:
 def _compare(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
     delay = spec.delay
     variants = usage_checked(parse_variants, args.compare, delay.tau, delay.method)
-    progress = None
-    if sys.stderr.isatty() and not args.json:
-        def progress(done: int, total: int, label: str) -> None:
-            print(f"\r[{done}/{total}] {label:<10}", end="" if done < total else "\n",
-                  file=sys.stderr, flush=True)
+    progress = tty_progress if sys.stderr.isatty() and not args.json else None
     baseline, results = usage_checked(compare, spec, variants, out / "jsbsim",
                                       None if args.no_log else out, progress=progress)
     labels = [v.label for v in variants]

@@ -2,7 +2,6 @@
 
 import json
 
-from rerun.chunk import RrdReader  # noqa: F401  (rerun's own reader must import)
 
 from sim.logs import load_run
 

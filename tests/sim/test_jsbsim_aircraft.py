@@ -1,7 +1,6 @@
 """The JSBSim adapter with real JSBSim: quiet, sandboxed, checked, trimmed."""
 
 import os
-import socket
 import subprocess
 import sys
 import textwrap

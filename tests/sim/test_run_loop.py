@@ -1,6 +1,5 @@
 """Closed-loop runs with real JSBSim: tracking, Padé convergence, PIO, glide path, determinism."""
 
-import sys
 import textwrap
 
 import numpy as np
