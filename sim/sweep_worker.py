@@ -7,6 +7,20 @@ from pathlib import Path
 from typing import Any, Mapping
 
 DEVIATION_KEYS = ("max_abs_dtheta_deg", "rms_dtheta_deg", "max_abs_delevator")
+_BASELINES: dict[str, Any] = {}  # baseline log path -> RunLog, a few per worker process
+_CACHE_SIZE = 8
+
+
+def _baseline(path: str):
+    """The baseline's log, read once per worker process (runs of one baseline cluster)."""
+    log = _BASELINES.get(path)
+    if log is None:
+        from .logs import load_run
+
+        if len(_BASELINES) >= _CACHE_SIZE:
+            _BASELINES.pop(next(iter(_BASELINES)))
+        log = _BASELINES[path] = load_run(path)
+    return log
 
 
 def execute(task: Mapping[str, Any]) -> dict[str, Any]:
@@ -39,9 +53,7 @@ def execute(task: Mapping[str, Any]) -> dict[str, Any]:
         baseline = task.get("baseline_log")
         if baseline:
             if Path(baseline).exists():
-                from .logs import load_run
-
-                out.update(deviation(result, load_run(baseline)))
+                out.update(deviation(result, _baseline(baseline)))
             else:
                 out["reason"] += "; no baseline log"
     except Exception as exc:  # noqa: BLE001 - every failure is a row

@@ -1,0 +1,70 @@
+"""Sweep throughput (2 local workers vs 1) and sweep overhead per run.
+
+Overhead: a 1-worker sweep's wall time per run (scheduling, IPC, summary.csv fsync,
+loading the baseline log for the deviation) against the same logged runs flown one
+after another in this process. Worker start-up is excluded (each pool is warmed up
+with a short sweep first).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+from bench.common import table
+from sim.recorder import run_logged
+from sim.sweep import build_points, run_sweep
+from sim.sweep_pool import LocalPool
+
+ORDERS = list(range(1, 9))
+TAUS = [0.2, 0.3]
+DURATION = 20.0
+REPEAT = 3
+
+
+def timed_sweep(workers: int, tmp: Path) -> float:
+    """Wall time (s) of the ORDERS × TAUS sweep on a warmed-up pool of ``workers``."""
+    pool = LocalPool(workers)
+    try:
+        warm = build_points("pitch_step", [1], [0.1, 0.15], duration=1.0)
+        run_sweep(warm, tmp / f"warm{workers}", pool)
+        points = build_points("pitch_step", ORDERS, TAUS, duration=DURATION)
+        t0 = time.perf_counter()
+        rows = run_sweep(points, tmp / f"sweep{workers}", pool)
+        wall = time.perf_counter() - t0
+    finally:
+        pool.close()
+    assert all(r["status"] == "completed" for r in rows)
+    return wall
+
+
+def in_process(tmp: Path) -> float:
+    """Wall time (s) of the same logged runs, sequentially in this process."""
+    points = build_points("pitch_step", ORDERS, TAUS, duration=DURATION)
+    run_logged(points[0].spec, tmp / "warm", name="warm")
+    t0 = time.perf_counter()
+    for p in points:
+        run_logged(p.spec, tmp / "seq", name=p.run_id)
+    return time.perf_counter() - t0
+
+
+def main() -> str:
+    with tempfile.TemporaryDirectory() as name:
+        tmp = Path(name)
+        n = len(build_points("pitch_step", ORDERS, TAUS, duration=DURATION))
+        seq = one = two = float("inf")
+        for i in range(REPEAT):  # best of REPEAT, alternating (the machine may be shared)
+            seq = min(seq, in_process(tmp / f"r{i}"))
+            one = min(one, timed_sweep(1, tmp / f"r{i}"))
+            two = min(two, timed_sweep(2, tmp / f"r{i}"))
+    rows = [["in process, sequential", f"{n / seq:.2f}", f"{seq / n * 1e3:.1f}", "-"],
+            ["sweep, 1 worker", f"{n / one:.2f}", f"{one / n * 1e3:.1f}",
+             f"{(one - seq) / seq * 100:+.1f}%"],
+            ["sweep, 2 workers", f"{n / two:.2f}", f"{two / n * 1e3:.1f}", f"{one / two:.2f}× of 1"]]
+    return (f"### Sweep: {n} logged pitch_step runs ({DURATION:g} s at 120 Hz, Padé 1-8 × τ 0.2, 0.3, best of {REPEAT})\n\n"
+            + table(["mode", "runs/s", "ms/run", "overhead / speed-up"], rows))
+
+
+if __name__ == "__main__":
+    print(main())
