@@ -18,9 +18,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sweep", help="sweep Padé order × delay against the exact delay",
                        description="Fly SCENARIO for every Padé order and delay τ (and every "
                                    "--grid combination), each against its exact-delay baseline.")
-    p.add_argument("scenario", help="scenario file or shipped scenario name")
-    p.add_argument("--orders", required=True, help="Padé orders: 1-10 or 1,2,4")
-    p.add_argument("--taus", required=True, help="delays in s: 0.1:0.5:0.05 (stop included) or 0.2,0.3")
+    p.add_argument("scenario", help="scenario file or shipped name, or a sweep TOML file with a "
+                                    "[sweep] table (options given here override it)")
+    p.add_argument("--orders", help="Padé orders: 1-10 or 1,2,4")
+    p.add_argument("--taus", help="delays in s: 0.1:0.5:0.05 (stop included) or 0.2,0.3")
     p.add_argument("--exact", action="store_true",
                    help="run the exact-delay baselines (always on: deviations need them)")
     p.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2",
@@ -28,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="fixed scenario override (repeatable)")
     p.add_argument("--duration", type=float, help="run length in s")
-    p.add_argument("--tolerances", default=",".join(f"{t:g}" for t in DEFAULT_TOLERANCES),
+    p.add_argument("--tolerances",
                    help="max|Δθ| tolerances in deg for min_order.csv (default 0.1,0.01,0.001)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--workers", type=int, help="local worker processes (default: CPU count)")
@@ -91,7 +92,31 @@ def _reporter(stream):
     return report
 
 
+def _apply_sweep_file(args: argparse.Namespace) -> None:
+    """Fill options left unset from a sweep TOML file named as SCENARIO."""
+    from ..sweep_config import load_sweep_file
+
+    settings = usage_checked(load_sweep_file, args.scenario)
+    if settings is not None:
+        if "scenario" not in settings:
+            raise UsageError(f"{args.scenario}: [sweep] table has no scenario")
+        args.scenario = settings["scenario"]
+        for name in ("orders", "taus", "duration", "tolerances"):
+            if getattr(args, name) is None and name in settings:
+                setattr(args, name, settings[name])
+        args.set = settings.get("set", []) + args.set
+        file_grid = [g for g in settings.get("grid", [])
+                     if g.partition("=")[0] not in {a.partition("=")[0].strip() for a in args.grid}]
+        args.grid = file_grid + args.grid
+    for name in ("orders", "taus"):
+        if getattr(args, name) is None:
+            raise UsageError(f"--{name} is required (or set {name} in a sweep file's [sweep] table)")
+    if args.tolerances is None:
+        args.tolerances = ",".join(f"{t:g}" for t in DEFAULT_TOLERANCES)
+
+
 def handle(args: argparse.Namespace) -> int:
+    _apply_sweep_file(args)
     orders = usage_checked(parse_orders, args.orders)
     taus = usage_checked(parse_taus, args.taus)
     grid = usage_checked(parse_grid, args.grid)

@@ -173,3 +173,20 @@ def test_bad_input_one_line_exit_2(pitl, tmp_path, extra, message):
     res = pitl("sweep", "pitch_step", *extra, "--out", tmp_path / "sw")
     assert res.returncode == 2
     assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
+
+
+def test_sweep_file(pitl, tmp_path):
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text('[sweep]\nscenario = "pitch_step"\norders = [1, 3]\ntaus = "0.2"\n'
+                     'duration_s = 2.0\ntolerances = [0.5]\n'
+                     '[sweep.grid]\n"pilot.params.Kp" = [0.04, 0.05]\n')
+    res = pitl("sweep", sweep, "--workers", "2", "--out", tmp_path / "sw")
+    assert res.returncode == 0, res.stderr
+    rows = rows_of(tmp_path / "sw")
+    assert len(rows) == 2 * 3
+    assert {r["pilot.params.Kp"] for r in rows} == {"0.04", "0.05"}
+    with open(tmp_path / "sw" / "min_order.csv", newline="") as f:
+        table = list(csv.DictReader(f))
+    assert len(table) == 2 and all(r["tolerance_deg"] == "0.5" for r in table)
+    missing = pitl("sweep", "pitch_step", "--taus", "0.2", "--out", tmp_path / "sw2")
+    assert missing.returncode == 2 and "--orders is required" in missing.stderr
