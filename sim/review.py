@@ -10,9 +10,10 @@ Entities (one recording id, so every run shares the views):
   glide paths;
 * ``/run/<name>/spec``: the spec and key facts as a markdown document.
 
-The blueprint has one time-series view per signal group overlaying all runs (one
-colour per run, shades per signal), the whole time range visible, a 3D view and the
-specs.
+The blueprint's first tab has one view per key signal (θ with the command, elevator,
+tracking error, pilot output; glide-slope deviation and airspeed for approaches) with
+every run overlaid in its own colour; the second tab has one view per signal group. The
+whole time range is visible; a 3D view and the specs sit beside them.
 """
 
 from __future__ import annotations
@@ -46,6 +47,10 @@ GROUPS: dict[str, tuple[str, ...]] = {
 }
 """Signal groups, in view order; ``pilot_state_<i>`` go to ``pilot_state``, others to ``other``."""
 NO_VIEW = ("position",)
+KEY_SIGNALS = (("theta", "pitch attitude θ (deg) and command"), ("elevator_cmd", "elevator command (norm)"),
+               ("error", "tracking error (deg)"), ("pilot_output", "pilot output (norm)"),
+               ("gs_dev_ft", "glide-slope deviation (ft)"), ("airspeed", "airspeed (kt)"))
+"""Signals with a view of their own on the first tab: every run overlaid, one colour each."""
 PALETTE = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
            (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207)]
 ALIASES = {"order": "delay_order", "kind": "delay_kind", "tau": "delay_tau",
@@ -261,16 +266,28 @@ def make_blueprint(logs: Sequence[RunLog], names: Sequence[str]):
     order = [g for g in list(GROUPS) + ["pilot_state", "other"] if g in present and g not in NO_VIEW]
     everything = rrb.TimeRange(start=rrb.TimeRangeBoundary.infinite(),
                                end=rrb.TimeRangeBoundary.infinite())
+    legend = rrb.PlotLegend(corner=rrb.Corner2D.RightBottom, visible=True)
     views = [rrb.TimeSeriesView(origin="/run", name=g.replace("_", " "),
                                 contents=[f"/run/{n}/{g}/**" for n in names],
-                                axis_x=rrb.TimeAxis(view_range=everything),
-                                plot_legend=rrb.PlotLegend(visible=True))
+                                axis_x=rrb.TimeAxis(view_range=everything), plot_legend=legend)
              for g in order]
+    key_views = []
+    for signal, title in KEY_SIGNALS:
+        group = group_of(signal)
+        if group not in present:
+            continue
+        contents = [f"/run/{n}/{group}/{signal}" for n in names]
+        if signal == "theta" and names:  # the command once, for reference
+            contents.append(f"/run/{names[0]}/command/command")
+        key_views.append(rrb.TimeSeriesView(origin="/run", name=title, contents=contents,
+                                            axis_x=rrb.TimeAxis(view_range=everything),
+                                            plot_legend=legend))
     spatial = rrb.Spatial3DView(origin="/", name="3D (local frame, m)",
                                 contents=["/world/**"] + [f"/run/{n}/trajectory" for n in names]
                                 + [f"/run/{n}/pose/**" for n in names])
     specs = rrb.Tabs(*[rrb.TextDocumentView(origin=f"/run/{n}/spec", name=n) for n in names])
-    layout = rrb.Horizontal(rrb.Grid(*views), rrb.Vertical(spatial, specs, row_shares=[3, 2]),
+    plots = rrb.Tabs(rrb.Grid(*key_views, name="runs compared"), rrb.Grid(*views, name="all signals"))
+    layout = rrb.Horizontal(plots, rrb.Vertical(spatial, specs, row_shares=[3, 2]),
                             column_shares=[3, 2])
     return rrb.Blueprint(layout, rrb.TimePanel(timeline=TIMELINE, play_state="paused"),
                          rrb.SelectionPanel(state="collapsed"), rrb.BlueprintPanel(state="collapsed"),

@@ -53,8 +53,9 @@ def test_rrd_has_entities_timeline_and_blueprint(logdir, tmp_path):
              and not c.is_static]
     assert sum(c.num_rows for c in theta) == logs[0].signals["time"].size
     views = {c.entity_path.split("/")[2] for c in bp_chunks if c.entity_path.startswith("/view/")}
-    # command, elevator, attitude, lateral, air_data, height, engine, pilot_state + 3D + 3 specs
-    assert len(views) == 8 + 1 + 3
+    # groups: command, elevator, attitude, lateral, air_data, height, engine, pilot_state;
+    # key signals: theta, elevator_cmd, error, pilot_output, airspeed (no glide); 3D; 3 specs
+    assert len(views) == 8 + 5 + 1 + 3
     assert any(c.entity_path.endswith("/TimeAxis") for c in bp_chunks)
     assert any(c.entity_path == "/time_panel" for c in bp_chunks)
 
