@@ -59,14 +59,15 @@ def step_metrics(t: np.ndarray, y: np.ndarray, amplitude: float, start: float) -
 
 
 def detect_pio(t: np.ndarray, err: np.ndarray, min_cycles: int = 3,
-               min_amplitude_deg: float = 0.5) -> dict[str, Any]:
+               min_amplitude_deg: float = 0.5, max_decay_per_s: float = 0.01) -> dict[str, Any]:
     """Sustained oscillation of the tracking error over the last half of the run.
 
-    Detected when the (mean-removed) error crosses zero at least ``2*min_cycles`` times,
-    its peak amplitude stays above ``min_amplitude_deg`` and does not decay (last peaks
-    ≥ 70 % of the first ones). Reports amplitude (median |peak|, deg) and period (s).
+    The (mean-removed) error must cross zero at least ``2*min_cycles`` times, its median
+    half-cycle peak must reach ``min_amplitude_deg``, and its envelope must not decay:
+    the growth rate (slope of ln|peak| against time, 1/s) must be above
+    ``-max_decay_per_s``. Reports amplitude (median |peak|, deg), period (s) and growth rate.
     """
-    none = {"detected": False, "amplitude_deg": None, "period_s": None}
+    none = {"detected": False, "amplitude_deg": None, "period_s": None, "growth_rate_per_s": None}
     if t.size < 20:
         return none
     half = t >= t[-1] / 2
@@ -75,13 +76,15 @@ def detect_pio(t: np.ndarray, err: np.ndarray, min_cycles: int = 3,
     crossings = np.nonzero(np.diff(np.signbit(x)))[0]
     if crossings.size < 2 * min_cycles + 1:
         return none
-    peaks = np.array([np.max(np.abs(x[a:b + 1])) for a, b in zip(crossings[:-1], crossings[1:])])
+    spans = list(zip(crossings[:-1], crossings[1:]))
+    peak_idx = np.array([a + int(np.argmax(np.abs(x[a:b + 1]))) for a, b in spans])
+    peaks = np.abs(x[peak_idx])
     period = 2.0 * float(np.mean(np.diff(tt[crossings])))
     amplitude = float(np.median(peaks))
-    k = max(1, peaks.size // 4)
-    sustained = np.mean(peaks[-k:]) >= 0.7 * np.mean(peaks[:k])
-    detected = bool(sustained and amplitude >= min_amplitude_deg)
-    return {"detected": detected, "amplitude_deg": amplitude, "period_s": period}
+    growth = float(np.polyfit(tt[peak_idx], np.log(np.maximum(peaks, 1e-300)), 1)[0])
+    detected = bool(growth > -max_decay_per_s and amplitude >= min_amplitude_deg)
+    return {"detected": detected, "amplitude_deg": amplitude, "period_s": period,
+            "growth_rate_per_s": growth}
 
 
 def glide_metrics(signals: Mapping[str, np.ndarray], spec) -> dict[str, Any]:

@@ -101,3 +101,13 @@ def test_a_user_pilot_class_flies(tmp_path, monkeypatch):
     assert custom.status == "completed"
     # a 36-sample delayed gain is exactly the built-in P-TD with the exact 0.3 s delay
     np.testing.assert_allclose(custom.signals["theta"], builtin.signals["theta"], atol=1e-9)
+
+
+def test_pio_detector_separates_decaying_from_sustained_oscillation(tmp_path):
+    # around the c172p critical gain (~0.067-0.070/deg nonlinear): 0.9x decays, 1.0x grows
+    decaying = run(RunSpec.from_scenario("pitch_step", ["pilot.params.Kp=0.0626"], duration=30), tmp_path)
+    growing = run(RunSpec.from_scenario("pitch_step", ["pilot.params.Kp=0.0695"], duration=30), tmp_path)
+    assert not decaying.metrics["pio"]["detected"]
+    assert decaying.metrics["pio"]["growth_rate_per_s"] < -0.05
+    assert growing.metrics["pio"]["detected"]
+    assert growing.metrics["pio"]["growth_rate_per_s"] > 0
