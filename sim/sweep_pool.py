@@ -6,6 +6,7 @@ Both expose ``capacity``, ``submit(key, task)``, ``poll(timeout) -> [(key, row)]
 
 from __future__ import annotations
 
+import logging
 import multiprocessing as mp
 from multiprocessing.connection import Connection, wait
 from typing import Any, Mapping
@@ -130,11 +131,13 @@ class DaskPool:
         import dask
         from distributed import Client, LocalCluster
 
-        dask.config.set({"distributed.scheduler.allowed-failures": 0})
+        # one retry: an innocent task sharing a worker with one that kills it is rerun
+        dask.config.set({"distributed.scheduler.allowed-failures": 1})
         self._cluster = None
         if local_workers:
             self._cluster = LocalCluster(n_workers=local_workers, threads_per_worker=1,
-                                         processes=True, dashboard_address=None)
+                                         processes=True, dashboard_address=None,
+                                         silence_logs=logging.ERROR)
             self._client = Client(self._cluster)
         else:
             try:
@@ -142,7 +145,7 @@ class DaskPool:
             except (OSError, TimeoutError) as exc:
                 raise OSError(f"cannot reach Dask scheduler {scheduler!r}: {exc}") from None
         threads = sum(self._client.nthreads().values())
-        self.capacity = max(1, threads) * 2
+        self.capacity = max(1, threads)  # one task per worker thread: a death takes one task
         self._futures: dict[Any, tuple[Any, Mapping[str, Any]]] = {}
 
     def submit(self, key: Any, task: Mapping[str, Any]) -> None:
@@ -164,7 +167,10 @@ class DaskPool:
             try:
                 row = fut.result()
             except Exception as exc:  # noqa: BLE001 - KilledWorker and friends
-                row = _died(task, f"{type(exc).__name__}: {exc}".splitlines()[0])
+                why = (f"{type(exc).__name__}: the Dask worker died running it"
+                       if type(exc).__name__ == "KilledWorker"
+                       else f"{type(exc).__name__}: {exc}".splitlines()[0])
+                row = _died(task, why)
             done.append((key, row))
         return done
 

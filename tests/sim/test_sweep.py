@@ -190,3 +190,17 @@ def test_sweep_file(pitl, tmp_path):
     assert len(table) == 2 and all(r["tolerance_deg"] == "0.5" for r in table)
     missing = pitl("sweep", "pitch_step", "--taus", "0.2", "--out", tmp_path / "sw2")
     assert missing.returncode == 2 and "--orders is required" in missing.stderr
+
+
+def test_dask_dead_worker_recorded(pitl, tmp_path):
+    pytest.importorskip("distributed")
+    (tmp_path / "crashmod.py").write_text(CRASH_PILOT)
+    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    res = pitl("sweep", "pitch_step", "--orders", "1", "--taus", "0.3", "--duration", "2",
+               "--set", 'pilot.kind="crashmod:Pilot"', "--grid", "pilot.params.die=0,1",
+               "--dask-local", "2", "--out", tmp_path / "sw", env=env)
+    assert res.returncode == 1, res.stderr
+    rows = rows_of(tmp_path / "sw")
+    assert len(rows) == 4
+    assert {r["status"] for r in rows if r["pilot.params.die"] == "1"} == {"worker_died"}
+    assert {r["status"] for r in rows if r["pilot.params.die"] == "0"} == {"completed"}
