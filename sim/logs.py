@@ -19,7 +19,7 @@ from mcap.exceptions import EndOfFile
 from mcap.records import Attachment, Channel, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
-from .recorder import LIBRARY_PREFIX, PARTIAL_SUFFIX, POSE_TOPIC, SIGNALS_TOPIC, decode_rows
+from .mcap_encoding import LIBRARY_PREFIX, PARTIAL_SUFFIX, POSE_TOPIC, SIGNALS_TOPIC, decode_rows
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 

@@ -30,7 +30,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from .logs import RunLog
-from .recorder import FT, attitude_quaternions, local_frame, local_positions
+from .mcap_encoding import FT, attitude_quaternions, local_frame, local_positions
 
 APP_ID = "pitl_review"
 TIMELINE = "sim_time"
