@@ -69,6 +69,8 @@ def run_sweep(points: Sequence[SweepPoint], out: Path, pool, *, resume: bool = F
     ------
     FileExistsError
         ``summary.csv`` exists and ``resume`` is False.
+    KeyboardInterrupt
+        Ctrl-C / SIGTERM, or a run that came back ``interrupted`` (never written as a row).
     ValueError
         ``resume`` with a ``summary.csv`` from a sweep with other grid keys.
     """
@@ -112,6 +114,8 @@ def run_sweep(points: Sequence[SweepPoint], out: Path, pool, *, resume: bool = F
                 in_flight += 1
             for run_id, result in pool.poll(timeout=progress_every_s):
                 in_flight -= 1
+                if result.get("status") == "interrupted":
+                    raise KeyboardInterrupt  # not a result: --resume runs it again
                 point = by_id[run_id]
                 row = _row(point, result)
                 writer.append(row)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 import multiprocessing as mp
+import signal
 from multiprocessing.connection import Connection, wait
 from typing import Any, Mapping
 
@@ -15,6 +16,8 @@ from .sweep_worker import execute
 
 
 def _worker_main(conn: Connection) -> None:
+    # Ctrl-C reaches the whole process group: only the parent handles it (and stops us)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     while True:
         try:
             task = conn.recv()

@@ -103,7 +103,8 @@ def test_grid_rows_and_failing_point(pitl, tmp_path):
 
 def test_dead_worker_survived(pitl, tmp_path):
     (tmp_path / "crashmod.py").write_text(CRASH_PILOT)
-    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    env = {**os.environ,
+           "PYTHONPATH": os.pathsep.join(filter(None, [str(tmp_path), os.environ.get("PYTHONPATH")]))}
     out = tmp_path / "sw"
     res = pitl("sweep", "pitch_step", "--orders", "1-2", "--taus", "0.3", "--duration", "5",
                "--set", 'pilot.kind="crashmod:Pilot"', "--grid", "pilot.params.die=0,1,0.0",
@@ -195,7 +196,8 @@ def test_sweep_file(pitl, tmp_path):
 def test_dask_dead_worker_recorded(pitl, tmp_path):
     pytest.importorskip("distributed")
     (tmp_path / "crashmod.py").write_text(CRASH_PILOT)
-    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    env = {**os.environ,
+           "PYTHONPATH": os.pathsep.join(filter(None, [str(tmp_path), os.environ.get("PYTHONPATH")]))}
     res = pitl("sweep", "pitch_step", "--orders", "1", "--taus", "0.3", "--duration", "2",
                "--set", 'pilot.kind="crashmod:Pilot"', "--grid", "pilot.params.die=0,1",
                "--dask-local", "2", "--out", tmp_path / "sw", env=env)
