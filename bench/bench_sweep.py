@@ -1,5 +1,8 @@
 """Sweep throughput (2 local workers vs 1) and sweep overhead per run.
 
+The 2-worker speed-up is bounded by what two plain processes get from this machine,
+measured in the same run ("machine ceiling").
+
 Overhead: a 1-worker sweep's wall time per run (scheduling, IPC, summary.csv fsync,
 loading the baseline log for the deviation) against the same logged runs flown one
 after another in this process. Worker start-up is excluded (each pool is warmed up
@@ -19,8 +22,8 @@ from sim.sweep_pool import LocalPool
 
 ORDERS = list(range(1, 9))
 TAUS = [0.2, 0.3]
-DURATION = 20.0
-REPEAT = 3
+DURATION = 120.0
+REPEAT = 2
 
 
 def timed_sweep(workers: int, tmp: Path) -> float:
@@ -49,19 +52,47 @@ def in_process(tmp: Path) -> float:
     return time.perf_counter() - t0
 
 
+def _fly_all(args: tuple[list[dict], str]) -> int:
+    """Fly the given configs one after another (a plain worker: no sweep machinery)."""
+    from sim.spec import RunSpec
+
+    configs, folder = args
+    for i, config in enumerate(configs):
+        run_logged(RunSpec(config), folder, name=f"plain{i}")
+    return len(configs)
+
+
+def plain_processes(tmp: Path, processes: int) -> float:
+    """Wall time (s) of the same runs split over ``processes`` plain processes (the machine's
+    ceiling for parallel runs; pool start-up excluded)."""
+    import multiprocessing as mp
+
+    points = build_points("pitch_step", ORDERS, TAUS, duration=DURATION)
+    configs = [p.spec.to_dict() for p in points]
+    chunks = [(configs[i::processes], str(tmp / f"plain{i}")) for i in range(processes)]
+    with mp.get_context("spawn").Pool(processes) as pool:
+        pool.map(_fly_all, [([configs[0]], str(tmp / f"warm{i}")) for i in range(processes)])
+        t0 = time.perf_counter()
+        pool.map(_fly_all, chunks)
+        return time.perf_counter() - t0
+
+
 def main() -> str:
     with tempfile.TemporaryDirectory() as name:
         tmp = Path(name)
         n = len(build_points("pitch_step", ORDERS, TAUS, duration=DURATION))
-        seq = one = two = float("inf")
+        seq = one = two = plain = float("inf")
         for i in range(REPEAT):  # best of REPEAT, alternating (the machine may be shared)
             seq = min(seq, in_process(tmp / f"r{i}"))
+            plain = min(plain, plain_processes(tmp / f"r{i}", 2))
             one = min(one, timed_sweep(1, tmp / f"r{i}"))
             two = min(two, timed_sweep(2, tmp / f"r{i}"))
     rows = [["in process, sequential", f"{n / seq:.2f}", f"{seq / n * 1e3:.1f}", "-"],
             ["sweep, 1 worker", f"{n / one:.2f}", f"{one / n * 1e3:.1f}",
              f"{(one - seq) / seq * 100:+.1f}%"],
-            ["sweep, 2 workers", f"{n / two:.2f}", f"{two / n * 1e3:.1f}", f"{one / two:.2f}× of 1"]]
+            ["sweep, 2 workers", f"{n / two:.2f}", f"{two / n * 1e3:.1f}", f"{one / two:.2f}× of 1"],
+            ["2 plain processes, no sweep (machine ceiling)", f"{n / plain:.2f}", f"{plain / n * 1e3:.1f}",
+             f"{seq / plain:.2f}× of sequential"]]
     return (f"### Sweep: {n} logged pitch_step runs ({DURATION:g} s at 120 Hz, Padé 1-8 × τ 0.2, 0.3, best of {REPEAT})\n\n"
             + table(["mode", "runs/s", "ms/run", "overhead / speed-up"], rows))
 
