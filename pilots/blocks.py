@@ -134,7 +134,7 @@ class LinearBlock:
         self._matrix = np.ascontiguousarray(np.block([[Ad, Bd], [Cd, Dd]]))
         self._matrix.setflags(write=False)
         self._gain = float(Dd[0, 0])
-        self._current = np.zeros(n + 1)
+        self._cell = [np.zeros(n + 1)]  # [x_k; u] ; a list so stepper() closures share it
 
     @property
     def order(self) -> int:
@@ -150,7 +150,7 @@ class LinearBlock:
     @property
     def state(self) -> np.ndarray:
         """Current state vector x_k (a copy)."""
-        return self._current[:self._n].copy()
+        return self._cell[0][:self._n].copy()
 
     @property
     def augmented_state(self) -> np.ndarray:
@@ -160,25 +160,40 @@ class LinearBlock:
         entries stay a valid snapshot of the state; only its last entry is reused (it
         takes the next input). For cheap per-step logging; do not modify it.
         """
-        return self._current
+        return self._cell[0]
 
     def state_values(self) -> list[float]:
         """Current state as a list (cheap; for per-step logging)."""
-        return self._current[:self._n].tolist()
+        return self._cell[0][:self._n].tolist()
 
     def reset(self) -> None:
         """Zero the state."""
-        self._current = np.zeros(self._n + 1)
+        self._cell[0] = np.zeros(self._n + 1)
 
     def step(self, u: float) -> float:
         """Take ``u_k``, return ``y_k`` and advance the state to ``x_{k+1}``."""
         if self._n == 0:
             return self._gain * u
-        cur = self._current
+        cell = self._cell
+        cur = cell[0]
         cur[-1] = u
         # [x_{k+1}; y_k] = M [x_k; u_k]; the last entry is overwritten by u_{k+1} next step
-        self._current = nxt = self._matrix.dot(cur)
+        cell[0] = nxt = self._matrix.dot(cur)
         return nxt.item(-1)
+
+    def stepper(self):
+        """A closure equivalent to :meth:`step` with no attribute lookups (for hot loops)."""
+        if self._n == 0:
+            gain = self._gain
+            return lambda u: gain * u
+        cell, dot = self._cell, self._matrix.dot
+
+        def step(u: float) -> float:
+            cur = cell[0]
+            cur[-1] = u
+            cell[0] = nxt = dot(cur)
+            return nxt.item(-1)
+        return step
 
     run = run
 
@@ -241,7 +256,10 @@ class Series:
 
     def stepper(self):
         """The cheapest callable equivalent to :meth:`step` (one block: its own step)."""
-        return self.blocks[0].step if len(self.blocks) == 1 else self.step
+        if len(self.blocks) == 1:
+            block = self.blocks[0]
+            return block.stepper() if hasattr(block, "stepper") else block.step
+        return self.step
 
     def step(self, u: float) -> float:
         """Step every block in order."""
