@@ -24,21 +24,15 @@ written as ``<name>.mcap.partial`` and renamed when finished.
 from __future__ import annotations
 
 import json
-import math
 import os
 import struct
-from itertools import chain
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from mcap.opcode import Opcode
 
-from .mcap_encoding import (  # noqa: F401 (re-exported for callers of sim.recorder)
-    FT, LIBRARY_PREFIX, PARTIAL_SUFFIX, POSE_RATE_HZ, POSE_SCHEMA, POSE_TOPIC, SIGNALS_SCHEMA,
-    SIGNALS_TOPIC, _A_FT, _E2, _RECORD_HEAD, _packer, _quaternion, _row_template, _schema_cached,
-    _varint, attitude_quaternions, decode_rows, encode_pose, encode_rows, frame_transform_schema,
-    local_frame, local_positions, row_dtype, signals_schema)
+from .mcap_encoding import (LIBRARY_PREFIX, PARTIAL_SUFFIX, POSE_RATE_HZ, POSE_SCHEMA, POSE_TOPIC, SIGNALS_SCHEMA, SIGNALS_TOPIC, _RECORD_HEAD, _packer, _row_template, _schema_cached, _varint, attitude_quaternions, decode_rows, encode_pose, encode_rows, frame_transform_schema, local_frame, local_positions, row_dtype, signals_schema)
 from .mcap_file import _MSG_HEAD, McapFile
 
 
@@ -115,35 +109,30 @@ class McapRecorder:
         index = {name: i for i, (name, _) in enumerate(self.columns)}
         self._pose_columns = [index[k] for k in ("lat", "lon", "altitude", "theta", "phi", "psi")]
         self._frame, self._heading = local_frame(spec.config)
-        self._rot = self._frame.rotation.tolist()
-        self._origin = self._frame.origin.tolist()
         self._pose_stride = max(1, int(round(1.0 / (spec.dt * self.pose_rate_hz))))
         self._stream.flush()
 
     def write(self, rows: "list[tuple[float, ...]] | np.ndarray") -> None:
         """Encode a block of rows (and their poses) as one chunk and flush it to disk.
 
-        One ``struct.pack`` places every value of the block at its offset in the message
-        records (constant bytes as padding), then numpy fills in the constant bytes
-        (opcodes, lengths, channel, tags), sequence numbers and log times.
+        ``rows`` is a (rows, columns) array (or a list of row tuples) in ``columns`` order.
+        numpy writes the constant bytes (opcodes, lengths, channel, tags), the doubles
+        into their slots, the sequence numbers and log times; the poses of the block are
+        computed vectorised.
         """
-        n = len(rows)
+        rows = np.ascontiguousarray(rows, dtype=float).reshape(len(rows), len(self.columns))
+        n = rows.shape[0]
         if not n:
             return
-        if isinstance(rows, np.ndarray):
-            # vectorised: the doubles go straight into their (unaligned) slots
-            buf = bytearray(n * self._record_dtype.itemsize)
-            np.frombuffer(buf, np.uint8).reshape(n, -1)[:, self._const_pos] = self._const_val
-            rec = np.frombuffer(buf, self._record_dtype)
-            start = 0
-            for name in rec.dtype["msg"].names:
-                count = rec.dtype["msg"][name].shape[0]
-                rec["msg"][name]["v"] = rows[:, start:start + count]
-                start += count
-        else:
-            buf = bytearray(self._packer(n).pack(*chain.from_iterable(rows)))
-            np.frombuffer(buf, np.uint8).reshape(n, -1)[:, self._const_pos] = self._const_val
-            rec = np.frombuffer(buf, self._record_dtype)
+        # vectorised: the doubles go straight into their (unaligned) slots
+        buf = bytearray(n * self._record_dtype.itemsize)
+        np.frombuffer(buf, np.uint8).reshape(n, -1)[:, self._const_pos] = self._const_val
+        rec = np.frombuffer(buf, self._record_dtype)
+        start = 0
+        for name in rec.dtype["msg"].names:
+            count = rec.dtype["msg"][name].shape[0]
+            rec["msg"][name]["v"] = rows[:, start:start + count]
+            start += count
         ns = np.round(rec["msg"]["g0"]["v"][:, 0] * 1e9).astype(np.int64)
         seq = np.arange(self.rows, self.rows + n)
         rec["seq"], rec["lt"], rec["pt"] = seq, ns, ns
@@ -152,12 +141,13 @@ class McapRecorder:
         parts = [bytes(buf)]
         first = -self.rows % self._pose_stride
         if first < n:
-            pos, offsets, times, ch = n * size, [], ns[first::self._pose_stride].tolist(), self._pose
-            lat, lon, alt, theta, phi, psi = self._pose_columns
-            for i, lt in zip(range(first, n, self._pose_stride), times):
-                r = rows[i]
-                xyz = self._frame_local(r[lat], r[lon], r[alt])
-                msg = encode_pose(lt, xyz, _quaternion(r[theta], r[phi], r[psi], self._heading))
+            picked = np.arange(first, n, self._pose_stride)
+            lat, lon, alt, theta, phi, psi = (rows[picked, c] for c in self._pose_columns)
+            xyz = local_positions(self._frame, lat, lon, alt).tolist()
+            quat = attitude_quaternions(theta, phi, psi, self._heading).tolist()
+            pos, offsets, times, ch = n * size, [], ns[picked].tolist(), self._pose
+            for i, lt, p, q in zip(picked.tolist(), times, xyz, quat):
+                msg = encode_pose(lt, p, q)
                 parts.append(_RECORD_HEAD.pack(Opcode.MESSAGE, 22 + len(msg), ch,
                                                (self.rows + i) // self._pose_stride, lt, lt) + msg)
                 offsets.append(pos)
@@ -169,19 +159,6 @@ class McapRecorder:
     def _packer(self, n: int) -> struct.Struct:
         """``struct`` of ``n`` records: 31 header bytes and the tags as padding, doubles."""
         return _packer(self._record_format, n)
-
-    def _frame_local(self, lat: float, lon: float, alt: float) -> tuple[float, float, float]:
-        """Scalar :func:`local_positions` (m)."""
-        la, lo = math.radians(lat), math.radians(lon)
-        sl, cl = math.sin(la), math.cos(la)
-        n = _A_FT / math.sqrt(1 - _E2 * sl * sl)
-        ox, oy, oz = self._origin
-        x = (n + alt) * cl * math.cos(lo) - ox
-        y = (n + alt) * cl * math.sin(lo) - oy
-        z = (n * (1 - _E2) + alt) * sl - oz
-        (a0, a1, a2), (c0, c1, c2), (u0, u1, u2) = self._rot
-        return ((a0 * x + a1 * y + a2 * z) * FT, -(c0 * x + c1 * y + c2 * z) * FT,
-                (u0 * x + u1 * y + u2 * z) * FT)
 
     def end(self, status: str, reason: str, t_end: float, metrics: dict) -> None:
         """Write the end record and metrics, finish the file and rename it to ``path``."""

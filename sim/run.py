@@ -270,7 +270,11 @@ def _table(raw: list[tuple[float, ...]], snaps: list, start: int, dt: float, ele
     for i, (name, _) in enumerate(SIGNALS):
         out[:, i] = derived[name] if name in derived else c[name]
     if n_states:
-        out[:, len(SIGNALS):] = [s[:n_states] for s in snaps[start:start + n]]
+        block_snaps = snaps[start:start + n]
+        if isinstance(block_snaps[0], np.ndarray):  # LinearBlock snapshots [x; u]
+            out[:, len(SIGNALS):] = np.stack(block_snaps)[:, :n_states]
+        else:
+            out[:, len(SIGNALS):] = block_snaps
     return out
 
 
