@@ -21,20 +21,23 @@ AIRCRAFT = ("c172p", "c172x", "737")
 
 
 def bare_loop(spec: RunSpec, out: str) -> int:
-    """Load, trim, then step with the run loop's reads and writes; returns steps."""
+    """Load, trim, then step with exactly the run loop's reads and writes; returns steps."""
     trim = spec.trim_point
     task = PitchTask(spec.config["task"], trim, spec.config["duration_s"], spec.dt)
     ac = JSBSimAircraft(spec.aircraft.model, out, spec.dt)
     ac.set_initial_condition(task.initial_condition())
     ac.trim("bench")
-    reads = [ac.reader(name) for name in READS.values()]
+    r = [ac.reader(name) for name in READS.values()]
+    r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12 = r  # the loop's 13 reads, called alike
     elevator, aileron = ac.writer("fcs/elevator-cmd-norm"), ac.writer("fcs/aileron-cmd-norm")
+    step = ac.step
     steps = int(round(spec.config["duration_s"] / spec.dt))
-    for _ in range(steps):
-        values = [r() for r in reads]
-        elevator(0.0 * values[0])
-        aileron(0.0)
-        ac.step()
+    for k in range(steps):
+        r0(); r1(); r2(); r3(); r4(); r5(); r6(); r7(); r8(); r9(); r10(); r11(); r12()
+        elevator(0.0)
+        if k & 3 == 0:  # the loop's wings leveller writes the ailerons at 30 Hz
+            aileron(0.0)
+        step()
     return steps
 
 
