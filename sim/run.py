@@ -272,7 +272,7 @@ def _table(raw: list[tuple[float, ...]], snaps: list, start: int, dt: float, ele
     if n_states:
         block_snaps = snaps[start:start + n]
         if isinstance(block_snaps[0], np.ndarray):  # LinearBlock snapshots [x; u]
-            out[:, len(SIGNALS):] = np.stack(block_snaps)[:, :n_states]
+            out[:, len(SIGNALS):] = np.concatenate(block_snaps).reshape(n, -1)[:, :n_states]
         else:
             out[:, len(SIGNALS):] = block_snaps
     return out
