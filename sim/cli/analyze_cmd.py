@@ -205,6 +205,17 @@ def plot_loops(spec: PilotSpec, plant, result: LoopAnalysis, out: Path, name: st
     def style(label):
         return {"lw": 2.4, "color": "black", "zorder": 5} if label == "exact" else {"lw": 1.1}
 
+    def finish(fig, ax, xlabel: str, ylabel: str, suffix: str) -> None:
+        """Labels, grid, legend, then save as ``<name>_<suffix>.png``."""
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.set_title(title, fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        paths.append(out / f"{name}_{suffix}.png")
+        fig.savefig(paths[-1])
+
     fig = figure((9, 7))
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
     for label, db, ph, _ in curves:
@@ -232,14 +243,7 @@ def plot_loops(spec: PilotSpec, plant, result: LoopAnalysis, out: Path, name: st
     ax.set_xlim(-2.5, 1.0)
     ax.set_ylim(-2.0, 1.5)
     ax.set_aspect("equal")
-    ax.set_xlabel("Re L(jω)")
-    ax.set_ylabel("Im L(jω)")
-    ax.set_title(title, fontsize=9)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    paths.append(out / f"{name}_nyquist.png")
-    fig.savefig(paths[-1])
+    finish(fig, ax, "Re L(jω)", "Im L(jω)", "nyquist")
 
     fig = figure((8, 6))
     ax = fig.subplots()
@@ -249,12 +253,5 @@ def plot_loops(spec: PilotSpec, plant, result: LoopAnalysis, out: Path, name: st
     lowest = min(float(c[2].min()) for c in curves)
     ax.set_xlim(max(-720.0, lowest), max(0.0, max(float(c[2].max()) for c in curves)) + 10)
     ax.set_ylim(-30, 20)
-    ax.set_xlabel("open-loop phase (deg)")
-    ax.set_ylabel("open-loop gain (dB)")
-    ax.set_title(title, fontsize=9)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    paths.append(out / f"{name}_nichols.png")
-    fig.savefig(paths[-1])
+    finish(fig, ax, "open-loop phase (deg)", "open-loop gain (dB)", "nichols")
     return paths
