@@ -17,6 +17,8 @@ from typing import Any, Iterable, Mapping
 from . import commands
 from .schema import ConfigError, Field, MapOf, load_toml, number, string, validate
 
+TURBULENCE_TYPES = ("none", "milspec", "tustin")
+
 DELAY_SCHEMA = {
     "kind": string("exact", ("exact", "pade", "none")),
     "order": Field((int,), None),
@@ -37,6 +39,10 @@ TOP_SCHEMA = {
     "pilot_divisor": Field((int,), 1), "seed": Field((int,), 0),
     "task": Field((dict,)),  # checked by its own type's schema below
     "pilot": PILOT_SCHEMA,
+    # JSBSim's MIL-F-8785C turbulence (Dryden form "milspec", or its Tustin discretisation),
+    # seeded with the top-level ``seed``; severity 0-7, wind at 20 ft AGL in kt
+    "turbulence": {"type": string("none", TURBULENCE_TYPES), "severity": Field((int,), 3),
+                   "wind_20ft_kts": number(15.0)},
 }
 GLIDE_PATH_SCHEMA = {
     "type": string(),
@@ -127,6 +133,12 @@ def validate_config(data: Mapping[str, Any], source: str) -> dict:
     for key in ("duration_s", "rate_hz"):
         if not config[key] > 0:
             raise ConfigError(f"{source}: {key!r} must be > 0, got {config[key]!r}")
+    if not 0 <= config["turbulence"]["severity"] <= 7:
+        raise ConfigError(f"{source}: 'turbulence.severity' must be an integer in 0..7, "
+                          f"got {config['turbulence']['severity']}")
+    if config["turbulence"]["wind_20ft_kts"] < 0:
+        raise ConfigError(f"{source}: 'turbulence.wind_20ft_kts' must be >= 0, "
+                          f"got {config['turbulence']['wind_20ft_kts']!r}")
     if config["pilot_divisor"] < 1:
         raise ConfigError(f"{source}: 'pilot_divisor' must be an integer >= 1, got {config['pilot_divisor']}")
     return config

@@ -108,6 +108,7 @@ def run(spec: RunSpec, output_dir: str | os.PathLike | None = None,
     ac = JSBSimAircraft(entry.model, output_dir, dt)
     ac.set_initial_condition(task.initial_condition())
     ac.trim(f"trim point {cfg['trim']!r} ({trim.altitude_ft:g} ft, {trim.speed_kts:g} kt)")
+    _set_turbulence(ac, cfg.get("turbulence", {}), cfg["seed"])
     read = {k: ac.reader(v) for k, v in READS.items()}
     set_elevator = ac.writer("fcs/elevator-cmd-norm")
     set_aileron = ac.writer("fcs/aileron-cmd-norm")
@@ -215,6 +216,23 @@ def run(spec: RunSpec, output_dir: str | os.PathLike | None = None,
         if recorder is not None:
             recorder.end(status, reason, t, metrics)
     return RunResult(spec, status, f"{reason} at t = {t:.3f} s", t, metrics, signals)
+
+
+TURBULENCE_MODELS = {"milspec": 3, "tustin": 4}
+"""Scenario turbulence type -> JSBSim ``atmosphere/turb-type``."""
+KT_TO_FPS = 1.6878098571011957
+
+
+def _set_turbulence(ac: JSBSimAircraft, turbulence: dict, seed: int) -> None:
+    """Switch on JSBSim's seeded MIL-F-8785C turbulence after trim (trim is in still air)."""
+    kind = turbulence.get("type", "none")
+    if kind == "none":
+        return
+    ac.set("simulation/randomseed", seed)
+    ac.set("atmosphere/turb-type", TURBULENCE_MODELS[kind])
+    ac.set("atmosphere/turbulence/milspec/severity", turbulence["severity"])
+    ac.set("atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps",
+           turbulence["wind_20ft_kts"] * KT_TO_FPS)
 
 
 def _check(obs: Observation, theta_trim: float, speed_trim: float) -> tuple[str, str] | None:

@@ -75,3 +75,10 @@ def test_bad_input_is_one_line_exit_2(pitl, tmp_path, args, shown):
 def test_unknown_scenario_file(pitl, tmp_path):
     out = pitl("run", tmp_path / "nope.toml", "--out", tmp_path)
     assert out.returncode == 2 and "not found" in out.stderr
+
+
+def test_bad_turbulence_is_one_line(pitl, tmp_path):
+    out = pitl("run", "pitch_step", "--out", tmp_path, "--set", "turbulence.type=\"storm\"")
+    assert out.returncode == 2 and "'turbulence.type' must be one of" in out.stderr
+    out = pitl("run", "pitch_step", "--out", tmp_path, "--set", "turbulence.severity=9")
+    assert out.returncode == 2 and "'turbulence.severity' must be an integer in 0..7, got 9" in out.stderr

@@ -111,3 +111,15 @@ def test_pio_detector_separates_decaying_from_sustained_oscillation(tmp_path):
     assert decaying.metrics["pio"]["growth_rate_per_s"] < -0.05
     assert growing.metrics["pio"]["detected"]
     assert growing.metrics["pio"]["growth_rate_per_s"] > 0
+
+
+def test_turbulence_is_seeded(tmp_path):
+    def fly(seed):
+        spec = RunSpec.from_scenario("pitch_sum_of_sines_turbulence", [f"seed={seed}"], duration=10)
+        return run(spec, tmp_path)
+    a, b, c = fly(1), fly(1), fly(2)
+    calm = run(RunSpec.from_scenario("pitch_sum_of_sines", duration=10), tmp_path)
+    assert a.status == "completed"
+    np.testing.assert_array_equal(a.signals["theta"], b.signals["theta"])
+    assert np.max(np.abs(a.signals["theta"] - c.signals["theta"])) > 0.05
+    assert np.max(np.abs(a.signals["theta"] - calm.signals["theta"])) > 0.05
