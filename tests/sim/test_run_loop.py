@@ -123,3 +123,13 @@ def test_turbulence_is_seeded(tmp_path):
     np.testing.assert_array_equal(a.signals["theta"], b.signals["theta"])
     assert np.max(np.abs(a.signals["theta"] - c.signals["theta"])) > 0.05
     assert np.max(np.abs(a.signals["theta"] - calm.signals["theta"])) > 0.05
+
+
+def test_flying_into_the_ground_is_a_crash(tmp_path):
+    # start 1450 ft below the beam at 5 nmi (about 160 ft AGL) on a descending trim
+    spec = RunSpec.from_scenario("glide_path_c172p", ["task.start_offset_ft=-1450.0",
+                                                      "task.autothrottle.enabled=false"])
+    result = run(spec, tmp_path)
+    assert result.status == "crashed", result.reason
+    assert "decision height" in result.reason or "ground contact" in result.reason
+    assert result.t_end < 200
