@@ -12,7 +12,7 @@ import time
 
 from bench.common import table
 from sim.jsbsim_aircraft import JSBSimAircraft
-from sim.run import READS, run
+from sim.run import READS, WEIGHT_ON_WHEELS, run
 from sim.spec import RunSpec
 from sim.tasks import PitchTask
 
@@ -30,12 +30,14 @@ def bare_loop(spec: RunSpec, out: str) -> int:
     r = [ac.reader(name) for name in READS.values()]
     r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12 = r  # the loop's 13 reads, called alike
     elevator, aileron = ac.writer("fcs/elevator-cmd-norm"), ac.writer("fcs/aileron-cmd-norm")
+    wow = ac.reader(WEIGHT_ON_WHEELS)
     step = ac.step
     steps = int(round(spec.config["duration_s"] / spec.dt))
     for k in range(steps):
         r0(); r1(); r2(); r3(); r4(); r5(); r6(); r7(); r8(); r9(); r10(); r11(); r12()
         elevator(0.0)
-        if k & 3 == 0:  # the loop's wings leveller writes the ailerons at 30 Hz
+        if k & 3 == 0:  # the loop's 30 Hz check and wings leveller
+            wow()
             aileron(0.0)
         step()
     return steps

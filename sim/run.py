@@ -47,6 +47,9 @@ READS = {
 
 ENVELOPE = {"theta_dev_deg": 45.0, "phi_deg": 60.0, "alpha_deg": 25.0, "speed_ratio": (0.5, 2.0)}
 CRASH = {"sink_fps": 10.0, "theta_deg": 20.0, "phi_deg": 20.0}
+"""Limits that make a ground contact "hard" (every ground contact ends the run as crashed:
+no task lands)."""
+WEIGHT_ON_WHEELS = "gear/wow"
 FLUSH_EVERY_S = 1.0
 LEVELLER_DIVISOR = 4  # the lateral wings leveller runs every 4th step (30 Hz at 120 Hz)
 RAD2DEG = 180.0 / math.pi
@@ -142,6 +145,8 @@ def run(spec: RunSpec, output_dir: str | os.PathLike | None = None,
     r = [read[name] for name in ("theta", "q", "alpha", "phi", "psi", "p", "airspeed", "altitude",
                                  "agl", "hdot", "lat", "lon", "elevator_pos")]
     r_theta, r_q, r_alpha, r_phi, r_psi, r_p, r_speed, r_alt, r_agl, r_hdot, r_lat, r_lon, r_elev = r
+    r_wow = ac.reader(WEIGHT_ON_WHEELS)
+    last_sink = 0.0
     pilot_step = pilot.stepper() if hasattr(pilot, "stepper") else pilot.step
     step_fdm = ac.step
     state_values = getattr(pilot, "state_values", None) or (lambda: np.asarray(pilot.state, dtype=float).tolist())
@@ -159,11 +164,15 @@ def run(spec: RunSpec, output_dir: str | os.PathLike | None = None,
             if has_glide:
                 obs = _observation(k * dt, theta, q, alpha, phi, psi, p, airspeed, alt, agl, hdot, lat, lon)
                 dev_ft, dev_deg = task.glide(obs)
-            # fast in-envelope test at 30 Hz; the detailed check names the reason
-            if (k & 3 == 0 or has_glide) and not (theta_lo < theta < theta_hi and -phi_max < phi < phi_max and -alpha_max < alpha < alpha_max
-                    and speed_lo <= airspeed <= speed_hi and agl > 3.0 and q == q):
-                obs = _observation(k * dt, theta, q, alpha, phi, psi, p, airspeed, alt, agl, hdot, lat, lon)
-                ended = _check(obs, theta_trim, speed_trim)
+            # fast in-envelope test at 30 Hz (every step on approaches); _check names the reason
+            if k & 3 == 0 or has_glide:
+                on_ground = r_wow() > 0.0
+                if on_ground or not (theta_lo < theta < theta_hi and -phi_max < phi < phi_max
+                                     and -alpha_max < alpha < alpha_max and speed_lo <= airspeed <= speed_hi
+                                     and q == q):
+                    obs = _observation(k * dt, theta, q, alpha, phi, psi, p, airspeed, alt, agl, hdot, lat, lon)
+                    ended = _check(obs, theta_trim, speed_trim, on_ground, last_sink)
+                last_sink = -hdot
             if has_glide and ended is None:
                 ended = task.end(obs, dev_ft)
             if ended is None and (divisor == 1 or k % divisor == 0):
@@ -235,15 +244,19 @@ def _set_turbulence(ac: JSBSimAircraft, turbulence: dict, seed: int) -> None:
            turbulence["wind_20ft_kts"] * KT_TO_FPS)
 
 
-def _check(obs: Observation, theta_trim: float, speed_trim: float) -> tuple[str, str] | None:
+def _check(obs: Observation, theta_trim: float, speed_trim: float, on_ground: bool = False,
+           last_sink: float = 0.0) -> tuple[str, str] | None:
+    """Why the run must end now (NaN, ground contact, envelope), or None."""
     values = (obs.theta, obs.q, obs.alpha, obs.airspeed, obs.altitude, obs.phi)
     if not all(math.isfinite(v) for v in values):
         return "diverged", "NaN in the aircraft state"
-    if obs.agl <= 3.0:
-        if -obs.hdot > CRASH["sink_fps"] or abs(obs.theta) > CRASH["theta_deg"] or abs(obs.phi) > CRASH["phi_deg"]:
-            return "crashed", (f"ground contact at {-obs.hdot:.1f} ft/s sink, theta {obs.theta:.1f} deg, "
-                               f"phi {obs.phi:.1f} deg")
-        return "crashed", "ground contact"
+    if on_ground or obs.agl <= 0.0:
+        # the gear absorbs the sink within a few frames: judge it by the last airborne check too
+        sink = max(-obs.hdot, last_sink)
+        hard = (sink > CRASH["sink_fps"] or abs(obs.theta) > CRASH["theta_deg"]
+                or abs(obs.phi) > CRASH["phi_deg"])
+        return "crashed", (f"{'hard ' if hard else ''}ground contact at {sink:.1f} ft/s sink, "
+                           f"theta {obs.theta:.1f} deg, phi {obs.phi:.1f} deg")
     if abs(obs.theta - theta_trim) > ENVELOPE["theta_dev_deg"]:
         return "diverged", f"envelope exceeded: theta {obs.theta:.1f} deg"
     if abs(obs.phi) > ENVELOPE["phi_deg"]:

@@ -126,10 +126,16 @@ def test_turbulence_is_seeded(tmp_path):
 
 
 def test_flying_into_the_ground_is_a_crash(tmp_path):
-    # start 1450 ft below the beam at 5 nmi (about 160 ft AGL) on a descending trim
-    spec = RunSpec.from_scenario("glide_path_c172p", ["task.start_offset_ft=-1450.0",
-                                                      "task.autothrottle.enabled=false"])
-    result = run(spec, tmp_path)
+    # a 10 deg dive from 300 ft: the gear touches with the CG still ~4 ft above ground
+    dive = ["trim_overrides.altitude_ft=300.0", "task.command.amplitude_deg=-10.0"]
+    result = run(RunSpec.from_scenario("pitch_step", dive, duration=60), tmp_path)
     assert result.status == "crashed", result.reason
-    assert "decision height" in result.reason or "ground contact" in result.reason
-    assert result.t_end < 200
+    assert "hard ground contact" in result.reason and result.t_end < 30
+
+
+def test_below_decision_height_off_the_beam_is_a_crash(tmp_path):
+    lazy = ["task.outer_pilot.params.Kp=0.005", "task.outer_pilot.ki=0.0", "task.max_dev_below_dh_ft=5.0"]
+    result = run(RunSpec.from_scenario("glide_path_c172p", lazy), tmp_path)
+    assert result.status == "crashed", result.reason
+    assert "below decision height" in result.reason
+    assert result.signals["agl"][-1] < 200
