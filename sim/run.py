@@ -61,11 +61,14 @@ class Recorder(Protocol):
     ``write`` gets a (rows, columns) float64 array in ``columns`` order.
     """
 
-    def begin(self, spec: RunSpec, columns: list[tuple[str, str]]) -> None: ...
+    def begin(self, spec: RunSpec, columns: list[tuple[str, str]]) -> None:
+        """Start the log: the spec and the (name, unit) of every column."""
 
-    def write(self, rows: np.ndarray) -> None: ...
+    def write(self, rows: np.ndarray) -> None:
+        """Append a block of rows and make it durable."""
 
-    def end(self, status: str, reason: str, t_end: float, metrics: dict) -> None: ...
+    def end(self, status: str, reason: str, t_end: float, metrics: dict) -> None:
+        """Finish the log with the run's outcome (always called, also after errors)."""
 
 
 @dataclass
@@ -82,6 +85,7 @@ class RunResult:
 
     @property
     def ok(self) -> bool:
+        """True when the run completed."""
         return self.status == "completed"
 
 

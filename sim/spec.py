@@ -78,6 +78,7 @@ class RunSpec:
     # -- derived views --------------------------------------------------------------
     @property
     def name(self) -> str:
+        """Scenario name."""
         return self.config["name"]
 
     @property
@@ -92,6 +93,7 @@ class RunSpec:
 
     @property
     def aircraft(self) -> catalogue.Aircraft:
+        """The catalogue entry of the run's aircraft."""
         return catalogue.load(self.config["aircraft"])
 
     @property
@@ -105,6 +107,7 @@ class RunSpec:
 
     @property
     def delay(self) -> DelaySpec:
+        """The pilot's reaction delay."""
         return delay_from_config(self.config["pilot"]["delay"])
 
     @property

@@ -56,11 +56,13 @@ class PitchTask:
         self.theta_trim = 0.0
 
     def initial_condition(self) -> InitialCondition:
+        """Where the run starts (trimmed there)."""
         lat, lon, terrain, heading = DEFAULT_POSITION
         return InitialCondition(lat, lon, terrain, self.trim.altitude_ft + terrain, self.trim.speed_kts,
                                 self.trim.gamma_deg, heading, self.trim.flaps, self.trim.gear)
 
     def start(self, theta_trim: float, throttle_trim: float, pilot_dt: float) -> None:
+        """Called after trim with the trim attitude, throttle and the pilot sample time."""
         self.theta_trim = theta_trim
 
     def command(self, k: int, obs: Observation) -> float:
@@ -72,12 +74,15 @@ class PitchTask:
         return (self.theta_trim + self.delta).tolist()
 
     def throttle(self, obs: Observation) -> float | None:
+        """Throttle command (None: leave it at trim)."""
         return None
 
     def glide(self, obs: Observation) -> tuple[float, float]:
+        """Glide-slope deviation (ft, deg); NaN without a beam."""
         return math.nan, math.nan
 
     def end(self, obs: Observation, dev_ft: float) -> tuple[str, str] | None:
+        """(status, reason) when the task ends the run now, else None."""
         return None
 
 
@@ -103,6 +108,7 @@ class GlidePathTask:
         self.autothrottle = task["autothrottle"]
 
     def initial_condition(self) -> InitialCondition:
+        """Where the run starts (trimmed there)."""
         d = self.task["start_distance_nmi"] * FT_PER_NMI
         start = self.frame.to_ecef([-d, 0.0, d * self.tan_gs + self.task["start_offset_ft"]])
         lat, lon, h = ecef_to_geodetic(start)
@@ -112,6 +118,7 @@ class GlidePathTask:
                                 self.trim.gear)
 
     def start(self, theta_trim: float, throttle_trim: float, pilot_dt: float) -> None:
+        """Called after trim with the trim attitude, throttle and the pilot sample time."""
         self.theta_trim = theta_trim
         self.throttle_trim = throttle_trim
         self.outer = self.outer_spec.build(pilot_dt)
@@ -134,11 +141,13 @@ class GlidePathTask:
         return None
 
     def command(self, k: int, obs: Observation) -> float:
+        """Pitch-attitude command (deg) at step k."""
         dev = self.last_dev
         self.integral += dev * self.pilot_dt
         return self.theta_trim - self.outer.step(dev) - self.ki * self.integral
 
     def throttle(self, obs: Observation) -> float | None:
+        """Throttle command (None: leave it at trim)."""
         if not self.autothrottle["enabled"]:
             return None
         err = self.speed_ref - obs.airspeed
@@ -147,6 +156,7 @@ class GlidePathTask:
         return min(1.0, max(0.0, cmd))
 
     def end(self, obs: Observation, dev_ft: float) -> tuple[str, str] | None:
+        """(status, reason) when the task ends the run now, else None."""
         self.last_dev = dev_ft
         if obs.agl <= self.task["end_agl_ft"]:
             return "completed", f"reached {self.task['end_agl_ft']:g} ft AGL"
