@@ -7,7 +7,9 @@ tau = 0.3 s) and the pitch-step targets that pilot meets.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
@@ -73,15 +75,20 @@ def names() -> list[str]:
 
 
 def load(name: str) -> Aircraft:
-    """Load and validate the catalogue entry ``name``."""
+    """Load and validate the catalogue entry ``name`` (parsed once per process)."""
+    return _load(name)
+
+
+@functools.lru_cache(maxsize=None)
+def _load(name: str) -> Aircraft:
     path = _folder() / f"{name}.toml"
     if not path.exists():
         raise ConfigError(f"unknown aircraft {name!r}; known: {', '.join(names())}")
     data = validate(load_toml(path), SCHEMA, str(path))
-    points = {k: TrimPoint(k, **v) for k, v in data["trim"].items()}
+    points = MappingProxyType({k: TrimPoint(k, **v) for k, v in data["trim"].items()})
     for required in ("cruise", "approach"):
         if required not in points:
             raise ConfigError(f"{path}: missing trim point {required!r}")
     return Aircraft(data["name"], data["model"], data["description"], float(data["elevator_sign"]),
-                    data["default_trim"], points, data["pilot"]["kind"], data["pilot"]["params"],
-                    data["targets"])
+                    data["default_trim"], points, data["pilot"]["kind"],
+                    MappingProxyType(data["pilot"]["params"]), MappingProxyType(data["targets"]))

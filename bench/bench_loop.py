@@ -1,5 +1,8 @@
 """Closed loop (Padé-10 pilot, no logging) vs a bare JSBSim loop, side by side.
 
+Both loops of ``sim.loop`` are measured: the compiled one (``sim._fastloop``, used for
+pitch tasks with a linear pilot block) and the Python one (every other case).
+
 Both include the same set-up (load the c172p, initial condition, trim) and, per step,
 the same property reads and writes; the closed loop adds the task, the pilot block, the
 checks and the in-memory signal rows. Best of 5, alternating.
@@ -12,6 +15,7 @@ import time
 
 from bench.common import table
 from sim.jsbsim_aircraft import JSBSimAircraft
+from sim.loop import fly_pitch
 from sim.run import READS, WEIGHT_ON_WHEELS, run
 from sim.spec import RunSpec
 from sim.tasks import PitchTask
@@ -43,33 +47,34 @@ def bare_loop(spec: RunSpec, out: str) -> int:
     return steps
 
 
-def measure(aircraft: str) -> tuple[int, float, float]:
-    """(steps, best bare seconds, best closed-loop seconds) for one aircraft."""
+def measure(aircraft: str) -> tuple[int, float, float, float]:
+    """(steps, best bare s, best closed-loop s (compiled loop), best closed-loop s (Python loop))."""
     spec = RunSpec.from_scenario("pitch_step", aircraft=aircraft, delay="pade:10", duration=DURATION)
     steps = int(round(DURATION / spec.dt))
-    best_bare = best_loop = float("inf")
+    best = [float("inf")] * 3
     with tempfile.TemporaryDirectory() as out:
-        for _ in range(5):
-            t0 = time.perf_counter()
-            bare_loop(spec, out)
-            t1 = time.perf_counter()
-            result = run(spec, out)
-            t2 = time.perf_counter()
-            assert result.status == "completed", result.reason
-            best_bare, best_loop = min(best_bare, t1 - t0), min(best_loop, t2 - t1)
-    return steps, best_bare, best_loop
+        for _ in range(5):  # alternating, best of 5
+            for i, fly in enumerate((lambda: bare_loop(spec, out), lambda: run(spec, out),
+                                     lambda: run(spec, out, engine="python"))):
+                t0 = time.perf_counter()
+                result = fly()
+                best[i] = min(best[i], time.perf_counter() - t0)
+                assert i == 0 or result.status == "completed", result.reason
+    return steps, *best
 
 
 def main() -> str:
     rows = []
     for aircraft in AIRCRAFT:
-        steps, bare, loop = measure(aircraft)
-        rows.append([aircraft, f"{steps / bare:,.0f}", f"{steps / loop:,.0f}",
-                     f"{(loop - bare) / steps * 1e6:.1f}", f"{bare / loop:.2f}"])
+        steps, bare, compiled, python = measure(aircraft)
+        for label, loop in (("compiled loop", compiled), ("Python loop", python)):
+            rows.append([aircraft, label, f"{steps / bare:,.0f}", f"{steps / loop:,.0f}",
+                         f"{(loop - bare) / steps * 1e6:.1f}", f"{bare / loop:.2f}"])
+    engine = "built" if fly_pitch is not None else "NOT built: both rows are the Python loop"
     return (f"### Closed loop (Padé-10 pilot, no logging) vs bare JSBSim loop "
-            f"({DURATION:g} s at 120 Hz, set-up included)\n\n"
-            + table(["aircraft", "bare steps/s", "closed-loop steps/s", "loop overhead µs/step",
-                     "ratio"], rows))
+            f"({DURATION:g} s at 120 Hz, set-up included; sim._fastloop {engine})\n\n"
+            + table(["aircraft", "loop", "bare steps/s", "closed-loop steps/s",
+                     "loop overhead µs/step", "ratio"], rows))
 
 
 if __name__ == "__main__":

@@ -153,6 +153,11 @@ class LinearBlock:
         return self._cell[0][:self._n].copy()
 
     @property
+    def augmented_matrix(self) -> np.ndarray:
+        """The read-only matrix ``[[Ad, Bd], [Cd, Dd]]`` applied to ``[x_k; u_k]`` each step."""
+        return self._matrix
+
+    @property
     def augmented_state(self) -> np.ndarray:
         """The internal array ``[x_{k+1}; y_k]`` produced by the last step (no copy).
 
