@@ -47,7 +47,7 @@ TOP_SCHEMA = {
 GLIDE_PATH_SCHEMA = {
     "type": string(),
     "runway": {"lat_deg": number(), "lon_deg": number(), "elevation_ft": number(),
-               "heading_deg": number()},
+               "heading_deg": number(), "length_ft": number(10000.0), "width_ft": number(150.0)},
     "glide_slope_deg": number(3.0),
     "aim_point_ft": number(1000.0),
     "start_distance_nmi": number(5.0),
