@@ -82,3 +82,16 @@ def test_bad_turbulence_is_one_line(pitl, tmp_path):
     assert out.returncode == 2 and "'turbulence.type' must be one of" in out.stderr
     out = pitl("run", "pitch_step", "--out", tmp_path, "--set", "turbulence.severity=9")
     assert out.returncode == 2 and "'turbulence.severity' must be an integer in 0..7, got 9" in out.stderr
+
+
+def test_run_logs_to_mcap_by_default(pitl, tmp_path):
+    from sim.logs import load_run
+
+    out = pitl("run", "pitch_step", "--delay", "pade:2", "--duration", "4", "--out", tmp_path, "--json")
+    assert out.returncode == 0, out.stderr
+    log = json.loads(out.stdout)["log"]
+    assert log.endswith("pitch_step_c172p_pade2.mcap")
+    run_log = load_run(log)
+    assert run_log.status == "completed" and run_log.signals["time"][-1] == 4.0
+    quiet = pitl("run", "pitch_step", "--duration", "2", "--out", tmp_path / "q", "--no-log", "--json")
+    assert json.loads(quiet.stdout)["log"] is None and not list((tmp_path / "q").glob("*.mcap"))
