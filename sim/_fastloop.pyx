@@ -1,10 +1,10 @@
 # cython: language_level=3, boundscheck=False, wraparound=False, cdivision=True, initializedcheck=False
 """Compiled inner loop for pitch tasks with a linear pilot block (see ``sim/run.py``).
 
-It does exactly what the Python loop in ``sim.run`` does for a pitch task — the same
-property reads and writes, the same 30 Hz checks (the conditions of ``sim.run._check``),
+It does exactly what the Python loop in ``sim.loop`` does for a pitch task — the same
+property reads and writes, the same 30 Hz checks (the conditions of ``sim.loop.check``),
 the same pilot update (the block's augmented matrix), clipping and wings leveller — and
-writes each step's raw row into ``out``. It runs steps ``k0 .. k1-1`` and returns:
+writes each step's row, already in ``SIGNALS`` order with its derived values, into ``out``. It runs steps ``k0 .. k1-1`` and returns:
 
 * 0: reached ``k1`` (the caller flushes the log and calls again);
 * 1: a check failed at row ``carry[K_DONE] - 1`` (the caller names the reason);
@@ -33,7 +33,7 @@ def fly_pitch(tuple readers, object wow, object set_elevator, object set_aileron
               double[::1] carry, long k0, long k1, long steps, long divisor, long leveller_divisor,
               bint wings_leveller, double sign, double lim_hi, double lim_lo, double theta_trim,
               double theta_dev, double phi_max, double alpha_max, double speed_lo, double speed_hi,
-              double heading_ref, double throttle, int n_logged):
+              double heading_ref, double throttle, int n_logged, double dt, double elevator_trim):
     cdef Py_ssize_t n = M.shape[0] - 1, i, j
     cdef long k
     cdef double theta, q, alpha, phi, psi, p, airspeed, alt, agl, hdot, lat, lon, elev
@@ -75,12 +75,15 @@ def fly_pitch(tuple readers, object wow, object set_elevator, object set_aileron
             elif change < lim_lo:
                 change = lim_lo
         elev = r_elev()
-        out[k, 0] = command; out[k, 1] = pilot_out; out[k, 2] = change; out[k, 3] = theta
-        out[k, 4] = q; out[k, 5] = alpha; out[k, 6] = airspeed; out[k, 7] = alt; out[k, 8] = agl
-        out[k, 9] = hdot; out[k, 10] = phi; out[k, 11] = psi; out[k, 12] = lat; out[k, 13] = lon
-        out[k, 14] = elev; out[k, 15] = throttle; out[k, 16] = NAN; out[k, 17] = NAN
+        # the row in SIGNALS order (sim.loop.SIGNALS), derived values included
+        out[k, 0] = k * dt; out[k, 1] = command; out[k, 2] = theta; out[k, 3] = command - theta
+        out[k, 4] = pilot_out; out[k, 5] = elevator_trim + change; out[k, 6] = elev
+        out[k, 7] = theta; out[k, 8] = q * RAD2DEG; out[k, 9] = alpha; out[k, 10] = airspeed
+        out[k, 11] = alt; out[k, 12] = agl; out[k, 13] = hdot; out[k, 14] = phi; out[k, 15] = psi
+        out[k, 16] = lat; out[k, 17] = lon; out[k, 18] = throttle; out[k, 19] = NAN; out[k, 20] = NAN
+        out[k, 21] = 1.0 if fabs(elevator_trim + sign * pilot_out) > 1.0 else 0.0
         for i in range(n_logged):
-            out[k, 18 + i] = x[i]
+            out[k, 22 + i] = x[i]
         carry[C_COMMAND] = command; carry[C_PILOT] = pilot_out; carry[C_ELEVATOR] = change
         carry[C_SINK] = last_sink
         if bad:

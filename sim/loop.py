@@ -113,7 +113,8 @@ class Loop:
     throttle_trim: float = 0.0
     logged: list[np.ndarray] = field(default_factory=list)
     flushed: int = 0
-    pending: Any = None  # callable(start) -> raw rows from step ``start`` as an array
+    pending: Any = None  # callable(start) -> rows from step ``start`` as an array
+    rows_are_signals: bool = False  # the compiled loop writes rows in SIGNALS order already
 
     @classmethod
     def prepare(cls, spec, ac, task, pilot, recorder, n_states: int) -> "Loop":
@@ -154,7 +155,8 @@ class Loop:
         """Pass a block of raw rows (steps ``start``...) to the recorder; keep it as signals."""
         if self.recorder is None or block.shape[0] == 0:
             return
-        self.logged.append(np.ascontiguousarray(self.rows_to_signals(block, start)))
+        rows = block if self.rows_are_signals else self.rows_to_signals(block, start)
+        self.logged.append(np.ascontiguousarray(rows))
         self.recorder.write(self.logged[-1])
         self.flushed = start + block.shape[0]
 
@@ -167,7 +169,7 @@ class Loop:
                 return np.concatenate(self.logged)
             return np.zeros((0, len(SIGNALS) + (self.n_states if self.log_states else 0)))
         rest = self.pending(0) if self.pending is not None else np.zeros((0, len(RAW_COLUMNS)))
-        return self.rows_to_signals(rest, 0)
+        return rest.copy() if self.rows_are_signals else self.rows_to_signals(rest, 0)
 
     def limits(self) -> tuple[float, float, float, float, float, float, float, float]:
         """(elevator change max, min, θ min, θ max, φ max, α max, speed min, speed max)."""
@@ -274,13 +276,14 @@ def fly_compiled(loop: Loop) -> tuple[str, str] | None:
     flush_every = max(1, int(round(FLUSH_EVERY_S / dt)))
     block = single_linear_block(loop.pilot)
     n_logged = loop.n_states if loop.log_states else 0
-    out = np.zeros((steps + 1, len(RAW_COLUMNS) + n_logged))
+    out = np.zeros((steps + 1, len(SIGNALS) + n_logged))
     carry = np.zeros(6)
     x = block.augmented_state  # the block's own state vector: updated in place
     commands = np.asarray(task.command_sequence(), dtype=float)
     readers = tuple(ac.reader(name) for name in READS.values())
     lim_hi, lim_lo, _, _, phi_max, alpha_max, speed_lo, speed_hi = loop.limits()
     loop.pending = lambda start: out[start:int(carry[4])]
+    loop.rows_are_signals = True
     wow, set_elevator = ac.reader(WEIGHT_ON_WHEELS), ac.writer("fcs/elevator-cmd-norm")
     set_aileron, matrix = ac.writer("fcs/aileron-cmd-norm"), block.augmented_matrix
     k0 = 0
@@ -290,14 +293,15 @@ def fly_compiled(loop: Loop) -> tuple[str, str] | None:
                          commands, out, carry, k0, k1, steps, cfg["pilot_divisor"], LEVELLER_DIVISOR,
                          cfg["task"].get("wings_leveller", True), spec.aircraft.elevator_sign,
                          lim_hi, lim_lo, loop.theta_trim, ENVELOPE["theta_dev_deg"], phi_max,
-                         alpha_max, speed_lo, speed_hi, task.heading, loop.throttle_trim, n_logged)
+                         alpha_max, speed_lo, speed_hi, task.heading, loop.throttle_trim, n_logged,
+                         dt, loop.elevator_trim)
         done = int(carry[4])
         if loop.recorder is not None:
             loop.log(out[loop.flushed:done], loop.flushed)
         if code == 1:  # a check failed at the last row: name the reason
-            r = out[done - 1]
-            obs = Observation((done - 1) * dt, r[3], r[4] * RAD2DEG, r[5], r[10], r[11], 0.0, r[6],
-                              r[7], r[8], r[9], r[12], r[13])
+            r = dict(zip((name for name, _ in SIGNALS), out[done - 1]))
+            obs = Observation(r["time"], r["theta"], r["q"], r["alpha"], r["phi"], r["psi"], 0.0,
+                              r["airspeed"], r["altitude"], r["agl"], r["hdot"], r["lat"], r["lon"])
             ended = check(obs, loop.theta_trim, loop.speed_trim, bool(carry[5]), carry[3])
             # the compiled test is check()'s own conditions, so a reason always exists
             return ended or ("diverged", "envelope check failed")
