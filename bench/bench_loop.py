@@ -22,6 +22,7 @@ from sim.tasks import PitchTask
 
 DURATION = 60.0
 AIRCRAFT = ("c172p", "c172x", "737")
+REPEAT = 11
 
 
 def bare_loop(spec: RunSpec, out: str) -> int:
@@ -53,7 +54,7 @@ def measure(aircraft: str) -> tuple[int, float, float, float]:
     steps = int(round(DURATION / spec.dt))
     best = [float("inf")] * 3
     with tempfile.TemporaryDirectory() as out:
-        for _ in range(5):  # alternating, best of 5
+        for _ in range(REPEAT):  # alternating, best of REPEAT (robust to a busy host)
             for i, fly in enumerate((lambda: bare_loop(spec, out), lambda: run(spec, out),
                                      lambda: run(spec, out, engine="python"))):
                 t0 = time.perf_counter()
