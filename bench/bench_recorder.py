@@ -19,7 +19,7 @@ from sim.spec import RunSpec
 
 CASES = [("pitch_step", "pade:4", None), ("glide_path_c172p", "pade:4", 60.0)]
 """(scenario, delay, duration override): a 20-s pitch step and a minute of ILS approach."""
-REPEAT = 5
+REPEAT = 11
 
 
 class NaiveRecorder:
