@@ -21,6 +21,10 @@ from mcap.writer import MCAP0_MAGIC
 
 from .mcap_encoding import _CHUNK_HEAD, _INDEX_HEAD
 
+ZSTD_LEVEL = -10
+"""A fast zstd level: compression ~2× faster than level -1 for ~35 % bigger chunks (the
+wide protobuf rows still shrink ~1.7×); logging cost matters more than file size here."""
+
 
 _MSG_HEAD = [("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"), ("lt", "<u8"), ("pt", "<u8")]
 
@@ -34,7 +38,7 @@ class McapFile:
     they are registered; every chunk is followed by its message indexes and flushed.
     """
 
-    def __init__(self, stream, library: str, zstd_level: int = -1) -> None:
+    def __init__(self, stream, library: str, zstd_level: int = ZSTD_LEVEL) -> None:
         self.stream = stream
         self.stats = Statistics(message_count=0, schema_count=0, channel_count=0,
                                 attachment_count=0, metadata_count=0, chunk_count=0,

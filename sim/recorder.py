@@ -101,9 +101,8 @@ class McapRecorder:
         const = np.zeros((), self._record_dtype)
         const["op"], const["len"] = Opcode.MESSAGE, 22 + self._template.dtype.itemsize
         const["ch"], const["msg"] = self._signals, self._template
-        const_u8 = np.frombuffer(const.tobytes(), np.uint8)
-        self._const_pos = np.flatnonzero(const_u8)
-        self._const_val = const_u8[self._const_pos]
+        self._const_record = const.tobytes()  # one record with every constant byte in place
+        self._blank_blocks: dict[int, bytes] = {}
         self._record_format = "31x" + "".join(f"{len(_varint((i + 1) << 3 | 1))}xd"
                                               for i in range(len(self.columns)))
         index = {name: i for i, (name, _) in enumerate(self.columns)}
@@ -112,21 +111,29 @@ class McapRecorder:
         self._pose_stride = max(1, int(round(1.0 / (spec.dt * self.pose_rate_hz))))
         self._stream.flush()
 
-    def write(self, rows: "list[tuple[float, ...]] | np.ndarray") -> None:
+    def pose_geometry(self) -> tuple[np.ndarray, np.ndarray, float, int]:
+        """(frame origin ECEF ft, rotation ECEF -> local, heading deg, pose stride in rows), so a
+        loop can compute the poses itself and pass them to :meth:`write`."""
+        return self._frame.origin, self._frame.rotation, self._heading, self._pose_stride
+
+    def write(self, rows: "list[tuple[float, ...]] | np.ndarray", poses: np.ndarray | None = None) -> None:
         """Encode a block of rows (and their poses) as one chunk and flush it to disk.
 
         ``rows`` is a (rows, columns) array (or a list of row tuples) in ``columns`` order.
         numpy writes the constant bytes (opcodes, lengths, channel, tags), the doubles
         into their slots, the sequence numbers and log times; the poses of the block are
-        computed vectorised.
+        computed vectorised, or taken from ``poses`` ((pose rows, 7): x, y, z in m and the
+        x, y, z, w quaternion, for the rows whose global index is a multiple of the stride).
         """
         rows = np.ascontiguousarray(rows, dtype=float).reshape(len(rows), len(self.columns))
         n = rows.shape[0]
         if not n:
             return
         # vectorised: the doubles go straight into their (unaligned) slots
-        buf = bytearray(n * self._record_dtype.itemsize)
-        np.frombuffer(buf, np.uint8).reshape(n, -1)[:, self._const_pos] = self._const_val
+        blank = self._blank_blocks.get(n)
+        if blank is None:  # n records with their constant bytes (opcode, length, channel, tags)
+            blank = self._blank_blocks.setdefault(n, self._const_record * n)
+        buf = bytearray(blank)
         rec = np.frombuffer(buf, self._record_dtype)
         start = 0
         for name in rec.dtype["msg"].names:
@@ -142,9 +149,12 @@ class McapRecorder:
         first = -self.rows % self._pose_stride
         if first < n:
             picked = np.arange(first, n, self._pose_stride)
-            lat, lon, alt, theta, phi, psi = (rows[picked, c] for c in self._pose_columns)
-            xyz = local_positions(self._frame, lat, lon, alt).tolist()
-            quat = attitude_quaternions(theta, phi, psi, self._heading).tolist()
+            if poses is not None and len(poses) == len(picked):
+                xyz, quat = poses[:, :3].tolist(), poses[:, 3:].tolist()
+            else:
+                lat, lon, alt, theta, phi, psi = (rows[picked, c] for c in self._pose_columns)
+                xyz = local_positions(self._frame, lat, lon, alt).tolist()
+                quat = attitude_quaternions(theta, phi, psi, self._heading).tolist()
             pos, offsets, times, ch = n * size, [], ns[picked].tolist(), self._pose
             for i, lt, p, q in zip(picked.tolist(), times, xyz, quat):
                 msg = encode_pose(lt, p, q)
