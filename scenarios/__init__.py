@@ -112,6 +112,49 @@ def apply_overrides(data: dict, overrides: Iterable[str]) -> dict:
     return data
 
 
+def _between(lo: float | None, hi: float | None, lo_open: bool = False, allowed: str = ""):
+    """A range rule: (test, description) for lo <(=) v <= hi."""
+    def test(v: float) -> bool:
+        return ((lo is None or (v > lo if lo_open else v >= lo)) and (hi is None or v <= hi))
+    if allowed:
+        return test, allowed
+    if hi is None:
+        return test, f"{'>' if lo_open else '>='} {lo:g}"
+    return test, f"in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
+
+
+POSITIVE = _between(0, None, lo_open=True)
+NON_NEGATIVE = _between(0, None)
+RANGES = {
+    "duration_s": POSITIVE, "rate_hz": POSITIVE, "pilot_divisor": _between(1, None, allowed="an integer >= 1"),
+    "turbulence.severity": _between(0, 7, allowed="an integer in 0..7"), "turbulence.wind_20ft_kts": NON_NEGATIVE,
+    "trim_overrides.speed_kts": POSITIVE, "trim_overrides.flaps": _between(0, 1),
+    "trim_overrides.gear": _between(0, 1), "pilot.delay.tau": POSITIVE,
+    "task.command.start_s": NON_NEGATIVE, "task.command.width_s": POSITIVE,
+    "task.command.frequency_hz": POSITIVE, "task.command.max_deg": NON_NEGATIVE,
+    "task.command.n_sines": _between(1, None), "task.command.w_min_rad_s": POSITIVE,
+    "task.command.w_max_rad_s": POSITIVE, "task.command.cutoff_rad_s": NON_NEGATIVE,
+    "task.command.base_period_s": POSITIVE,
+    "task.runway.lat_deg": _between(-90, 90), "task.runway.lon_deg": _between(-180, 180),
+    "task.runway.heading_deg": _between(0, 360), "task.runway.length_ft": POSITIVE,
+    "task.runway.width_ft": POSITIVE, "task.glide_slope_deg": _between(0, 10, lo_open=True),
+    "task.aim_point_ft": NON_NEGATIVE, "task.start_distance_nmi": POSITIVE,
+    "task.decision_height_ft": NON_NEGATIVE, "task.max_dev_below_dh_ft": POSITIVE,
+    "task.outer_pilot.ki": NON_NEGATIVE, "task.outer_pilot.delay.tau": POSITIVE,
+    "task.autothrottle.kp": NON_NEGATIVE, "task.autothrottle.ki": NON_NEGATIVE,
+}
+"""Allowed ranges of numeric keys (checked when the key is present)."""
+
+
+def _check_ranges(config: Mapping[str, Any], source: str) -> None:
+    for path, (test, allowed) in RANGES.items():
+        node: Any = config
+        for key in path.split("."):
+            node = node.get(key) if isinstance(node, Mapping) else None
+        if node is not None and not test(node):
+            raise ConfigError(f"{source}: {path!r} must be {allowed}, got {node!r}")
+
+
 def validate_config(data: Mapping[str, Any], source: str) -> dict:
     """Validate a whole scenario mapping (top level, task and command)."""
     config = validate(data, TOP_SCHEMA, source)
@@ -130,17 +173,7 @@ def validate_config(data: Mapping[str, Any], source: str) -> dict:
     else:
         task = validate(task, GLIDE_PATH_SCHEMA, source, "task.")
     config["task"] = task
-    for key in ("duration_s", "rate_hz"):
-        if not config[key] > 0:
-            raise ConfigError(f"{source}: {key!r} must be > 0, got {config[key]!r}")
-    if not 0 <= config["turbulence"]["severity"] <= 7:
-        raise ConfigError(f"{source}: 'turbulence.severity' must be an integer in 0..7, "
-                          f"got {config['turbulence']['severity']}")
-    if config["turbulence"]["wind_20ft_kts"] < 0:
-        raise ConfigError(f"{source}: 'turbulence.wind_20ft_kts' must be >= 0, "
-                          f"got {config['turbulence']['wind_20ft_kts']!r}")
-    if config["pilot_divisor"] < 1:
-        raise ConfigError(f"{source}: 'pilot_divisor' must be an integer >= 1, got {config['pilot_divisor']}")
+    _check_ranges(config, source)
     return config
 
 
