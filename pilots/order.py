@@ -40,9 +40,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._checks import MAX_PADE_ORDER, check_order, check_positive
+from ._checks import MAX_PADE_ORDER, check_positive
 from .order_bound import bound_search, crossover_frequency, log_bound_error, log_error_bound  # noqa: F401
-from .pade_poles import scaled_poles
+from .pade import pade_phase  # noqa: F401 (re-exported)
 from .plant import _MAX_GRID, Plant, supremum  # noqa: F401 (re-exported)
 
 CRITERIA = ("signed", "abs", "mme", "bound")
@@ -55,30 +55,6 @@ DEFAULT_W_MAX = 10.0
 PAPER_GRID_POINTS = 100
 MAX_BOUND_ORDER = 2**50
 
-_CHUNK = 2_000_000
-
-
-def pade_phase(omega: np.ndarray | float, tau: float, order: int) -> np.ndarray:
-    r"""Unwrapped phase :math:`\varphi_n(\omega)` of :math:`P_n(j\omega)` in rad.
-
-    With scaled poles :math:`z_k = -\sigma_k + j\beta_k` and :math:`x = \omega\tau`,
-    :math:`\varphi_n = -\sum_k [\arctan((x + \beta_k)/\sigma_k) + \arctan((x - \beta_k)/\sigma_k)]`;
-    evaluated in chunks, so any grid size fits in memory.
-    """
-    tau = check_positive(tau, "tau")
-    z = scaled_poles(check_order(order))
-    upper = z[z.imag >= 0]
-    weight = np.where(upper.imag > 0, 2.0, 1.0)
-    sigma, beta = -upper.real, upper.imag
-    x = np.asarray(omega, dtype=float) * tau
-    flat = x.ravel()
-    out = np.empty(flat.shape)
-    step = max(1, _CHUNK // upper.size)
-    for i in range(0, flat.size, step):
-        xs = flat[i:i + step, None]
-        out[i:i + step] = -np.sum(weight * (np.arctan((xs + beta) / sigma)
-                                            + np.arctan((xs - beta) / sigma)), axis=-1)
-    return out.reshape(x.shape)
 
 
 def delay_error(omega: np.ndarray | float, tau: float, order: int) -> np.ndarray:

@@ -27,6 +27,31 @@ import numpy as np
 from ._checks import check_order, check_positive
 from .pade_poles import scaled_poles
 
+_CHUNK = 2_000_000  # frequency points x poles evaluated at once
+
+
+def pade_phase(omega: np.ndarray | float, tau: float, order: int) -> np.ndarray:
+    r"""Unwrapped phase :math:`\varphi_n(\omega)` of :math:`P_n(j\omega)` in rad.
+
+    With scaled poles :math:`z_k = -\sigma_k + j\beta_k` and :math:`x = \omega\tau`,
+    :math:`\varphi_n = -\sum_k [\arctan((x + \beta_k)/\sigma_k) + \arctan((x - \beta_k)/\sigma_k)]`;
+    evaluated in chunks, so any grid size fits in memory.
+    """
+    tau = check_positive(tau, "tau")
+    z = scaled_poles(check_order(order))
+    upper = z[z.imag >= 0]
+    weight = np.where(upper.imag > 0, 2.0, 1.0)
+    sigma, beta = -upper.real, upper.imag
+    x = np.asarray(omega, dtype=float) * tau
+    flat = x.ravel()
+    out = np.empty(flat.shape)
+    step = max(1, _CHUNK // upper.size)
+    for i in range(0, flat.size, step):
+        xs = flat[i:i + step, None]
+        out[i:i + step] = -np.sum(weight * (np.arctan((xs + beta) / sigma)
+                                            + np.arctan((xs - beta) / sigma)), axis=-1)
+    return out.reshape(x.shape)
+
 
 def error_bound(omega: np.ndarray | float, tau: float, order: int) -> np.ndarray:
     r"""Upper bound (2.9) on :math:`|e^{-j\omega\tau} - P_n(j\omega)|`.
@@ -127,12 +152,8 @@ class PadeApproximant:
         return np.prod((-jw - z) / (jw - z), axis=-1)
 
     def phase(self, omega: np.ndarray | float) -> np.ndarray:
-        """Unwrapped phase of :math:`P_n(j\\omega)` in rad, as a sum of factor angles."""
-        w = np.asarray(omega, dtype=float)[..., None] * self.tau
-        z = scaled_poles(self.order)
-        # angle of (-jw - z)/(jw - z) = angle(-jw - z) - angle(jw - z), each factor
-        # continuous in w because Re(-z) > 0
-        return np.sum(np.angle(-1j * w - z) - np.angle(1j * w - z), axis=-1)
+        """Unwrapped phase of :math:`P_n(j\\omega)` in rad; see :func:`pade_phase`."""
+        return pade_phase(omega, self.tau, self.order)
 
     def error(self, omega: np.ndarray | float) -> np.ndarray:
         r""":math:`|e^{-j\omega\tau} - P_n(j\omega)|`, accurate down to ~eps·(n + ωτ).
