@@ -8,7 +8,6 @@ run's local frame (x along the runway or initial heading, y left, z up, metres).
 
 from __future__ import annotations
 
-import math
 import struct
 from functools import lru_cache
 from typing import Any, Mapping, Sequence
@@ -196,25 +195,10 @@ def attitude_quaternions(theta: np.ndarray, phi: np.ndarray, psi: np.ndarray,
                      cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy], axis=1)
 
 
-def _quaternion(theta: float, phi: float, psi: float, heading: float) -> tuple[float, ...]:
-    """Scalar :func:`attitude_quaternions` (x, y, z, w)."""
-    yaw = -math.radians((psi - heading + 180.0) % 360.0 - 180.0) / 2
-    pitch, roll = -math.radians(theta) / 2, math.radians(phi) / 2
-    cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
-    cr, sr = math.cos(roll), math.sin(roll)
-    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
-
-
 _POSE_TAIL = struct.Struct("<2s" + "B d" * 3 + "2s" + "B d" * 4)
 _FRAMES = (b"\x12" + bytes([len(LOCAL_FRAME)]) + LOCAL_FRAME.encode()
            + b"\x1a" + bytes([len(BODY_FRAME)]) + BODY_FRAME.encode())
 _RECORD_HEAD = struct.Struct("<BQHIQQ")
-
-
-@lru_cache(maxsize=64)
-def _packer(record_format: str, n: int) -> struct.Struct:
-    return struct.Struct("<" + record_format * n)
 
 
 _CHUNK_HEAD = struct.Struct("<BQQQQII4sQ")

@@ -25,14 +25,17 @@ from __future__ import annotations
 
 import json
 import os
-import struct
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from mcap.opcode import Opcode
 
-from .mcap_encoding import (LIBRARY_PREFIX, PARTIAL_SUFFIX, POSE_RATE_HZ, POSE_SCHEMA, POSE_TOPIC, SIGNALS_SCHEMA, SIGNALS_TOPIC, _RECORD_HEAD, _packer, _row_template, _schema_cached, _varint, attitude_quaternions, decode_rows, encode_pose, encode_rows, frame_transform_schema, local_frame, local_positions, row_dtype, signals_schema)
+from .mcap_encoding import (  # noqa: F401 (several re-exported)
+    LIBRARY_PREFIX, PARTIAL_SUFFIX, POSE_RATE_HZ, POSE_SCHEMA, POSE_TOPIC, SIGNALS_SCHEMA,
+    SIGNALS_TOPIC, _RECORD_HEAD, _row_template, _schema_cached, attitude_quaternions,
+    decode_rows, encode_pose, encode_rows, frame_transform_schema, local_frame,
+    local_positions, row_dtype, signals_schema)
 from .mcap_file import _MSG_HEAD, McapFile
 
 
@@ -103,8 +106,6 @@ class McapRecorder:
         const["ch"], const["msg"] = self._signals, self._template
         self._const_record = const.tobytes()  # one record with every constant byte in place
         self._blank_blocks: dict[int, bytes] = {}
-        self._record_format = "31x" + "".join(f"{len(_varint((i + 1) << 3 | 1))}xd"
-                                              for i in range(len(self.columns)))
         index = {name: i for i, (name, _) in enumerate(self.columns)}
         self._pose_columns = [index[k] for k in ("lat", "lon", "altitude", "theta", "phi", "psi")]
         self._frame, self._heading = local_frame(spec.config)
@@ -165,10 +166,6 @@ class McapRecorder:
             index[ch] = (times, offsets)
         self.rows += n
         self._file.chunk(b"".join(parts), index)
-
-    def _packer(self, n: int) -> struct.Struct:
-        """``struct`` of ``n`` records: 31 header bytes and the tags as padding, doubles."""
-        return _packer(self._record_format, n)
 
     def end(self, status: str, reason: str, t_end: float, metrics: dict) -> None:
         """Write the end record and metrics, finish the file and rename it to ``path``."""

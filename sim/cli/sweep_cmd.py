@@ -6,7 +6,6 @@ import argparse
 import os
 import sys
 import time
-from pathlib import Path
 
 from ..signals import interrupts_as_keyboard_interrupt
 from ..sweep import DEFAULT_TOLERANCES, Progress, build_points, parse_grid, parse_orders, parse_taus, run_sweep
