@@ -1,4 +1,5 @@
-"""Optional compiled run loop (``sim._fastloop``); pitl works without it (pure Python)."""
+"""Optional compiled parts (``sim._fastloop``: the pitch run loop, ``sim._mcap_chunk``: the MCAP
+record encoder); pitl works without them (pure Python and numpy)."""
 
 from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
@@ -11,13 +12,13 @@ class OptionalBuildExt(build_ext):
         try:
             super().run()
         except Exception as exc:  # no compiler, no Python headers, ...
-            self.warn(f"pitl: compiled run loop not built ({exc}); using the pure-Python loop")
+            self.warn(f"pitl: compiled run loop not built ({exc}); using the pure-Python code")
 
     def build_extension(self, ext):
         try:
             super().build_extension(ext)
         except Exception as exc:
-            self.warn(f"pitl: {ext.name} not built ({exc}); using the pure-Python loop")
+            self.warn(f"pitl: {ext.name} not built ({exc}); using the pure-Python code")
 
 
 def extensions():
@@ -25,8 +26,9 @@ def extensions():
         from Cython.Build import cythonize
     except ImportError:
         return []
-    return cythonize([Extension("sim._fastloop", ["sim/_fastloop.pyx"], extra_compile_args=["-O3"])],
-                     language_level=3, quiet=True)
+    modules = ("sim._fastloop", "sim._mcap_chunk")  # the run loop, the MCAP record encoder
+    return cythonize([Extension(name, [name.replace(".", "/") + ".pyx"], extra_compile_args=["-O3"])
+                      for name in modules], language_level=3, quiet=True)
 
 
 setup(ext_modules=extensions(), cmdclass={"build_ext": OptionalBuildExt})

@@ -1,13 +1,15 @@
 """Cost of full-rate MCAP logging: the same closed-loop run with and without a recorder.
 
-Rows: the run unlogged, with :class:`sim.recorder.McapRecorder` (block-encoded protobuf,
-30 Hz pose) and with a naive recorder building one protobuf object per step through
-mcap's writer (the approach the recorder avoids). Best of ``REPEAT`` runs each,
-interleaved so that machine noise hits all variants alike.
+Rows: the run unlogged, with :class:`sim.recorder.McapRecorder` (records encoded a chunk
+at a time by the compiled ``sim._mcap_chunk``, 10 Hz poses), with the same recorder on its
+numpy encoder (the fallback without a compiler), and with a naive recorder building one
+protobuf object per step through mcap's writer (the approach the recorder avoids).
+``REPEAT`` rounds, each running every variant once in a rotated order.
 """
 
 from __future__ import annotations
 
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -19,7 +21,7 @@ from sim.spec import RunSpec
 
 CASES = [("pitch_step", "pade:4", None), ("glide_path_c172p", "pade:4", 60.0)]
 """(scenario, delay, duration override): a 20-s pitch step and a minute of ILS approach."""
-REPEAT = 11
+REPEAT = 15
 
 
 class NaiveRecorder:
@@ -86,16 +88,31 @@ def _time(spec: RunSpec, make_recorder) -> tuple[float, float]:
         return time.perf_counter() - start, 0.0 if recorder is None else recorder.seconds
 
 
-def measure(spec: RunSpec, repeat: int = REPEAT) -> dict[str, tuple[float, float]]:
-    """Best (run wall time, time inside the recorder) in s per variant."""
-    variants = {"unlogged": lambda p: None, "McapRecorder": McapRecorder, "naive protobuf": NaiveRecorder}
-    best = {k: (float("inf"), float("inf")) for k in variants}
+VARIANTS = {
+    "unlogged": lambda p: None,
+    "McapRecorder": McapRecorder,
+    "McapRecorder, numpy encoder": lambda p: McapRecorder(p, encoder="numpy"),
+    "naive protobuf": NaiveRecorder,
+}
+
+
+def measure(spec: RunSpec, repeat: int = REPEAT) -> dict[str, dict[str, float]]:
+    """Per variant: best run time, best time inside the recorder (s) and the median of the
+    ratios to the unlogged run of the same round (rounds rotate the order of the variants,
+    so drifts in machine speed hit every variant alike)."""
+    times = {k: [] for k in VARIANTS}
+    inside = {k: [] for k in VARIANTS}
     _time(spec, lambda p: None)  # warm up JSBSim and imports
-    for _ in range(repeat):
-        for name, make in variants.items():
-            total, inside = _time(spec, make)
-            best[name] = (min(best[name][0], total), min(best[name][1], inside))
-    return best
+    names = list(VARIANTS)
+    for r in range(repeat):
+        for name in names[r % len(names):] + names[:r % len(names)]:
+            total, rec = _time(spec, VARIANTS[name])
+            times[name].append(total)
+            inside[name].append(rec)
+    base = times["unlogged"]
+    return {k: {"best": min(v), "inside": min(inside[k]),
+                "median_ratio": statistics.median(t / b for t, b in zip(v, base))}
+            for k, v in times.items()}
 
 
 def main() -> str:
@@ -104,15 +121,18 @@ def main() -> str:
         spec = RunSpec.from_scenario(scenario, delay=delay, duration=duration)
         steps = int(round(spec.config["duration_s"] * spec.config["rate_hz"])) + 1
         best = measure(spec)
-        base = best["unlogged"][0]
+        base = best["unlogged"]["best"]
         label = f"{scenario} ({delay}, {spec.config['duration_s']:g} s, {steps} steps)"
-        rows += [[label, name, f"{t * 1e3:.1f}", f"{t / base:.3f}", f"{(t - base) / steps * 1e6:.2f}",
-                  f"{inside * 1e3:.1f}", f"{1 + inside / base:.3f}"]
-                 for name, (t, inside) in best.items()]
-    return (f"### MCAP logging cost (full rate, best of {REPEAT}; goal: logged/unlogged ≤ 1.15)\n\n"
-            "'in recorder' is the time spent inside begin/write/end; the rest of the difference "
-            "is the run loop's own logging work (row building, pilot states).\n\n"
-            + table(["run", "variant", "run ms", "ratio to unlogged", "extra µs/step",
+        rows += [[label, name, f"{m['best'] * 1e3:.1f}", f"{m['best'] / base:.3f}",
+                  f"{m['median_ratio']:.3f}", f"{(m['best'] - base) / steps * 1e6:.2f}",
+                  f"{m['inside'] * 1e3:.1f}", f"{1 + m['inside'] / base:.3f}"]
+                 for name, m in best.items()]
+    return (f"### MCAP logging cost (full rate, {REPEAT} rounds; goal: logged/unlogged ≤ 1.15)\n\n"
+            "'best ratio' divides best run times; 'median ratio' is the median over rounds of "
+            "each run against the unlogged run of its round. 'in recorder' is the time spent "
+            "inside begin/write/end; the rest of the difference is the run loop's own logging "
+            "work (pilot states, keeping the rows) and machine noise.\n\n"
+            + table(["run", "variant", "best ms", "best ratio", "median ratio", "extra µs/step",
                      "in recorder ms", "1 + recorder/unlogged"], rows))
 
 

@@ -15,7 +15,7 @@ change, last airborne sink rate, rows done, on-ground flag. If a call raises (Ct
 ``carry[K_DONE]`` is the number of complete rows.
 """
 
-from libc.math cimport NAN, cos, fabs, fmod, isfinite, sin, sqrt
+from libc.math cimport NAN, fabs, fmod, isfinite
 
 cdef enum:
     C_COMMAND = 0
@@ -26,33 +26,6 @@ cdef enum:
     C_GROUND = 5
 
 DEF RAD2DEG = 57.29577951308232
-DEF DEG2RAD = 0.017453292519943295
-DEF FT = 0.3048
-
-
-cdef inline void _pose(double[:, ::1] poses, long row, double lat, double lon, double alt,
-                       double theta, double phi, double psi, const double[::1] origin,
-                       const double[:, ::1] rot, double heading, double a_ft, double e2):
-    """sim.mcap_encoding.local_positions and attitude_quaternions for one row (m; x, y, z, w)."""
-    cdef double la = lat * DEG2RAD, lo = lon * DEG2RAD, sl = sin(la), cl = cos(la)
-    cdef double nn = a_ft / sqrt(1 - e2 * sl * sl)
-    cdef double ex = (nn + alt) * cl * cos(lo) - origin[0]
-    cdef double ey = (nn + alt) * cl * sin(lo) - origin[1]
-    cdef double ez = (nn * (1 - e2) + alt) * sl - origin[2]
-    poses[row, 0] = (rot[0, 0] * ex + rot[0, 1] * ey + rot[0, 2] * ez) * FT
-    poses[row, 1] = -(rot[1, 0] * ex + rot[1, 1] * ey + rot[1, 2] * ez) * FT
-    poses[row, 2] = (rot[2, 0] * ex + rot[2, 1] * ey + rot[2, 2] * ez) * FT
-    cdef double rel = fmod(psi - heading + 180.0, 360.0)
-    if rel < 0.0:
-        rel = rel + 360.0
-    cdef double yaw = -((rel - 180.0) * DEG2RAD) / 2, pitch = -(theta * DEG2RAD) / 2
-    cdef double roll = (phi * DEG2RAD) / 2
-    cdef double cy = cos(yaw), sy = sin(yaw), cp = cos(pitch), sp = sin(pitch)
-    cdef double cr = cos(roll), sr = sin(roll)
-    poses[row, 3] = sr * cp * cy - cr * sp * sy
-    poses[row, 4] = cr * sp * cy + sr * cp * sy
-    poses[row, 5] = cr * cp * sy - sr * sp * cy
-    poses[row, 6] = cr * cp * cy + sr * sp * sy
 
 
 def fly_pitch(tuple readers, object wow, object set_elevator, object set_aileron, object step_fdm,
@@ -60,9 +33,7 @@ def fly_pitch(tuple readers, object wow, object set_elevator, object set_aileron
               double[::1] carry, long k0, long k1, long steps, long divisor, long leveller_divisor,
               bint wings_leveller, double sign, double lim_hi, double lim_lo, double theta_trim,
               double theta_dev, double phi_max, double alpha_max, double speed_lo, double speed_hi,
-              double heading_ref, double throttle, int n_logged, double dt, double elevator_trim,
-              double[:, ::1] poses, long pose_stride, const double[::1] origin, const double[:, ::1] rot,
-              double pose_heading, double a_ft, double e2):
+              double heading_ref, double throttle, int n_logged, double dt, double elevator_trim):
     cdef Py_ssize_t n = M.shape[0] - 1, i, j
     cdef long k
     cdef double theta, q, alpha, phi, psi, p, airspeed, alt, agl, hdot, lat, lon, elev
@@ -113,9 +84,6 @@ def fly_pitch(tuple readers, object wow, object set_elevator, object set_aileron
         out[k, 21] = 1.0 if fabs(elevator_trim + sign * pilot_out) > 1.0 else 0.0
         for i in range(n_logged):
             out[k, 22 + i] = x[i]
-        if poses.shape[0] and k % pose_stride == 0:
-            _pose(poses, k // pose_stride, lat, lon, alt, theta, phi, psi, origin, rot, pose_heading,
-                  a_ft, e2)
         carry[C_COMMAND] = command; carry[C_PILOT] = pilot_out; carry[C_ELEVATOR] = change
         carry[C_SINK] = last_sink
         if bad:

@@ -19,8 +19,6 @@ import numpy as np
 
 from pilots import LinearBlock
 
-from scenarios.geodesy import A as A_FT, E2
-
 from .tasks import Observation
 
 try:  # the optional compiled loop (built by setup.py when a compiler is available)
@@ -117,8 +115,6 @@ class Loop:
     flushed: int = 0
     pending: Any = None  # callable(start) -> rows from step ``start`` as an array
     rows_are_signals: bool = False  # the compiled loop writes rows in SIGNALS order already
-    poses: Any = None  # (rows, 7) poses from the compiled loop, one per pose_stride rows
-    pose_stride: int = 1
 
     @classmethod
     def prepare(cls, spec, ac, task, pilot, recorder, n_states: int) -> "Loop":
@@ -161,12 +157,7 @@ class Loop:
             return
         rows = block if self.rows_are_signals else self.rows_to_signals(block, start)
         self.logged.append(np.ascontiguousarray(rows))
-        if self.poses is not None:  # computed by the compiled loop: rows start, start+stride, ...
-            stride = self.pose_stride
-            first, stop = -(-start // stride), -(-(start + block.shape[0]) // stride)
-            self.recorder.write(self.logged[-1], poses=self.poses[first:stop])
-        else:
-            self.recorder.write(self.logged[-1])
+        self.recorder.write(self.logged[-1])
         self.flushed = start + block.shape[0]
 
     def finish(self) -> np.ndarray:
@@ -293,14 +284,6 @@ def fly_compiled(loop: Loop) -> tuple[str, str] | None:
     lim_hi, lim_lo, _, _, phi_max, alpha_max, speed_lo, speed_hi = loop.limits()
     loop.pending = lambda start: out[start:int(carry[4])]
     loop.rows_are_signals = True
-    geometry = getattr(loop.recorder, "pose_geometry", None)
-    if geometry is not None:  # let the compiled loop compute the logged poses too
-        origin, rotation, pose_heading, loop.pose_stride = geometry()
-        loop.poses = np.zeros((steps // loop.pose_stride + 2, 7))
-        origin, rotation = np.ascontiguousarray(origin, float), np.ascontiguousarray(rotation, float)
-    else:
-        origin, rotation, pose_heading = np.zeros(3), np.eye(3), 0.0
-    poses = loop.poses if loop.poses is not None else np.zeros((0, 7))
     wow, set_elevator = ac.reader(WEIGHT_ON_WHEELS), ac.writer("fcs/elevator-cmd-norm")
     set_aileron, matrix = ac.writer("fcs/aileron-cmd-norm"), block.augmented_matrix
     k0 = 0
@@ -311,8 +294,7 @@ def fly_compiled(loop: Loop) -> tuple[str, str] | None:
                          cfg["task"].get("wings_leveller", True), spec.aircraft.elevator_sign,
                          lim_hi, lim_lo, loop.theta_trim, ENVELOPE["theta_dev_deg"], phi_max,
                          alpha_max, speed_lo, speed_hi, task.heading, loop.throttle_trim, n_logged,
-                         dt, loop.elevator_trim, poses, loop.pose_stride, origin, rotation,
-                         pose_heading, A_FT, E2)
+                         dt, loop.elevator_trim)
         done = int(carry[4])
         if loop.recorder is not None:
             loop.log(out[loop.flushed:done], loop.flushed)

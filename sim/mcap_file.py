@@ -26,6 +26,37 @@ ZSTD_LEVEL = -10
 wide protobuf rows still shrink ~1.7×); logging cost matters more than file size here."""
 
 
+_U32, _RECORD_START, _CHUNK_INDEX_HEAD = struct.Struct("<I"), struct.Struct("<BQ"), struct.Struct("<QQQQI")
+
+
+def _string(value: str) -> bytes:
+    data = value.encode()
+    return _U32.pack(len(data)) + data
+
+
+def encode_record(record) -> bytes:
+    """One record's bytes, as ``mcap.data_stream.RecordBuilder`` writes them.
+
+    Metadata and chunk index records (the ones written many times or with many strings)
+    are packed here directly, ~10x faster; the others go through ``RecordBuilder``.
+    """
+    if isinstance(record, Metadata):
+        pairs = b"".join([_string(k) + _string(v) for k, v in record.metadata.items()])
+        op, body = Opcode.METADATA, _string(record.name) + _U32.pack(len(pairs)) + pairs
+    elif isinstance(record, ChunkIndex):
+        offsets = b"".join([struct.pack("<HQ", ch, at) for ch, at in record.message_index_offsets.items()])
+        op, body = Opcode.CHUNK_INDEX, b"".join([
+            _CHUNK_INDEX_HEAD.pack(record.message_start_time, record.message_end_time,
+                                   record.chunk_start_offset, record.chunk_length, len(offsets)),
+            offsets, struct.pack("<Q", record.message_index_length), _string(record.compression),
+            struct.pack("<QQ", record.compressed_size, record.uncompressed_size)])
+    else:
+        builder = RecordBuilder()
+        record.write(builder)
+        return builder.end()
+    return _RECORD_START.pack(op, len(body)) + body
+
+
 _MSG_HEAD = [("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"), ("lt", "<u8"), ("pt", "<u8")]
 
 
@@ -54,9 +85,7 @@ class McapFile:
         self._record(Header(profile="", library=library))
 
     def _record(self, record) -> tuple[int, int]:
-        builder = RecordBuilder()
-        record.write(builder)
-        data = builder.end()
+        data = encode_record(record)
         offset = self.stream.tell()
         self.stream.write(data)
         return offset, len(data)
@@ -90,28 +119,29 @@ class McapFile:
             name=name, media_type=media_type))
         self.stats.attachment_count += 1
 
-    def chunk(self, data: bytes, index: dict[int, tuple[np.ndarray, np.ndarray]]) -> None:
+    def chunk(self, data: bytes | bytearray, index: dict[int, np.ndarray]) -> None:
         """Write one chunk of message records, its message indexes, and flush.
 
-        ``index`` maps channel id to (log times, offsets of the records in ``data``).
+        ``index`` maps channel id to a (messages, 2) uint64 table of (log time, offset of
+        the record in ``data``), in log-time order.
         """
-        start = min(int(t[0]) for t, _ in index.values())
-        end = max(int(t[-1]) for t, _ in index.values())
+        start = min(int(t[0, 0]) for t in index.values())
+        end = max(int(t[-1, 0]) for t in index.values())
         compressed = self._zstd.compress(data)
         offset = self.stream.tell()
         head = _CHUNK_HEAD.pack(Opcode.CHUNK, 8 + 8 + 8 + 4 + 4 + 4 + 8 + len(compressed), start, end,
                                 len(data), zlib.crc32(data), 4, b"zstd", len(compressed))
         length = len(head) + len(compressed)
         offsets, parts, pos = {}, [head, compressed], offset + length
-        for ch, (t, off) in index.items():
-            table = np.empty((len(t), 2), "<u8")
-            table[:, 0], table[:, 1] = t, off
-            part = _INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 6 + table.nbytes, ch, table.nbytes)
-            parts += [part, table.tobytes()]
+        counts = self.stats.channel_message_counts
+        for ch, table in index.items():
+            nbytes = 16 * len(table)
+            part = _INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 6 + nbytes, ch, nbytes)
+            parts += [part, table.astype("<u8", copy=False).tobytes()]
             offsets[ch] = pos
-            pos += len(part) + table.nbytes
-            self.stats.channel_message_counts[ch] += len(t)
-            self.stats.message_count += len(t)
+            pos += len(part) + nbytes
+            counts[ch] += len(table)
+            self.stats.message_count += len(table)
         self.stream.write(b"".join(parts))
         self.chunk_indexes.append(ChunkIndex(
             message_start_time=start, message_end_time=end, chunk_start_offset=offset,
@@ -128,7 +158,7 @@ class McapFile:
         """Data end, summary (schemas, channels, statistics, indexes), footer, magic."""
         self._record(DataEnd(data_section_crc=0))
         summary_start = self.stream.tell()
-        builder, offsets = RecordBuilder(), []
+        parts, count, offsets = [], 0, []
         groups = [(Opcode.SCHEMA, self.schemas), (Opcode.CHANNEL, self.channels),
                   (Opcode.STATISTICS, [self.stats]), (Opcode.CHUNK_INDEX, self.chunk_indexes),
                   (Opcode.ATTACHMENT_INDEX, self.attachment_indexes),
@@ -136,15 +166,13 @@ class McapFile:
         for opcode, records in groups:
             if not records:
                 continue
-            begin = builder.count
-            for record in records:
-                record.write(builder)
-            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + begin,
-                                         group_length=builder.count - begin))
-        summary_offset_start = summary_start + builder.count
-        for record in offsets:
-            record.write(builder)
-        summary = builder.end()
+            group = b"".join([encode_record(record) for record in records])
+            parts.append(group)
+            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + count,
+                                         group_length=len(group)))
+            count += len(group)
+        summary_offset_start = summary_start + count
+        summary = b"".join(parts + [encode_record(record) for record in offsets])
         crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, summary_offset_start),
                          zlib.crc32(summary))
         self.stream.write(summary)

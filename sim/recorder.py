@@ -14,8 +14,9 @@ File layout (``<name>.mcap``):
 * at the end: metadata ``pitl.end`` (status, reason, t_end, rows) and the attachment
   ``metrics.json``.
 
-Encoding is cheap because a message of doubles has a fixed byte layout: a block of rows
-is encoded at once through a numpy structured array (tag bytes + little-endian doubles).
+Encoding is cheap because a message of doubles has a fixed byte layout (tag bytes +
+little-endian doubles): a block of rows is one call of the compiled ``sim._mcap_chunk``
+(or, without a compiler, a numpy structured array), poses included.
 Chunks are zstd-compressed and flushed at every :meth:`McapRecorder.write` (about once
 a simulated second), so a killed writer loses at most the last second. The file is
 written as ``<name>.mcap.partial`` and renamed when finished.
@@ -31,12 +32,19 @@ from typing import Any
 import numpy as np
 from mcap.opcode import Opcode
 
+from scenarios.geodesy import A as _A_FT, E2 as _E2
+
 from .mcap_encoding import (  # noqa: F401 (several re-exported)
-    LIBRARY_PREFIX, PARTIAL_SUFFIX, POSE_RATE_HZ, POSE_SCHEMA, POSE_TOPIC, SIGNALS_SCHEMA,
-    SIGNALS_TOPIC, _RECORD_HEAD, _row_template, _schema_cached, attitude_quaternions,
+    _FRAMES, _RECORD_HEAD, LIBRARY_PREFIX, PARTIAL_SUFFIX, POSE_RATE_HZ, POSE_SCHEMA, POSE_TOPIC,
+    SIGNALS_SCHEMA, SIGNALS_TOPIC, _row_template, _schema_cached, attitude_quaternions,
     decode_rows, encode_pose, encode_rows, frame_transform_schema, local_frame,
     local_positions, row_dtype, signals_schema)
 from .mcap_file import _MSG_HEAD, McapFile
+
+try:  # the optional compiled record encoder (built by setup.py when a compiler is available)
+    from ._mcap_chunk import encode_block
+except ImportError:  # pragma: no cover - depends on the build
+    encode_block = None
 
 
 # -- the recorder ---------------------------------------------------------------------------
@@ -73,10 +81,17 @@ class McapRecorder:
         Final file name (``.mcap``).
     pose_rate_hz : float
         Rate of the ``foxglove.FrameTransform`` messages (capped at the step rate).
+    encoder : {"auto", "numpy"}
+        ``"auto"`` encodes records with the compiled ``sim._mcap_chunk`` when it is built;
+        ``"numpy"`` always uses the numpy encoder (same bytes; for tests and comparison).
     """
 
-    def __init__(self, path: str | os.PathLike, pose_rate_hz: float = POSE_RATE_HZ) -> None:
+    def __init__(self, path: str | os.PathLike, pose_rate_hz: float = POSE_RATE_HZ,
+                 encoder: str = "auto") -> None:
+        if encoder not in ("auto", "numpy"):
+            raise ValueError(f"encoder must be 'auto' or 'numpy', got {encoder!r}")
         self.path = Path(path)
+        self._compiled = encoder == "auto" and encode_block is not None
         self.partial_path = self.path.with_name(self.path.name + PARTIAL_SUFFIX)
         self.pose_rate_hz = pose_rate_hz
         self._file: McapFile | None = None
@@ -107,65 +122,69 @@ class McapRecorder:
         self._const_record = const.tobytes()  # one record with every constant byte in place
         self._blank_blocks: dict[int, bytes] = {}
         index = {name: i for i, (name, _) in enumerate(self.columns)}
-        self._pose_columns = [index[k] for k in ("lat", "lon", "altitude", "theta", "phi", "psi")]
+        self._pose_columns = np.array([index[k] for k in ("lat", "lon", "altitude", "theta", "phi", "psi")],
+                                      dtype=np.intp)
+        msg = self._template.dtype
+        self._slots = np.array([31 + msg.fields[g][1] + j * msg[g].base.itemsize + msg[g].base["tag"].itemsize
+                                for g in msg.names for j in range(msg[g].shape[0])], dtype=np.intp)
         self._frame, self._heading = local_frame(spec.config)
+        self._origin = np.ascontiguousarray(self._frame.origin, dtype=float)
+        self._rotation = np.ascontiguousarray(self._frame.rotation, dtype=float)
         self._pose_stride = max(1, int(round(1.0 / (spec.dt * self.pose_rate_hz))))
         self._stream.flush()
 
-    def pose_geometry(self) -> tuple[np.ndarray, np.ndarray, float, int]:
-        """(frame origin ECEF ft, rotation ECEF -> local, heading deg, pose stride in rows), so a
-        loop can compute the poses itself and pass them to :meth:`write`."""
-        return self._frame.origin, self._frame.rotation, self._heading, self._pose_stride
-
-    def write(self, rows: "list[tuple[float, ...]] | np.ndarray", poses: np.ndarray | None = None) -> None:
-        """Encode a block of rows (and their poses) as one chunk and flush it to disk.
+    def write(self, rows: "list[tuple[float, ...]] | np.ndarray") -> None:
+        """Encode a block of rows (and the poses among them) as one chunk and flush it to disk.
 
         ``rows`` is a (rows, columns) array (or a list of row tuples) in ``columns`` order.
-        numpy writes the constant bytes (opcodes, lengths, channel, tags), the doubles
-        into their slots, the sequence numbers and log times; the poses of the block are
-        computed vectorised, or taken from ``poses`` ((pose rows, 7): x, y, z in m and the
-        x, y, z, w quaternion, for the rows whose global index is a multiple of the stride).
+        The records are encoded by ``sim._mcap_chunk`` when it is built (one compiled call
+        per chunk), otherwise by numpy; both give the same bytes.
         """
         rows = np.ascontiguousarray(rows, dtype=float).reshape(len(rows), len(self.columns))
-        n = rows.shape[0]
-        if not n:
+        if not rows.shape[0]:
             return
-        # vectorised: the doubles go straight into their (unaligned) slots
+        if self._compiled:
+            data, signals, poses = encode_block(
+                rows, self.rows, self._const_record, self._slots, self._pose_stride, self._pose,
+                _FRAMES, self._pose_columns, self._origin, self._rotation, self._heading, _A_FT, _E2)
+        else:
+            data, signals, poses = self._encode_numpy(rows)
+        index = {self._signals: signals}
+        if len(poses):
+            index[self._pose] = poses
+        self.rows += rows.shape[0]
+        self._file.chunk(data, index)
+
+    def _encode_numpy(self, rows: np.ndarray) -> tuple[bytes, np.ndarray, np.ndarray]:
+        """:func:`sim._mcap_chunk.encode_block` in numpy: the records and both index tables."""
+        n = rows.shape[0]
         blank = self._blank_blocks.get(n)
         if blank is None:  # n records with their constant bytes (opcode, length, channel, tags)
             blank = self._blank_blocks.setdefault(n, self._const_record * n)
         buf = bytearray(blank)
         rec = np.frombuffer(buf, self._record_dtype)
         start = 0
-        for name in rec.dtype["msg"].names:
+        for name in rec.dtype["msg"].names:  # the doubles go straight into their (unaligned) slots
             count = rec.dtype["msg"][name].shape[0]
             rec["msg"][name]["v"] = rows[:, start:start + count]
             start += count
-        ns = np.round(rec["msg"]["g0"]["v"][:, 0] * 1e9).astype(np.int64)
-        seq = np.arange(self.rows, self.rows + n)
-        rec["seq"], rec["lt"], rec["pt"] = seq, ns, ns
+        ns = np.round(rows[:, 0] * 1e9).astype(np.int64)
+        rec["seq"], rec["lt"], rec["pt"] = np.arange(self.rows, self.rows + n), ns, ns
         size = self._record_dtype.itemsize
-        index = {self._signals: (ns, np.arange(n) * size)}
-        parts = [bytes(buf)]
-        first = -self.rows % self._pose_stride
-        if first < n:
-            picked = np.arange(first, n, self._pose_stride)
-            if poses is not None and len(poses) == len(picked):
-                xyz, quat = poses[:, :3].tolist(), poses[:, 3:].tolist()
-            else:
-                lat, lon, alt, theta, phi, psi = (rows[picked, c] for c in self._pose_columns)
-                xyz = local_positions(self._frame, lat, lon, alt).tolist()
-                quat = attitude_quaternions(theta, phi, psi, self._heading).tolist()
-            pos, offsets, times, ch = n * size, [], ns[picked].tolist(), self._pose
-            for i, lt, p, q in zip(picked.tolist(), times, xyz, quat):
-                msg = encode_pose(lt, p, q)
-                parts.append(_RECORD_HEAD.pack(Opcode.MESSAGE, 22 + len(msg), ch,
-                                               (self.rows + i) // self._pose_stride, lt, lt) + msg)
-                offsets.append(pos)
-                pos += 31 + len(msg)
-            index[ch] = (times, offsets)
-        self.rows += n
-        self._file.chunk(b"".join(parts), index)
+        signals = np.stack([ns, np.arange(n) * size], axis=1).astype(np.uint64)
+        parts, offsets, pos = [bytes(buf)], [], n * size
+        picked = np.arange(-self.rows % self._pose_stride, n, self._pose_stride)
+        lat, lon, alt, theta, phi, psi = (rows[picked, c] for c in self._pose_columns)
+        xyz = local_positions(self._frame, lat, lon, alt).tolist()
+        quat = attitude_quaternions(theta, phi, psi, self._heading).tolist()
+        for i, lt, p, q in zip(picked.tolist(), ns[picked].tolist(), xyz, quat):
+            msg = encode_pose(lt, p, q)
+            parts.append(_RECORD_HEAD.pack(Opcode.MESSAGE, 22 + len(msg), self._pose,
+                                           (self.rows + i) // self._pose_stride, lt, lt) + msg)
+            offsets.append(pos)
+            pos += 31 + len(msg)
+        poses = np.stack([ns[picked], np.asarray(offsets, dtype=np.int64)], axis=1).astype(np.uint64)
+        return b"".join(parts), signals, poses.reshape(-1, 2)
 
     def end(self, status: str, reason: str, t_end: float, metrics: dict) -> None:
         """Write the end record and metrics, finish the file and rename it to ``path``."""
