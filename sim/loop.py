@@ -45,10 +45,15 @@ READS = {
 }
 """Properties read every step (in this order)."""
 
-RAW_COLUMNS = ("command", "pilot_output", "elevator_change", "theta", "q_rad", "alpha", "airspeed",
-               "altitude", "agl", "hdot", "phi", "psi", "lat", "lon", "elevator_pos", "throttle",
+RAW_COLUMNS = ("command", "pilot_output", "elevator_change", "theta", "q_rad", "elevator_pos",
+               "alpha", "airspeed", "altitude", "agl", "hdot", "phi", "psi", "lat", "lon", "throttle",
                "gs_dev_ft", "gs_dev_deg")
-"""What the loop stores per step; the logged SIGNALS are derived from it in blocks."""
+"""What the loop stores per step; the logged SIGNALS are derived from it in blocks. From
+``alpha`` on, the columns are those of SIGNALS from ``alpha`` to ``gs_dev_deg``, in order."""
+_RAW = {name: i for i, name in enumerate(RAW_COLUMNS)}
+_SIG = {name: i for i, (name, _) in enumerate(SIGNALS)}
+_TAIL = (_SIG["alpha"], _SIG["gs_dev_deg"] + 1, _RAW["alpha"], len(RAW_COLUMNS))
+assert [n for n, _ in SIGNALS[_TAIL[0]:_TAIL[1]]] == list(RAW_COLUMNS[_TAIL[2]:])
 
 ENVELOPE = {"theta_dev_deg": 45.0, "phi_deg": 60.0, "alpha_deg": 25.0, "speed_ratio": (0.5, 2.0)}
 CRASH = {"sink_fps": 10.0, "theta_deg": 20.0, "phi_deg": 20.0}
@@ -133,22 +138,27 @@ class Loop:
         return self.recorder is not None and self.n_states > 0
 
     def rows_to_signals(self, block: np.ndarray, start: int) -> np.ndarray:
-        """Raw rows (RAW_COLUMNS + states) from step ``start`` -> SIGNALS columns (+ states)."""
+        """Raw rows (RAW_COLUMNS + states) from step ``start`` -> SIGNALS columns (+ states).
+
+        A dozen column operations per block (it runs once per logged second).
+        """
         n = block.shape[0]
-        n_states = block.shape[1] - len(RAW_COLUMNS)
-        out = np.empty((n, len(SIGNALS) + n_states))
+        out = np.empty((n, len(SIGNALS) + block.shape[1] - len(RAW_COLUMNS)))
         if n == 0:
             return out
-        c = {name: block[:, i] for i, name in enumerate(RAW_COLUMNS)}
-        total = self.elevator_trim + self.spec.aircraft.elevator_sign * c["pilot_output"]
-        derived = {
-            "time": (start + np.arange(n)) * self.spec.dt, "tracked": c["theta"],
-            "error": c["command"] - c["theta"], "elevator_cmd": self.elevator_trim + c["elevator_change"],
-            "q": c["q_rad"] * RAD2DEG, "saturated": (np.abs(total) > 1.0).astype(float),
-        }
-        for i, (name, _) in enumerate(SIGNALS):
-            out[:, i] = derived[name] if name in derived else c[name]
+        s0, s1, r0, r1 = _TAIL
+        out[:, s0:s1] = block[:, r0:r1]
         out[:, len(SIGNALS):] = block[:, len(RAW_COLUMNS):]
+        theta, command = block[:, _RAW["theta"]], block[:, _RAW["command"]]
+        for name in ("command", "pilot_output", "elevator_pos", "theta"):
+            out[:, _SIG[name]] = block[:, _RAW[name]]
+        out[:, _SIG["time"]] = np.arange(start, start + n) * self.spec.dt
+        out[:, _SIG["tracked"]] = theta
+        np.subtract(command, theta, out=out[:, _SIG["error"]])
+        np.add(block[:, _RAW["elevator_change"]], self.elevator_trim, out=out[:, _SIG["elevator_cmd"]])
+        np.multiply(block[:, _RAW["q_rad"]], RAD2DEG, out=out[:, _SIG["q"]])
+        total = block[:, _RAW["pilot_output"]] * self.spec.aircraft.elevator_sign + self.elevator_trim
+        out[:, _SIG["saturated"]] = np.abs(total) > 1.0
         return out
 
     def log(self, block: np.ndarray, start: int) -> None:
@@ -250,8 +260,8 @@ def fly_python(loop: Loop) -> tuple[str, str] | None:
                     throttle = thr
                     for w in throttles:
                         w(throttle)
-        append((command, pilot_out, change, theta, q, alpha, airspeed, alt, agl, hdot, phi, psi,
-                lat, lon, r_elev(), throttle, dev_ft, dev_deg))
+        append((command, pilot_out, change, theta, q, r_elev(), alpha, airspeed, alt, agl, hdot, phi,
+                psi, lat, lon, throttle, dev_ft, dev_deg))
         if log_states:
             snaps.append(snap)
         if loop.recorder is not None and len(raw) - loop.flushed >= flush_every:

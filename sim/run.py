@@ -17,6 +17,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from .blas_threads import one_blas_thread
 from .custom_pilot import build_custom_pilot
 from .jsbsim_aircraft import JSBSimAircraft
 from .loop import (CRASH, ENVELOPE, FLUSH_EVERY_S, LEVELLER_DIVISOR, RAW_COLUMNS, READS,
@@ -85,6 +86,12 @@ def run(spec: RunSpec, output_dir: str | os.PathLike | None = None,
     if output_dir is None:
         with tempfile.TemporaryDirectory(prefix="pitl-") as tmp:
             return run(spec, tmp, recorder, engine)
+    with one_blas_thread():  # spinning BLAS threads would take the other core (sim.blas_threads)
+        return _run(spec, output_dir, recorder, engine)
+
+
+def _run(spec: RunSpec, output_dir: str | os.PathLike, recorder: Recorder | None,
+         engine: str) -> RunResult:
     cfg = spec.config
     entry = spec.aircraft
     trim = spec.trim_point
