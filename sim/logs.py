@@ -15,11 +15,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.exceptions import EndOfFile
-from mcap.records import Attachment, Channel, Footer, Header, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.opcode import Opcode
+from mcap.records import Attachment, Channel, Footer, Header, Metadata, Schema
 
-from .mcap_encoding import LIBRARY_PREFIX, PARTIAL_SUFFIX, POSE_TOPIC, SIGNALS_TOPIC, decode_rows
+from .mcap_encoding import (LIBRARY_PREFIX, PARTIAL_SUFFIX, POSE_TOPIC, SIGNALS_TOPIC, _row_template,
+                            decode_rows)
+from .mcap_read import TruncatedRecord, iter_records, split_messages
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
@@ -128,13 +129,16 @@ def _read_records(path: Path, f) -> dict[str, Any]:
                              "signals_channel": None, "pose_channel": None, "payloads": [],
                              "pose_count": 0, "footer": False, "error": None}
     schemas, payloads = state["schemas"], state["payloads"]
+    size = None  # record size of a signals message, once the column count is known
+    f.seek(len(MCAP_MAGIC))
     try:
-        for record in StreamReader(f, validate_crcs=True).records:
-            if isinstance(record, Message):
-                if record.channel_id == state["signals_channel"]:
-                    payloads.append(record.data)
-                elif record.channel_id == state["pose_channel"]:
-                    state["pose_count"] += 1
+        for opcode, record in iter_records(f):
+            if opcode == Opcode.CHUNK:
+                for channel, data, count in split_messages(record, state["signals_channel"], size):
+                    if channel == state["signals_channel"]:
+                        payloads.append((data, count))
+                    elif channel == state["pose_channel"]:
+                        state["pose_count"] += count
             elif isinstance(record, Header):
                 state["library"] = record.library
                 if not record.library.startswith(LIBRARY_PREFIX):
@@ -149,6 +153,8 @@ def _read_records(path: Path, f) -> dict[str, Any]:
                     state["pose_channel"] = record.id
             elif isinstance(record, Metadata):
                 state["metadata"][record.name] = dict(record.metadata)
+                if record.name == "pitl.units":
+                    size = 31 + _row_template(len(record.metadata)).dtype.itemsize
             elif isinstance(record, Attachment):
                 state["attachments"][record.name] = record.data
             elif isinstance(record, Footer):
@@ -162,7 +168,7 @@ def _build(path: Path, state: dict[str, Any]) -> RunLog:
     meta = state["metadata"]
     units = meta.get("pitl.units", {})
     columns = list(units)
-    data = b"".join(state["payloads"])
+    data = b"".join(block for block, _ in state["payloads"])
     table = decode_rows(data, len(columns)) if columns else None
     if table is None:
         table = _decode_with_protobuf(state, columns)
@@ -177,10 +183,12 @@ def _build(path: Path, state: dict[str, Any]) -> RunLog:
     else:
         status = "incomplete"
         error = state["error"]
-        why = "ends mid-record" if error is not None and not isinstance(error, EndOfFile) \
-            else "has no end record"
-        reason = (f"log truncated (the file {why}; writer killed?): recovered "
-                  f"{table.shape[0]} steps up to t = {t_last:.3f} s")
+        if error is None or isinstance(error, TruncatedRecord):
+            why = (f"log truncated (the file {'has no end record' if error is None else 'ends mid-record'}"
+                   "; writer killed?)")
+        else:
+            why = f"log damaged ({error})"
+        reason = f"{why}: recovered {table.shape[0]} steps up to t = {t_last:.3f} s"
         warnings.warn(f"{path}: {reason}", TruncatedLogWarning, stacklevel=3)
     return RunLog(path=path, signals=signals, units=units, spec=spec, metadata=dict(meta["pitl"]),
                   status=status, reason=reason, complete=complete, metrics=metrics,
@@ -199,8 +207,12 @@ def _decode_with_protobuf(state: dict[str, Any], columns: list[str]) -> np.ndarr
         pool.Add(proto)
     cls = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
     names = columns or [f.name for f in cls.DESCRIPTOR.fields]
-    out = np.empty((len(state["payloads"]), len(names)))
-    for i, payload in enumerate(state["payloads"]):
+    messages = []
+    for block, count in state["payloads"]:  # a block holds `count` payloads of one size
+        step = len(block) // count
+        messages += [block[i:i + step] for i in range(0, len(block), step)]
+    out = np.empty((len(messages), len(names)))
+    for i, payload in enumerate(messages):
         msg = cls.FromString(payload)
         out[i] = [getattr(msg, n) for n in names]
     return out

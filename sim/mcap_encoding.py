@@ -137,20 +137,32 @@ def encode_rows(table: np.ndarray, template: np.ndarray) -> np.ndarray:
     return out
 
 
+@lru_cache(maxsize=64)
+def _tag_mask(n_fields: int) -> tuple[np.ndarray, np.ndarray]:
+    """(mask with 0xFF on the tag bytes of one encoded message, the template's masked bytes)."""
+    template = _row_template(n_fields)
+    ones = np.zeros((), template.dtype)
+    for name in template.dtype.names:
+        ones[name]["tag"] = 0xFF
+    mask = np.frombuffer(ones.tobytes(), np.uint8).copy()
+    return mask, np.frombuffer(template.tobytes(), np.uint8) & mask
+
+
 def decode_rows(data: bytes, n_fields: int) -> np.ndarray | None:
     """Inverse of :func:`encode_rows` (a (rows, fields) array); None if the layout differs."""
     template = _row_template(n_fields)
     size = template.dtype.itemsize
     if len(data) % size:
         return None
+    mask, tags = _tag_mask(n_fields)
+    raw = np.frombuffer(data, np.uint8).reshape(-1, size)
+    if not ((raw & mask) == tags).all():  # every tag byte as in the template
+        return None
     rows = np.frombuffer(data, template.dtype)
     out = np.empty((rows.size, n_fields))
     start = 0
     for name in template.dtype.names:
         count = template.dtype[name].shape[0]
-        if not np.array_equal(rows[name]["tag"], np.broadcast_to(template[name]["tag"],
-                                                                  rows[name]["tag"].shape)):
-            return None
         out[:, start:start + count] = rows[name]["v"]
         start += count
     return out
