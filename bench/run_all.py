@@ -8,7 +8,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-BENCHMARKS = ["bench.bench_pade", "bench.bench_recorder", "bench.bench_loop", "bench.bench_sweep"]
+BENCHMARKS = ["bench.bench_pade", "bench.bench_recorder", "bench.bench_reader", "bench.bench_loop", "bench.bench_sweep"]
 
 
 def main() -> None:
