@@ -7,20 +7,34 @@ from pathlib import Path
 from typing import Any, Mapping
 
 DEVIATION_KEYS = ("max_abs_dtheta_deg", "rms_dtheta_deg", "max_abs_delevator")
-_BASELINES: dict[str, Any] = {}  # baseline log path -> RunLog, a few per worker process
+_DEVIATION_SIGNALS = ("time", "theta", "elevator_cmd")  # what sim.compare.deviation reads
+_BASELINES: dict[str, "_Baseline"] = {}  # baseline log path -> its signals, a few per worker
 _CACHE_SIZE = 8
 
 
-def _baseline(path: str):
-    """The baseline's log, read once per worker process (runs of one baseline cluster)."""
-    log = _BASELINES.get(path)
-    if log is None:
+class _Baseline:
+    """The signals of a baseline run that the deviations need (a stand-in for its RunLog)."""
+
+    def __init__(self, signals: Mapping[str, Any]) -> None:
+        self.signals = {k: signals[k] for k in _DEVIATION_SIGNALS}
+
+
+def _remember(path: str, signals: Mapping[str, Any]) -> "_Baseline":
+    if len(_BASELINES) >= _CACHE_SIZE:
+        _BASELINES.pop(next(iter(_BASELINES)))
+    baseline = _BASELINES[str(Path(path).resolve())] = _Baseline(signals)
+    return baseline
+
+
+def _baseline(path: str) -> "_Baseline":
+    """A baseline's signals: kept from the run if this worker flew it (the log holds the same
+    values bit for bit), else read from its log once per worker process."""
+    baseline = _BASELINES.get(str(Path(path).resolve()))
+    if baseline is None:
         from .logs import load_run
 
-        if len(_BASELINES) >= _CACHE_SIZE:
-            _BASELINES.pop(next(iter(_BASELINES)))
-        log = _BASELINES[path] = load_run(path)
-    return log
+        baseline = _remember(path, load_run(path).signals)
+    return baseline
 
 
 def execute(task: Mapping[str, Any]) -> dict[str, Any]:
@@ -51,11 +65,12 @@ def execute(task: Mapping[str, Any]) -> dict[str, Any]:
         out.update(status=result.status, reason=result.reason, metrics=result.metrics,
                    log=str(result.log_path))
         baseline = task.get("baseline_log")
-        if baseline:
-            if Path(baseline).exists():
-                out.update(deviation(result, _baseline(baseline)))
-            else:
-                out["reason"] += "; no baseline log"
+        if not baseline:  # this is a baseline: keep what later runs compare against
+            _remember(str(result.log_path), result.signals)
+        elif Path(baseline).exists():
+            out.update(deviation(result, _baseline(baseline)))
+        else:
+            out["reason"] += "; no baseline log"
     except Exception as exc:  # noqa: BLE001 - every failure is a row
         out.update(status="error", reason=f"{type(exc).__name__}: {exc}".splitlines()[0])
     out["elapsed_s"] = time.perf_counter() - t0

@@ -206,3 +206,25 @@ def test_dask_dead_worker_recorded(pitl, tmp_path):
     assert len(rows) == 4
     assert {r["status"] for r in rows if r["pilot.params.die"] == "1"} == {"worker_died"}
     assert {r["status"] for r in rows if r["pilot.params.die"] == "0"} == {"completed"}
+
+
+def test_worker_compares_against_the_baseline_it_flew_as_against_its_log(tmp_path):
+    from sim import sweep_worker
+
+    points = build_points("pitch_step", [3], [0.25], duration=3.0)
+    base, pade = points
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    sweep_worker._BASELINES.clear()
+    assert sweep_worker.execute({"config": base.spec.to_dict(), "run_id": base.run_id,
+                                 "runs_dir": str(runs), "baseline_log": None})["status"] == "completed"
+    log = str(runs / f"{base.run_id}.mcap")
+    task = {"config": pade.spec.to_dict(), "run_id": pade.run_id, "runs_dir": str(runs),
+            "baseline_log": log}
+    from_memory = sweep_worker.execute(task)
+    sweep_worker._BASELINES.clear()  # now the worker must read the baseline's log
+    from_log = sweep_worker.execute(task)
+    keys = sweep_worker.DEVIATION_KEYS
+    assert all(from_memory[k] is not None and from_memory[k] > 0 for k in keys)
+    assert [from_memory[k] for k in keys] == [from_log[k] for k in keys]
+    assert str(Path(log).resolve()) in sweep_worker._BASELINES
