@@ -6,6 +6,10 @@ for a long while (~0.1 s). During a run that means a second core spinning beside
 measured on this 2-core machine, a pitch run took 1.9 s of CPU per second of wall time,
 and two runs side by side (a two-worker sweep) slowed each other down. One thread is
 also faster for matrices this small.
+
+The limit is process-wide (BLAS has no per-thread setting): runs in several threads of
+one process share it, and the first to finish restores the old count. pitl's own
+workers (local pool, ``--dask-local``) are single-threaded processes.
 """
 
 from __future__ import annotations
