@@ -9,6 +9,8 @@ record by record. Chunk CRCs are checked.
 
 from __future__ import annotations
 
+import io
+import os
 import struct
 import zlib
 from io import BytesIO
@@ -47,6 +49,10 @@ def iter_records(stream: IO[bytes]) -> Iterator[tuple[int, object]]:
     ValueError
         A chunk does not decompress, fails its CRC or uses an unknown compression.
     """
+    try:
+        end = os.fstat(stream.fileno()).st_size
+    except (AttributeError, OSError, io.UnsupportedOperation):  # not a file: BytesIO, pipe
+        end = None
     while True:
         head = stream.read(_HEAD.size)
         if not head:
@@ -54,6 +60,8 @@ def iter_records(stream: IO[bytes]) -> Iterator[tuple[int, object]]:
         if len(head) < _HEAD.size:
             raise TruncatedRecord("the file ends inside a record header")
         opcode, length = _HEAD.unpack(head)
+        if end is not None and stream.tell() + length > end:  # never read a damaged length
+            raise TruncatedRecord(f"the file ends inside a record (opcode {opcode:#x})")
         body = stream.read(length)
         if len(body) < length:
             raise TruncatedRecord(f"the file ends inside a record (opcode {opcode:#x})")

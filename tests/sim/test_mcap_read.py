@@ -88,3 +88,19 @@ def test_chunk_records_rejects_unknown_compression():
     body = struct.pack("<QQQII", 0, 0, 3, 0, 4) + b"brot" + struct.pack("<Q", 3) + b"abc"
     with pytest.raises(ValueError, match="unknown chunk compression 'brot'"):
         chunk_records(body)
+
+
+def test_a_damaged_record_length_is_not_read(log_path, tmp_path):
+    data = bytearray(log_path.read_bytes())
+    with open(log_path, "rb") as f:
+        chunks = [c.chunk_start_offset for c in make_reader(f).get_summary().chunk_indexes]
+    data[chunks[1] + 1:chunks[1] + 9] = struct.pack("<Q", 2 ** 62)  # the second chunk's length
+    bad = tmp_path / "bad_length.mcap"
+    bad.write_bytes(bytes(data))
+    with open(bad, "rb") as f, pytest.raises(TruncatedRecord):
+        f.seek(8)
+        for _ in iter_records(f):
+            pass
+    with pytest.warns(TruncatedLogWarning, match="ends mid-record"):
+        log = load_run(bad)
+    assert log.signals["time"][-1] == pytest.approx(119 / 120)  # the first chunk only
