@@ -4,11 +4,12 @@ Rows: the run unlogged, with :class:`sim.recorder.McapRecorder` (records encoded
 at a time by the compiled ``sim._mcap_chunk``, 10 Hz poses), with the same recorder on its
 numpy encoder (the fallback without a compiler), and with a naive recorder building one
 protobuf object per step through mcap's writer (the approach the recorder avoids).
-``REPEAT`` rounds, each running every variant once in a rotated order.
+Several rounds, each running every variant once in a rotated order.
 """
 
 from __future__ import annotations
 
+import math
 import statistics
 import tempfile
 import time
@@ -19,9 +20,12 @@ from sim.recorder import SIGNALS_SCHEMA, SIGNALS_TOPIC, McapRecorder, signals_sc
 from sim.run import run
 from sim.spec import RunSpec
 
-CASES = [("pitch_step", "pade:4", None), ("glide_path_c172p", "pade:4", 60.0)]
-"""(scenario, delay, duration override): a 20-s pitch step and a minute of ILS approach."""
-REPEAT = 15
+CASES = [("pitch_step", "pade:4", None, 41, ("unlogged", "McapRecorder", "McapRecorder, numpy encoder",
+                                              "naive protobuf")),
+         ("glide_path_c172p", "pade:4", 60.0, 41, ("unlogged", "McapRecorder"))]
+"""(scenario, delay, duration override, rounds, variants): a 20-s pitch step and a minute
+of ILS approach (the slower case runs only the two variants that matter, for more rounds). This host's run times vary by ~20 % from run to run, so the ratios need many
+rounds; the time inside the recorder (measured within each run) is the steadiest figure."""
 
 
 class NaiveRecorder:
@@ -96,14 +100,15 @@ VARIANTS = {
 }
 
 
-def measure(spec: RunSpec, repeat: int = REPEAT) -> dict[str, dict[str, float]]:
+def measure(spec: RunSpec, repeat: int, names: tuple[str, ...] = tuple(VARIANTS)
+            ) -> dict[str, dict[str, float]]:
     """Per variant: best run time, best time inside the recorder (s) and the median of the
     ratios to the unlogged run of the same round (rounds rotate the order of the variants,
     so drifts in machine speed hit every variant alike)."""
-    times = {k: [] for k in VARIANTS}
-    inside = {k: [] for k in VARIANTS}
+    times = {k: [] for k in names}
+    inside = {k: [] for k in names}
     _time(spec, lambda p: None)  # warm up JSBSim and imports
-    names = list(VARIANTS)
+    names = list(names)
     for r in range(repeat):
         for name in names[r % len(names):] + names[:r % len(names)]:
             total, rec = _time(spec, VARIANTS[name])
@@ -111,28 +116,37 @@ def measure(spec: RunSpec, repeat: int = REPEAT) -> dict[str, dict[str, float]]:
             inside[name].append(rec)
     base = times["unlogged"]
     return {k: {"best": min(v), "inside": min(inside[k]),
-                "median_ratio": statistics.median(t / b for t, b in zip(v, base))}
+                **median_with_ci([t / b for t, b in zip(v, base)])}
             for k, v in times.items()}
+
+
+def median_with_ci(values: list[float]) -> dict[str, float]:
+    """Median and its distribution-free 95 % confidence interval (binomial order statistics)."""
+    ordered, n = sorted(values), len(values)
+    spread = 1.96 * math.sqrt(n)  # ranks (n ∓ 1.96√n)/2 (+1), 1-based
+    lo, hi = max(0, math.floor((n - spread) / 2) - 1), min(n - 1, math.ceil(1 + (n + spread) / 2) - 1)
+    return {"median_ratio": statistics.median(ordered), "ci_lo": ordered[lo], "ci_hi": ordered[hi]}
 
 
 def main() -> str:
     rows = []
-    for scenario, delay, duration in CASES:
+    for scenario, delay, duration, repeat, names in CASES:
         spec = RunSpec.from_scenario(scenario, delay=delay, duration=duration)
         steps = int(round(spec.config["duration_s"] * spec.config["rate_hz"])) + 1
-        best = measure(spec)
+        best = measure(spec, repeat, names)
         base = best["unlogged"]["best"]
-        label = f"{scenario} ({delay}, {spec.config['duration_s']:g} s, {steps} steps)"
+        label = f"{scenario} ({delay}, {spec.config['duration_s']:g} s, {steps} steps, {repeat} rounds)"
         rows += [[label, name, f"{m['best'] * 1e3:.1f}", f"{m['best'] / base:.3f}",
-                  f"{m['median_ratio']:.3f}", f"{(m['best'] - base) / steps * 1e6:.2f}",
+                  f"{m['median_ratio']:.3f} ({m['ci_lo']:.3f}-{m['ci_hi']:.3f})",
+                  f"{(m['best'] - base) / steps * 1e6:.2f}",
                   f"{m['inside'] * 1e3:.1f}", f"{1 + m['inside'] / base:.3f}"]
                  for name, m in best.items()]
-    return (f"### MCAP logging cost (full rate, {REPEAT} rounds; goal: logged/unlogged ≤ 1.15)\n\n"
+    return ("### MCAP logging cost (full rate; goal: logged/unlogged ≤ 1.15)\n\n"
             "'best ratio' divides best run times; 'median ratio' is the median over rounds of "
-            "each run against the unlogged run of its round. 'in recorder' is the time spent "
+            "each run against the unlogged run of its round, with its 95 % confidence interval. 'in recorder' is the time spent "
             "inside begin/write/end; the rest of the difference is the run loop's own logging "
             "work (pilot states, keeping the rows) and machine noise.\n\n"
-            + table(["run", "variant", "best ms", "best ratio", "median ratio", "extra µs/step",
+            + table(["run", "variant", "best ms", "best ratio", "median ratio (95 % CI)", "extra µs/step",
                      "in recorder ms", "1 + recorder/unlogged"], rows))
 
 

@@ -104,3 +104,27 @@ def fly_pitch(tuple readers, object wow, object set_elevator, object set_aileron
         step_fdm()
     carry[K_DONE] = k1
     return 0
+
+
+def raw_to_signals(const double[:, ::1] raw, double[:, ::1] out, long start, double dt,
+                   double elevator_trim, double sign, const Py_ssize_t[::1] copy_src,
+                   const Py_ssize_t[::1] copy_dst, const Py_ssize_t[::1] at):
+    """``sim.loop.Loop.rows_to_signals`` for the Python loop's raw rows, in one call.
+
+    ``copy_src``/``copy_dst``: raw columns copied as they are (pilot states included);
+    ``at``: signal columns time, tracked, error, elevator_cmd, q, saturated, then raw
+    columns theta, command, elevator_change, q_rad, pilot_output.
+    """
+    cdef Py_ssize_t i, j, n = raw.shape[0], m = copy_src.shape[0]
+    cdef double theta, total
+    for i in range(n):
+        for j in range(m):
+            out[i, copy_dst[j]] = raw[i, copy_src[j]]
+        theta = raw[i, at[6]]
+        out[i, at[0]] = <double> (start + i) * dt
+        out[i, at[1]] = theta
+        out[i, at[2]] = raw[i, at[7]] - theta
+        out[i, at[3]] = raw[i, at[8]] + elevator_trim
+        out[i, at[4]] = raw[i, at[9]] * RAD2DEG
+        total = raw[i, at[10]] * sign + elevator_trim
+        out[i, at[5]] = 1.0 if fabs(total) > 1.0 else 0.0

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -22,9 +23,9 @@ from pilots import LinearBlock
 from .tasks import Observation
 
 try:  # the optional compiled loop (built by setup.py when a compiler is available)
-    from ._fastloop import fly_pitch
+    from ._fastloop import fly_pitch, raw_to_signals
 except ImportError:  # pragma: no cover - depends on the build
-    fly_pitch = None
+    fly_pitch = raw_to_signals = None
 
 SIGNALS: tuple[tuple[str, str], ...] = (
     ("time", "s"), ("command", "deg"), ("tracked", "deg"), ("error", "deg"),
@@ -54,6 +55,18 @@ _RAW = {name: i for i, name in enumerate(RAW_COLUMNS)}
 _SIG = {name: i for i, (name, _) in enumerate(SIGNALS)}
 _TAIL = (_SIG["alpha"], _SIG["gs_dev_deg"] + 1, _RAW["alpha"], len(RAW_COLUMNS))
 assert [n for n, _ in SIGNALS[_TAIL[0]:_TAIL[1]]] == list(RAW_COLUMNS[_TAIL[2]:])
+_DERIVED_AT = np.array([_SIG[k] for k in ("time", "tracked", "error", "elevator_cmd", "q", "saturated")]
+                       + [_RAW[k] for k in ("theta", "command", "elevator_change", "q_rad", "pilot_output")],
+                       dtype=np.intp)
+
+
+@lru_cache(maxsize=16)
+def _copies(n_states: int) -> tuple[np.ndarray, np.ndarray]:
+    """(raw columns, signal columns) copied unchanged: the raw signals, then the pilot states."""
+    pairs = [(_RAW[name], i) for i, (name, _) in enumerate(SIGNALS) if name in _RAW]
+    pairs += [(len(RAW_COLUMNS) + j, len(SIGNALS) + j) for j in range(n_states)]
+    src, dst = zip(*pairs)
+    return np.array(src, dtype=np.intp), np.array(dst, dtype=np.intp)
 
 ENVELOPE = {"theta_dev_deg": 45.0, "phi_deg": 60.0, "alpha_deg": 25.0, "speed_ratio": (0.5, 2.0)}
 CRASH = {"sink_fps": 10.0, "theta_deg": 20.0, "phi_deg": 20.0}
@@ -140,11 +153,18 @@ class Loop:
     def rows_to_signals(self, block: np.ndarray, start: int) -> np.ndarray:
         """Raw rows (RAW_COLUMNS + states) from step ``start`` -> SIGNALS columns (+ states).
 
-        A dozen column operations per block (it runs once per logged second).
+        It runs once per logged second, so it is one compiled call when ``sim._fastloop``
+        is built (same values, bit for bit); otherwise a dozen numpy column operations.
         """
-        n = block.shape[0]
-        out = np.empty((n, len(SIGNALS) + block.shape[1] - len(RAW_COLUMNS)))
+        n, n_states = block.shape[0], block.shape[1] - len(RAW_COLUMNS)
+        out = np.empty((n, len(SIGNALS) + n_states))
         if n == 0:
+            return out
+        sign = self.spec.aircraft.elevator_sign
+        if raw_to_signals is not None:
+            src, dst = _copies(n_states)
+            raw_to_signals(np.ascontiguousarray(block, dtype=float), out, start, self.spec.dt,
+                           self.elevator_trim, sign, src, dst, _DERIVED_AT)
             return out
         s0, s1, r0, r1 = _TAIL
         out[:, s0:s1] = block[:, r0:r1]
@@ -157,7 +177,7 @@ class Loop:
         np.subtract(command, theta, out=out[:, _SIG["error"]])
         np.add(block[:, _RAW["elevator_change"]], self.elevator_trim, out=out[:, _SIG["elevator_cmd"]])
         np.multiply(block[:, _RAW["q_rad"]], RAD2DEG, out=out[:, _SIG["q"]])
-        total = block[:, _RAW["pilot_output"]] * self.spec.aircraft.elevator_sign + self.elevator_trim
+        total = block[:, _RAW["pilot_output"]] * sign + self.elevator_trim
         out[:, _SIG["saturated"]] = np.abs(total) > 1.0
         return out
 

@@ -47,3 +47,22 @@ def test_agree_with_logging_and_pilot_states(tmp_path):
 def test_engine_is_checked():
     with pytest.raises(ValueError, match="engine must be 'auto' or 'python', got 'c'"):
         run(RunSpec.from_scenario("pitch_step", duration=1), engine="c")
+
+
+def test_compiled_row_conversion_matches_numpy(monkeypatch):
+    import sim.loop as loop_module
+    from sim.loop import RAW_COLUMNS, Loop
+
+    assert loop_module.raw_to_signals is not None
+    spec = RunSpec.from_scenario("glide_path_c172p", delay="pade:3")
+    loop = Loop(spec, None, None, None, None, 3, elevator_trim=-0.37)
+    rng = np.random.default_rng(7)
+    block = rng.standard_normal((50, len(RAW_COLUMNS) + 3)) * 2.0
+    block[5, RAW_COLUMNS.index("gs_dev_ft")] = np.nan
+    block[7, RAW_COLUMNS.index("theta")] = np.inf
+    compiled = loop.rows_to_signals(block, 240)
+    monkeypatch.setattr(loop_module, "raw_to_signals", None)
+    numpy_ = loop.rows_to_signals(block, 240)
+    assert compiled.shape == numpy_.shape == (50, 22 + 3)
+    assert compiled.tobytes() == numpy_.tobytes()  # bit for bit, NaN and inf included
+    assert 0.0 < compiled[:, 21].mean() < 1.0  # both saturation states occur
