@@ -125,6 +125,34 @@ def _row_template(n_fields: int) -> np.ndarray:
     return template
 
 
+_MESSAGE_RECORD_HEAD = [("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"), ("lt", "<u8"),
+                        ("pt", "<u8")]
+
+
+@lru_cache(maxsize=64)
+def signal_record_layout(n_fields: int, channel: int) -> tuple[np.dtype, bytes, np.ndarray]:
+    """The MCAP message record of one signals row.
+
+    Returns
+    -------
+    dtype : numpy.dtype
+        Record head (opcode, length, channel, sequence, log and publish time) + message.
+    constant : bytes
+        One record with every constant byte in place (opcode, length, channel, tags).
+    slots : (n_fields,) intp array
+        Offset of each field's double in the record.
+    """
+    template = _row_template(n_fields)
+    dtype = np.dtype(_MESSAGE_RECORD_HEAD + [("msg", template.dtype)])
+    const = np.zeros((), dtype)
+    const["op"], const["len"] = 0x05, 22 + template.dtype.itemsize
+    const["ch"], const["msg"] = channel, template
+    msg, head = template.dtype, dtype.fields["msg"][1]
+    slots = [head + msg.fields[g][1] + j * msg[g].base.itemsize + msg[g].base["tag"].itemsize
+             for g in msg.names for j in range(msg[g].shape[0])]
+    return dtype, const.tobytes(), np.array(slots, dtype=np.intp)
+
+
 def encode_rows(table: np.ndarray, template: np.ndarray) -> np.ndarray:
     """Encode a (rows, fields) float array as protobuf messages (one record per row)."""
     out = np.empty(table.shape[0], template.dtype)

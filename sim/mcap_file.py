@@ -57,9 +57,6 @@ def encode_record(record) -> bytes:
     return _RECORD_START.pack(op, len(body)) + body
 
 
-_MSG_HEAD = [("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"), ("lt", "<u8"), ("pt", "<u8")]
-
-
 class McapFile:
     """Minimal chunked MCAP writer; records other than messages come from ``mcap.records``.
 

@@ -38,8 +38,8 @@ from .mcap_encoding import (  # noqa: F401 (several re-exported)
     _FRAMES, _RECORD_HEAD, LIBRARY_PREFIX, PARTIAL_SUFFIX, POSE_RATE_HZ, POSE_SCHEMA, POSE_TOPIC,
     SIGNALS_SCHEMA, SIGNALS_TOPIC, _row_template, _schema_cached, attitude_quaternions,
     decode_rows, encode_pose, encode_rows, frame_transform_schema, local_frame,
-    local_positions, row_dtype, signals_schema)
-from .mcap_file import _MSG_HEAD, McapFile
+    local_positions, row_dtype, signal_record_layout, signals_schema)
+from .mcap_file import McapFile
 
 try:  # the optional compiled record encoder (built by setup.py when a compiler is available)
     from ._mcap_chunk import encode_block
@@ -114,19 +114,12 @@ class McapRecorder:
         pid = f.schema(POSE_SCHEMA, "protobuf", frame_transform_schema())
         self._pose = f.channel(POSE_TOPIC, pid, {"frame": "local: x along the runway or "
                                                           "initial heading, y left, z up, m"})
-        self._template = _row_template(len(self.columns))
-        self._record_dtype = np.dtype(_MSG_HEAD + [("msg", self._template.dtype)])
-        const = np.zeros((), self._record_dtype)
-        const["op"], const["len"] = Opcode.MESSAGE, 22 + self._template.dtype.itemsize
-        const["ch"], const["msg"] = self._signals, self._template
-        self._const_record = const.tobytes()  # one record with every constant byte in place
+        self._record_dtype, self._const_record, self._slots = signal_record_layout(
+            len(self.columns), self._signals)
         self._blank_blocks: dict[int, bytes] = {}
         index = {name: i for i, (name, _) in enumerate(self.columns)}
         self._pose_columns = np.array([index[k] for k in ("lat", "lon", "altitude", "theta", "phi", "psi")],
                                       dtype=np.intp)
-        msg = self._template.dtype
-        self._slots = np.array([31 + msg.fields[g][1] + j * msg[g].base.itemsize + msg[g].base["tag"].itemsize
-                                for g in msg.names for j in range(msg[g].shape[0])], dtype=np.intp)
         self._frame, self._heading = local_frame(spec.config)
         self._origin = np.ascontiguousarray(self._frame.origin, dtype=float)
         self._rotation = np.ascontiguousarray(self._frame.rotation, dtype=float)
@@ -138,7 +131,7 @@ class McapRecorder:
 
         ``rows`` is a (rows, columns) array (or a list of row tuples) in ``columns`` order.
         The records are encoded by ``sim._mcap_chunk`` when it is built (one compiled call
-        per chunk), otherwise by numpy; both give the same bytes.
+        per chunk), otherwise by numpy: the same signal bytes, and poses equal to rounding.
         """
         rows = np.ascontiguousarray(rows, dtype=float).reshape(len(rows), len(self.columns))
         if not rows.shape[0]:
