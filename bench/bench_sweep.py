@@ -11,6 +11,7 @@ with a short sweep first).
 
 from __future__ import annotations
 
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -23,7 +24,7 @@ from sim.sweep_pool import LocalPool
 ORDERS = list(range(1, 9))
 TAUS = [0.2, 0.3]
 DURATION = 120.0
-REPEAT = 2
+REPEAT = 5
 
 
 def timed_sweep(workers: int, tmp: Path) -> float:
@@ -81,19 +82,28 @@ def main() -> str:
     with tempfile.TemporaryDirectory() as name:
         tmp = Path(name)
         n = len(build_points("pitch_step", ORDERS, TAUS, duration=DURATION))
-        seq = one = two = plain = float("inf")
-        for i in range(REPEAT):  # best of REPEAT, alternating (the machine may be shared)
-            seq = min(seq, in_process(tmp / f"r{i}"))
-            plain = min(plain, plain_processes(tmp / f"r{i}", 2))
-            one = min(one, timed_sweep(1, tmp / f"r{i}"))
-            two = min(two, timed_sweep(2, tmp / f"r{i}"))
-    rows = [["in process, sequential", f"{n / seq:.2f}", f"{seq / n * 1e3:.1f}", "-"],
-            ["sweep, 1 worker", f"{n / one:.2f}", f"{one / n * 1e3:.1f}",
-             f"{(one - seq) / seq * 100:+.1f}%"],
-            ["sweep, 2 workers", f"{n / two:.2f}", f"{two / n * 1e3:.1f}", f"{one / two:.2f}× of 1"],
-            ["2 plain processes, no sweep (machine ceiling)", f"{n / plain:.2f}", f"{plain / n * 1e3:.1f}",
-             f"{seq / plain:.2f}× of sequential"]]
-    return (f"### Sweep: {n} logged pitch_step runs ({DURATION:g} s at 120 Hz, Padé 1-8 × τ 0.2, 0.3, best of {REPEAT})\n\n"
+        rounds = []
+        for i in range(REPEAT):  # every mode once per round: the ratios are taken within a round
+            rounds.append({"seq": in_process(tmp / f"r{i}"), "one": timed_sweep(1, tmp / f"r{i}"),
+                           "two": timed_sweep(2, tmp / f"r{i}"), "plain": plain_processes(tmp / f"r{i}", 2)})
+    best = {k: min(r[k] for r in rounds) for k in rounds[0]}
+    overhead = sorted((r["one"] - r["seq"]) / r["seq"] * 100 for r in rounds)
+    speedup = sorted(r["one"] / r["two"] for r in rounds)
+    ceiling = sorted(r["seq"] / r["plain"] for r in rounds)
+
+    def spread(values: list[float], fmt: str) -> str:
+        return f"{fmt.format(statistics.median(values))} ({fmt.format(values[0])} to {fmt.format(values[-1])})"
+
+    rows = [["in process, sequential", f"{n / best['seq']:.2f}", f"{best['seq'] / n * 1e3:.1f}", "-"],
+            ["sweep, 1 worker", f"{n / best['one']:.2f}", f"{best['one'] / n * 1e3:.1f}",
+             "overhead " + spread(overhead, "{:+.1f}%")],
+            ["sweep, 2 workers", f"{n / best['two']:.2f}", f"{best['two'] / n * 1e3:.1f}",
+             spread(speedup, "{:.2f}×") + " of 1 worker"],
+            ["2 plain processes, no sweep (machine ceiling)", f"{n / best['plain']:.2f}",
+             f"{best['plain'] / n * 1e3:.1f}", spread(ceiling, "{:.2f}×") + " of sequential"]]
+    return (f"### Sweep: {n} logged pitch_step runs ({DURATION:g} s at 120 Hz, Padé 1-8 × τ 0.2, 0.3)\n\n"
+            f"runs/s and ms/run: best of {REPEAT} rounds. Overhead and speed-ups: median over the "
+            "rounds (range), each taken within one round, since this host's speed drifts.\n\n"
             + table(["mode", "runs/s", "ms/run", "overhead / speed-up"], rows))
 
 
