@@ -1,7 +1,8 @@
 # cython: language_level=3, boundscheck=False, wraparound=False, cdivision=True, initializedcheck=False
-"""Compiled inner loop for pitch tasks with a linear pilot block (see ``sim/run.py``).
+"""Compiled inner loop for pitch tasks with a linear pilot block (see ``sim/run.py``), and
+:func:`raw_to_signals`, the Python loop's per-second row conversion.
 
-It does exactly what the Python loop in ``sim.loop`` does for a pitch task — the same
+``fly_pitch`` does exactly what the Python loop in ``sim.loop`` does for a pitch task — the same
 property reads and writes, the same 30 Hz checks (the conditions of ``sim.loop.check``),
 the same pilot update (the block's augmented matrix), clipping and wings leveller — and
 writes each step's row, already in ``SIGNALS`` order with its derived values, into ``out``. It runs steps ``k0 .. k1-1`` and returns:

@@ -49,12 +49,9 @@ READS = {
 RAW_COLUMNS = ("command", "pilot_output", "elevator_change", "theta", "q_rad", "elevator_pos",
                "alpha", "airspeed", "altitude", "agl", "hdot", "phi", "psi", "lat", "lon", "throttle",
                "gs_dev_ft", "gs_dev_deg")
-"""What the loop stores per step; the logged SIGNALS are derived from it in blocks. From
-``alpha`` on, the columns are those of SIGNALS from ``alpha`` to ``gs_dev_deg``, in order."""
+"""What the loop stores per step; the logged SIGNALS are derived from it in blocks."""
 _RAW = {name: i for i, name in enumerate(RAW_COLUMNS)}
 _SIG = {name: i for i, (name, _) in enumerate(SIGNALS)}
-_TAIL = (_SIG["alpha"], _SIG["gs_dev_deg"] + 1, _RAW["alpha"], len(RAW_COLUMNS))
-assert [n for n, _ in SIGNALS[_TAIL[0]:_TAIL[1]]] == list(RAW_COLUMNS[_TAIL[2]:])
 _DERIVED_AT = np.array([_SIG[k] for k in ("time", "tracked", "error", "elevator_cmd", "q", "saturated")]
                        + [_RAW[k] for k in ("theta", "command", "elevator_change", "q_rad", "pilot_output")],
                        dtype=np.intp)
@@ -154,7 +151,7 @@ class Loop:
         """Raw rows (RAW_COLUMNS + states) from step ``start`` -> SIGNALS columns (+ states).
 
         It runs once per logged second, so it is one compiled call when ``sim._fastloop``
-        is built (same values, bit for bit); otherwise a dozen numpy column operations.
+        is built (same values, bit for bit); otherwise a few numpy column operations.
         """
         n, n_states = block.shape[0], block.shape[1] - len(RAW_COLUMNS)
         out = np.empty((n, len(SIGNALS) + n_states))
@@ -166,12 +163,9 @@ class Loop:
             raw_to_signals(np.ascontiguousarray(block, dtype=float), out, start, self.spec.dt,
                            self.elevator_trim, sign, src, dst, _DERIVED_AT)
             return out
-        s0, s1, r0, r1 = _TAIL
-        out[:, s0:s1] = block[:, r0:r1]
-        out[:, len(SIGNALS):] = block[:, len(RAW_COLUMNS):]
+        src, dst = _copies(n_states)
+        out[:, dst] = block[:, src]
         theta, command = block[:, _RAW["theta"]], block[:, _RAW["command"]]
-        for name in ("command", "pilot_output", "elevator_pos", "theta"):
-            out[:, _SIG[name]] = block[:, _RAW[name]]
         out[:, _SIG["time"]] = np.arange(start, start + n) * self.spec.dt
         out[:, _SIG["tracked"]] = theta
         np.subtract(command, theta, out=out[:, _SIG["error"]])

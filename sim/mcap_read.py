@@ -24,7 +24,7 @@ from mcap.records import Attachment, Channel, Footer, Header, Metadata, Schema
 _HEAD = struct.Struct("<BQ")
 _CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, compression length
 _MESSAGE_HEAD = 31  # opcode, length, channel, sequence, log time, publish time
-_RECORD_START = struct.Struct("<BQH")  # opcode, length and (for a message) channel
+_MESSAGE_START = struct.Struct("<BQH")  # opcode, length and (for a message) channel
 _MESSAGE = int(Opcode.MESSAGE)
 _PARSED = {Opcode.HEADER: Header, Opcode.SCHEMA: Schema, Opcode.CHANNEL: Channel,
            Opcode.METADATA: Metadata, Opcode.ATTACHMENT: Attachment, Opcode.FOOTER: Footer}
@@ -116,7 +116,7 @@ def split_messages(data: bytes, channel: int | None, size: int | None
                            "offsets": [0, 1, 9], "itemsize": size})
         wanted = (_MESSAGE, size - 9, channel)
     while pos < end:
-        opcode, length, ch = _RECORD_START.unpack_from(data, pos) if end - pos >= 11 else (0, end, 0)
+        opcode, length, ch = _MESSAGE_START.unpack_from(data, pos) if end - pos >= 11 else (0, end, 0)
         if (opcode, length, ch) == wanted and end - pos >= size:  # a run of fixed-size records
             view = np.frombuffer(data, layout, count=(end - pos) // size, offset=pos)
             ok = (view["op"] == _MESSAGE) & (view["len"] == size - 9) & (view["ch"] == channel)
