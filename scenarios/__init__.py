@@ -35,10 +35,31 @@ DELAY_SCHEMA = {
     "tau": number(0.3),
     "method": string("foh", ("foh", "zoh", "tustin")),
 }
+REMNANT_SCHEMA = {
+    # exactly one of the two sizes: the remnant's power relative to the pilot's output
+    # power, or its RMS in the pilot's output units; shaped by 1/(Tn s + 1), seeded by the
+    # scenario's top-level ``seed``
+    "ratio": number(None),
+    "rms": number(None),
+    "Tn": number(0.1),
+}
+HUMAN_INPUT_SCHEMA = {
+    # a person's stick (``pilot.kind = "human"``): joystick[:N], gamepad[:N], keyboard or
+    # replay:FILE (a CSV with columns time,stick); the stick (-1..1, + nose up) after dead
+    # zone and gain is the elevator command about trim
+    "device": string("joystick"),
+    "axis": Field((int,), 1),
+    "invert": Field((bool,), False),
+    "deadzone": number(0.05),
+    "stick_gain": number(1.0),
+}
 PILOT_SCHEMA = {
     "kind": string(""),  # empty: the aircraft's default pilot
     "params": MapOf(Field((float, int, str)), {}),
     "delay": DELAY_SCHEMA,
+    # optional tables: absent from the canonical config (and the run id) unless given
+    "remnant": Field((dict,), None),
+    "input": Field((dict,), None),
 }
 TOP_SCHEMA = {
     "name": string(""),
@@ -211,6 +232,12 @@ RANGES: Mapping[str, Range] = {
     "trim_overrides.gamma_deg": Range(-30, 30, "deg"),
     "pilot.delay.tau": DELAY_RANGE,
     "pilot.delay.order": Range(1, MAX_PADE_ORDER, integer=True),
+    "pilot.remnant.ratio": Range(0, 10),
+    "pilot.remnant.rms": Range(0, 10),
+    "pilot.remnant.Tn": Range(0, 10, "s", lo_open=True),
+    "pilot.input.axis": Range(0, 63, integer=True),
+    "pilot.input.deadzone": Range(0, 0.9),
+    "pilot.input.stick_gain": Range(0, 10, lo_open=True),
     "task.command.amplitude_deg": PITCH_DEG,
     "task.command.start_s": TIME_S,
     "task.command.width_s": POSITIVE_TIME_S,
@@ -302,6 +329,15 @@ def check_name(name: object, source: str) -> str:
 def validate_config(data: Mapping[str, Any], source: str) -> dict:
     """Validate a whole scenario mapping (top level, task and command)."""
     config = validate(data, TOP_SCHEMA, source)
+    pilot = config["pilot"]
+    for key, schema in (("remnant", REMNANT_SCHEMA), ("input", HUMAN_INPUT_SCHEMA)):
+        if pilot.get(key) is not None:
+            pilot[key] = validate(pilot[key], schema, source, f"pilot.{key}.")
+    remnant = pilot.get("remnant")
+    if remnant is not None and (remnant.get("ratio") is None) == (remnant.get("rms") is None):
+        raise ConfigError(
+            f"{source}: 'pilot.remnant' needs exactly one of 'ratio' and 'rms', got {remnant!r}"
+        )
     task = config["task"]
     kind = task.get("type")
     if kind not in TASK_TYPES:
