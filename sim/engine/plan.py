@@ -403,6 +403,7 @@ def plan(
     trim: Trim,
     engine_count: int,
     user_pilot: Callable[[], UserPilot] | None = None,
+    flush_every_s: float = FLUSH_EVERY_S,
 ) -> RunPlan:
     """The run's plan: from the spec, its task and the trimmed aircraft's values.
 
@@ -418,6 +419,8 @@ def plan(
         Number of engines (the autothrottle writes every throttle).
     user_pilot : callable, optional
         Builds the user pilot class instance (for ``pkg.mod:Class`` kinds).
+    flush_every_s : float
+        How often (simulated s) the rows go to the recorder; shorter for a live view.
     """
     cfg, dt = spec.config, spec.dt
     steps = round(cfg["duration_s"] / dt)
@@ -427,7 +430,7 @@ def plan(
         pilot_divisor=int(cfg["pilot_divisor"]),
         check_divisor=1 if glide else CHECK_DIVISOR,
         leveller_divisor=LEVELLER_DIVISOR,
-        flush_every=max(1, round(FLUSH_EVERY_S / dt)),
+        flush_every=max(1, round(flush_every_s / dt)),
     )
     pilot_dt = spec.pilot_dt
     chain: Chain | None = None
