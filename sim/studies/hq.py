@@ -273,6 +273,12 @@ def catalogue_markdown(rows: list[dict]) -> str:
 # -- nonlinear cross-check ----------------------------------------------------------------
 CROSS_CHECK_FACTORS = (0.8, 0.9, 1.1, 1.25)
 """Pilot gains flown in the nonlinear loop, as multiples of the linear critical gain."""
+CROSS_CHECK_PERIODS = 24
+"""A cross-check run lasts at least this many linear PIO periods (and at least the
+scenario's duration): the PIO detector looks at the last half of a run and needs three
+cycles there, so a 20-s run cannot show a PIO whose period is above ~2.9 s (the 737,
+f16 and global5000 on approach), and a loop just above its critical gain needs time to
+grow out of the step response."""
 
 
 def pio_cross_check(spec: RunSpec, factors: Iterable[float] = CROSS_CHECK_FACTORS) -> dict:
@@ -281,7 +287,8 @@ def pio_cross_check(spec: RunSpec, factors: Iterable[float] = CROSS_CHECK_FACTOR
     Linear: the critical pilot gain and PIO period of the scenario's pilot loop with the
     exact delay (:func:`pilots.analysis.analyze` on the same JSBSim linearisation). Nonlinear:
     the scenario flown (:func:`sim.engine.run.run`) with Kp = factor × critical gain for each
-    factor, judged by the run loop's PIO detector (:func:`sim.engine.metrics.detect_pio`).
+    factor, judged by the run loop's PIO detector (:func:`sim.engine.metrics.detect_pio`),
+    each run lasting at least :data:`CROSS_CHECK_PERIODS` linear PIO periods (``duration_s``).
     ``onset_factor`` is the smallest factor at which a PIO is detected (None: none).
     """
     from pilots.analysis import analyze
@@ -304,10 +311,15 @@ def pio_cross_check(spec: RunSpec, factors: Iterable[float] = CROSS_CHECK_FACTOR
     if margins.critical_gain is None:
         out["note"] = "the linear loop has no critical gain (unstable or no phase crossing)"
         return out
+    period = out["pio_period_linear_s"]
+    duration = max(spec.config["duration_s"], CROSS_CHECK_PERIODS * period) if period else None
+    out["duration_s"] = duration
     for factor in sorted(factors):
         kp = factor * margins.critical_gain
         config = spec.to_dict()
         config["pilot"]["params"]["Kp"] = kp
+        if duration is not None:
+            config["duration_s"] = duration
         flown = run(RunSpec.from_config(config, f"{spec.name} at Kp = {kp:.4g}"))
         pio = flown.metrics.get("pio", {})
         out["runs"].append(
@@ -317,6 +329,7 @@ def pio_cross_check(spec: RunSpec, factors: Iterable[float] = CROSS_CHECK_FACTOR
                 "status": flown.status,
                 "pio": bool(pio.get("detected")),
                 "period_s": pio.get("period_s"),
+                "growth_rate_per_s": pio.get("growth_rate_per_s"),
             }
         )
         if pio.get("detected") and out["onset_factor"] is None:
@@ -328,8 +341,8 @@ def cross_check_markdown(rows: list[dict], checks: list[dict]) -> str:
     """Markdown: each catalogue point's PIO predictions (criteria, linear loop) and the nonlinear outcome."""
     lines = [
         "| aircraft | trim | Smith-Geddes PIO-prone | Neal-Smith Level | bandwidth Level "
-        "| linear critical Kp | linear PIO period s | nonlinear PIO onset (× critical Kp) | nonlinear period s |",
-        "|" + "---|" * 9,
+        "| linear critical Kp | linear PIO period s | run s | nonlinear PIO onset (× critical Kp) | nonlinear period s |",
+        "|" + "---|" * 10,
     ]
 
     def f(x, fmt=".3g"):
@@ -343,7 +356,7 @@ def cross_check_markdown(rows: list[dict], checks: list[dict]) -> str:
         lines.append(
             f"| {row['aircraft']} | {row['trim']} | {'yes' if e['smith_geddes']['pio_prone'] else 'no'} "
             f"| {f(e['neal_smith']['level'])} | {f(e['bandwidth']['level'])} | {f(check['critical_kp_linear'], '.4g')} "
-            f"| {f(check['pio_period_linear_s'])} | {f(onset) if onset else ('none of ' + tried if tried else '–')} "
+            f"| {f(check['pio_period_linear_s'])} | {f(check.get('duration_s'), '.0f')} | {f(onset) if onset else ('none of ' + tried if tried else '–')} "
             f"| {f(period)} |"
         )
     return "\n".join(lines)
