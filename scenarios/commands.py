@@ -29,6 +29,12 @@ SCHEMAS: Mapping[str, dict] = {
         "frequency_hz": number(0.3),
         "start_s": number(1.0),
     },
+    "smooth_step": {
+        "type": string(),
+        "amplitude_deg": number(2.0),
+        "start_s": number(3.0),
+        "width_s": number(0.5),
+    },
     "sum_of_sines": {
         "type": string(),
         "amplitude_deg": number(2.0),
@@ -59,6 +65,11 @@ def command_values(command: Mapping[str, Any], t: np.ndarray) -> np.ndarray:
         s, f, a = command["start_s"], command["frequency_hz"], command["amplitude_deg"]
         phase = np.floor(np.clip(t - s, 0.0, None) * 2 * f)
         return np.where(t >= s, np.where(phase % 2 == 0, a, -a), 0.0)
+    if kind == "smooth_step":  # an erf step: Gaussian spectrum, no jump or kink (centre start_s, σ width_s)
+        from scipy.special import erf
+
+        z = (t - command["start_s"]) / (np.sqrt(2.0) * command["width_s"])
+        return 0.5 * command["amplitude_deg"] * (1.0 + erf(z))
     if kind == "sum_of_sines":
         return _sum_of_sines(command, t)
     raise ConfigError(f"unknown command type {kind!r}; known: {', '.join(SCHEMAS)}")

@@ -1,0 +1,214 @@
+"""``pitl convergence``: how the closed-loop deviation falls with the Padé order, and why.
+
+Exit codes: 0 every run completed; 1 a run did not complete (its row says so); 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from typing import Any
+
+from sim.cli.arguments import add_orders_argument, add_override_argument, delays_s
+from sim.cli.common import format_table, print_json, tty_progress, usage_checked, writable_dir
+
+EXIT_FAILED = 1
+
+
+def _word_list(text: str, flag: str) -> list[str]:
+    words = [w.strip() for w in text.split(",") if w.strip()]
+    if not words:
+        raise argparse.ArgumentTypeError(f"give a comma list, got {text!r}")
+    return words
+
+
+def methods(text: str) -> list[str]:
+    """``foh,zoh,tustin`` -> the hold methods (each checked)."""
+    from pilots.blocks import DISCRETISATION_METHODS
+
+    words = _word_list(text, "--methods")
+    for w in words:
+        if w not in DISCRETISATION_METHODS:
+            raise argparse.ArgumentTypeError(
+                f"each method must be one of {', '.join(DISCRETISATION_METHODS)}, got {w!r}"
+            )
+    return list(dict.fromkeys(words))
+
+
+def positive_numbers(text: str) -> list[float]:
+    """``60,120,240`` -> finite numbers > 0 (the scenario's ranges judge them further)."""
+    values = []
+    for w in _word_list(text, ""):
+        try:
+            value = float(w)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"each value must be a finite number > 0, got {w!r}")
+        values.append(value)
+    return values
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from sim.studies.convergence import DEFAULT_ORDERS, DEFAULT_TOLERANCES_DEG
+
+    p = sub.add_parser(
+        "convergence",
+        help="closed-loop deviation against Padé order: regimes, their cause, predicted orders",
+        description="Fly a scenario with the exact delay and with each Padé order (JSBSim and its "
+        "linearisation), fit the fast (exponential) and slow (algebraic) regimes of max|Δθ| against the "
+        "order, split the open-loop delay error on the exact run's signal into its Padé part and its hold "
+        "part, and predict the order each tolerance needs. See docs/convergence.md.",
+    )
+    p.add_argument("scenario", help="scenario file or shipped name (e.g. pitch_step)")
+    add_orders_argument(p, DEFAULT_ORDERS)
+    p.add_argument(
+        "--taus", type=delays_s, help="pilot delays in s: 0.2,0.3 or 0.1:0.5:0.1 (default: the scenario's)"
+    )
+    p.add_argument(
+        "--methods", type=methods, default=["foh"], help="hold methods: foh,zoh,tustin (default foh)"
+    )
+    p.add_argument(
+        "--rates", type=positive_numbers, help="JSBSim rates in Hz: 60,120,240 (default: the scenario's)"
+    )
+    p.add_argument(
+        "--tolerances",
+        type=positive_numbers,
+        default=list(DEFAULT_TOLERANCES_DEG),
+        help="max|Δθ| tolerances in deg (default 0.01,0.001)",
+    )
+    p.add_argument("--duration", type=float, help="simulated duration in s (default: the scenario's)")
+    p.add_argument("--aircraft", help="catalogue aircraft")
+    add_override_argument(p)
+    p.add_argument("--no-linear", action="store_true", help="skip the linearised closed loop")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--out", default="out", help="folder for the PNGs (default: out)")
+    p.add_argument("--no-plots", action="store_true", help="do not write PNGs")
+    p.set_defaults(handler=handle)
+
+
+def handle(args: argparse.Namespace) -> int:
+    from sim.engine.spec import RunSpec
+    from sim.studies.convergence import convergence_study, plot_deviation, plot_spectrum, to_json
+
+    spec = usage_checked(
+        RunSpec.from_scenario, args.scenario, args.set, aircraft=args.aircraft, duration=args.duration
+    )
+    out = None if args.no_plots else writable_dir(args.out)
+    progress = tty_progress if sys.stderr.isatty() and not args.json else None
+    result = usage_checked(
+        convergence_study,
+        spec,
+        orders=args.orders,
+        taus=args.taus,
+        methods=args.methods,
+        rates=args.rates,
+        tolerances=args.tolerances,
+        linear=not args.no_linear,
+        output_dir=None,
+        progress=progress,
+    )
+    plots = []
+    if out is not None:
+        plots = [
+            plot_deviation(result, out / f"{spec.name}_convergence.png"),
+            plot_spectrum(result, out / f"{spec.name}_convergence_spectrum.png"),
+        ]
+    data = to_json(result)
+    data["plots"] = [str(p) for p in plots]
+    if args.json:
+        print_json(data)
+    else:
+        _print(data)
+    ok = all(r["status"] == "completed" for c in data["cases"] for r in c["rows"])
+    return 0 if ok else EXIT_FAILED
+
+
+def _g(value: Any) -> str:
+    return "-" if value is None else f"{value:.3g}"
+
+
+def _print(data: dict) -> None:
+    print(
+        f"{data['scenario']} ({data['aircraft']}, {data['duration_s']:g} s): deviation from the exact-delay run"
+    )
+    if data["linear_note"]:
+        print(f"note: {data['linear_note']}")
+    for case in data["cases"]:
+        print(f"\nτ = {case['tau']:g} s, {case['method']}, {case['rate_hz']:g} Hz")
+        rows = []
+        for r in case["rows"]:
+            nl, li, ol, pr = r["nonlinear"], r["linear"] or {}, r["open_loop"], r["predicted"]
+            rows.append(
+                [
+                    r["order"],
+                    r["status"],
+                    _g(nl["max_dtheta_deg"]),
+                    _g(nl["rms_dtheta_deg"]),
+                    _g(nl["max_delevator"]),
+                    _g(li.get("max_dtheta_deg")),
+                    _g(pr["max_dtheta_deg"]),
+                    _g(pr["pade_dtheta_deg"]),
+                    _g(pr["hold_dtheta_deg"]),
+                    _g(ol["max"]),
+                ]
+            )
+        headers = [
+            "order",
+            "status",
+            "max|Δθ|",
+            "rms Δθ",
+            "max|Δδe|",
+            "linear",
+            "predicted",
+            "Padé part",
+            "hold part",
+            "open loop",
+        ]
+        print(format_table(headers, rows))
+        print(
+            "(Δθ in deg, Δδe and the open-loop delay error in norm; predicted = h * d_n, linear first order)"
+        )
+        for line in _regime_lines(case):
+            print(line)
+
+
+def _regime_lines(case: dict) -> list[str]:
+    lines = []
+    fit = case["regimes"]["nonlinear"]
+    if fit["fast"]:
+        f = fit["fast"]
+        lines.append(
+            f"fast regime (orders {f['orders'][0]}-{f['orders'][1]}): ×{f['factor_per_order']:.3g} per order "
+            f"(rate {f['rate_per_order']:.3g}/order)"
+        )
+    if fit["slow"]:
+        s = fit["slow"]
+        lines.append(
+            f"slow regime (orders {s['orders'][0]}-{s['orders'][1]}): slope {s['slope']:.3g} on log-log"
+        )
+    if fit["handover_order"] is not None:
+        lines.append(f"hand-over at n ≈ {fit['handover_order']:.3g}")
+    parts = case["handover_by_parts"]
+    if parts is not None:
+        lines.append(
+            f"why: from n = {parts} the hold part of the delay error ({case['method']}) exceeds the Padé part "
+            f"(the band |e^(-jωτ) − P_n(jω)| < {case['band_tolerance']:g} reaches {case['band_rad_s'][str(parts)]:.0f} "
+            f"rad/s, Nyquist {case['nyquist_rad_s']:.0f} rad/s): the slow regime is what the hold makes of the "
+            "samples, not the Padé approximant"
+        )
+    else:
+        lines.append("why: the Padé part dominates at every order listed (the fast regime is not over yet)")
+    fl = case["floor"]
+    lines.append(
+        f"hold part at n = {fl['order']}: {fl['hold_dtheta_deg']:.3g} deg"
+        + (f", falling with slope {fl['hold_slope']['slope']:.3g}" if fl["hold_slope"] else "")
+    )
+    for tol, m in case["min_order"].items():
+        lo, hi = m["bracket"]
+        lines.append(
+            f"max|Δθ| < {tol} deg: measured min order {_g(m['measured'])}, predicted {_g(m['predicted'])} "
+            f"(bracket {_g(lo)}-{_g(hi)}), limited by the {m['limiting_regime']} regime"
+        )
+    return lines
