@@ -205,10 +205,15 @@ def _regime_lines(case: dict) -> list[str]:
         f"hold part at n = {fl['order']}: {fl['hold_dtheta_deg']:.3g} deg"
         + (f", falling with slope {fl['hold_slope']['slope']:.3g}" if fl["hold_slope"] else "")
     )
+    orders = [r["order"] for r in case["rows"]]
     for tol, m in case["min_order"].items():
         lo, hi = m["bracket"]
+        measured = m["measured"]
+        below = [n for n in orders if measured is not None and n < measured]
+        failing = f", {below[-1]} fails" if below and measured - below[-1] > 1 else ""
         lines.append(
-            f"max|Δθ| < {tol} deg: measured min order {_g(m['measured'])}, predicted {_g(m['predicted'])} "
-            f"(bracket {_g(lo)}-{_g(hi)}), limited by the {m['limiting_regime']} regime"
+            f"max|Δθ| < {tol} deg: measured min order {_g(measured)} (of the orders flown{failing}), "
+            f"predicted {_g(m['predicted'])} (bracket {_g(lo)}-{_g(hi)}), limited by the "
+            f"{m['limiting_regime']} regime"
         )
     return lines

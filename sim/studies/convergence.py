@@ -14,8 +14,8 @@ The delay's input is not logged in an unlogged run (pilot states are stored only
 run is logged), so it is rebuilt from what is: the pilot's input, the logged ``error``
 column (θcmd − θ, the value the pilot stepped on), taken at the pilot's steps and passed
 through the pilot's non-delayed part (:func:`pilots.models.equaliser_block`, the same
-discretisation). For P-TD that is u = Kp·e; the tests check it bit for bit against the
-ring buffer logged by a logged run.
+discretisation). For P-TD that is u = Kp·e; the tests check it against the ring buffer a
+logged run stores (equal to rounding: the executor sums the matrix products in another order).
 
 **Decomposition.** The open-loop error d_n = Padé-n block(u) − ring(u) splits into
 
@@ -579,6 +579,9 @@ def convergence_study(
         )
     taus = [spec.delay.tau] if taus is None else list(taus)
     rates = [float(spec.config["rate_hz"])] if rates is None else [float(r) for r in rates]
+    for rate in rates:  # every variant is valid before anything flies
+        for tau in taus:
+            variant(spec, tau, rate)
     pitch = spec.config["task"]["type"] == "pitch"
     total = len(taus) * len(rates) * len(methods) * (len(orders) + 1)
     done = 0
@@ -823,11 +826,16 @@ def plot_spectrum(
     w, amp = ol.omega[1:], ol.amplitude()[1:]
     ax.loglog(w, amp, lw=0.8, color="black", label="|U(ω)|, delay input of the exact run")
     top = float(np.max(amp))
+    if pred.divisor == 1:  # the loop's response on the same grid: what of the input reaches θ
+        loop = np.abs(np.fft.rfft(pred.impulse, 2 * ol.u.size))[1:]
+        ax.loglog(
+            w, amp * loop, lw=0.8, color="grey", label="|H(ω) U(ω)| (deg): what reaches θ through the loop"
+        )
     for i, n in enumerate(orders):
         band = PadeApproximant(ol.tau, n).accurate_band(BAND_TOLERANCE)
         ax.axvline(band, color=f"C{i}", lw=1.0, ls="--", label=f"Padé-{n} band edge {band:.0f} rad/s")
     ax.axvline(math.pi / ol.dt, color="red", lw=1.2, label=f"Nyquist {math.pi / ol.dt:.0f} rad/s")
-    ax.set_ylim(top * 1e-9, top * 3)
+    ax.set_ylim(top * 1e-7, top * 3)
     ax.set_xlabel("ω (rad/s)")
     ax.set_ylabel("amplitude (norm)")
     ax.set_title(
