@@ -731,7 +731,11 @@ def _figure(width: float, height: float, rows: int = 1):
 
 
 def plot_deviation(result: Mapping[str, Any], path: Path) -> Path:
-    """PNG: max|Δθ| against order (log-log), one line per τ/method/rate, fitted regimes dashed.
+    """PNG: deviation against order (log-log), one line per τ/method/rate.
+
+    Top: JSBSim's max|Δθ| with the fitted regimes (dashed: exponential, dotted: algebraic),
+    the linearised loop and the prediction; middle: the prediction split into its Padé part
+    and its hold part; bottom: the open-loop delay error and its two parts.
 
     Parameters
     ----------
@@ -740,66 +744,55 @@ def plot_deviation(result: Mapping[str, Any], path: Path) -> Path:
     path : pathlib.Path
         The PNG to write.
     """
-    fig, (ax, ax2) = _figure(9, 9, 2)
+    fig, (ax, mid, low) = _figure(9, 12, 3)
     for case in result["cases"]:
         label = f"τ={case['tau']:g} s, {case['method']}, {case['rate_hz']:g} Hz"
-        n = np.array([r["order"] for r in case["rows"]], dtype=float)
-        dev = [r["nonlinear"]["max_dtheta_deg"] for r in case["rows"]]
-        (line,) = ax.loglog(n, dev, "o-", lw=1.4, ms=3.5, label=f"{label}: JSBSim")
+        rows = case["rows"]
+        n = np.array([r["order"] for r in rows], dtype=float)
+
+        def column(key: str, stat: str, rows: list = rows) -> list[float]:
+            return [np.nan if r[key] is None or not r[key][stat] else r[key][stat] for r in rows]
+
+        (line,) = ax.loglog(n, column("nonlinear", "max_dtheta_deg"), "o-", lw=1.4, ms=3.5, label=label)
         c = line.get_color()
-        pred = [r["predicted"]["max_dtheta_deg"] for r in case["rows"]]
-        ax.loglog(n, pred, "x", color=c, ms=5, label="predicted h * d_n")
-        if case["rows"][0]["linear"] is not None:
-            ax.loglog(
-                n, [r["linear"]["max_dtheta_deg"] for r in case["rows"]], "+", color=c, ms=6, label="linear"
-            )
-        fit = case["regimes"]["nonlinear"]
-        if fit["fast"]:
-            lo, hi = fit["fast"]["orders"]
-            x = np.linspace(lo, fit["handover_order"] or hi, 50)
-            ax.loglog(
-                x, np.exp(fit["fast"]["intercept"] - fit["fast"]["rate_per_order"] * x), "--", color=c, lw=0.9
-            )
-        if fit["slow"]:
-            lo, hi = fit["slow"]["orders"]
-            x = np.geomspace(fit["handover_order"] or lo, hi, 50)
-            ax.loglog(x, np.exp(fit["slow"]["intercept"]) * x ** fit["slow"]["slope"], ":", color=c, lw=1.4)
-        ol = case["rows"]
-        ax2.loglog(
-            n, [r["open_loop"]["max"] for r in ol], "o-", color=c, ms=3, label=f"{label}: block − ring"
+        ax.loglog(n, column("predicted", "max_dtheta_deg"), "x", color=c, ms=5)
+        ax.loglog(n, column("linear", "max_dtheta_deg"), "+", color=c, ms=6)
+        _plot_fit(ax, case["regimes"]["nonlinear"], c)
+        mid.loglog(
+            n, column("predicted", "pade_dtheta_deg"), "s--", color=c, ms=3, lw=1.0, label=f"{label}: Padé"
         )
-        ax2.loglog(
-            n,
-            [r["open_loop"]["pade_max"] or np.nan for r in ol],
-            "s--",
-            color=c,
-            ms=3,
-            lw=0.8,
-            label="Padé part (band-limited)",
-        )
-        ax2.loglog(
-            n,
-            [r["open_loop"]["hold_max"] or np.nan for r in ol],
-            "^:",
-            color=c,
-            ms=3,
-            lw=0.8,
-            label="hold part",
-        )
-    for tol in (0.01, 0.001):
-        ax.axhline(tol, color="grey", lw=0.6)
-    ax.set_ylabel("max |Δθ| from the exact-delay run (deg)")
-    ax.set_title(f"{result['scenario']}: closed loop (dashed: exponential fit, dotted: algebraic fit)")
-    ax.legend(fontsize=7, ncol=2)
-    ax.grid(alpha=0.3, which="both")
-    ax2.set_xlabel("Padé order n")
-    ax2.set_ylabel("open-loop max |delay error| (norm)")
-    ax2.set_title("open loop on the exact run's delay input")
-    ax2.legend(fontsize=7, ncol=2)
-    ax2.grid(alpha=0.3, which="both")
+        mid.loglog(n, column("predicted", "hold_dtheta_deg"), "^:", color=c, ms=3, lw=1.2, label="hold")
+        low.loglog(n, column("open_loop", "max"), "o-", color=c, ms=3, label=f"{label}: block − ring")
+        low.loglog(n, column("open_loop", "pade_max"), "s--", color=c, ms=3, lw=0.8, label="Padé part")
+        low.loglog(n, column("open_loop", "hold_max"), "^:", color=c, ms=3, lw=0.8, label="hold part")
+    for axis in (ax, mid):
+        for tol in DEFAULT_TOLERANCES_DEG:
+            axis.axhline(tol, color="grey", lw=0.6)
+    ax.set_ylabel("max |Δθ| (deg)")
+    ax.set_title(f"{result['scenario']}: JSBSim (o), linearised (+), predicted h*d_n (x); fits dashed/dotted")
+    mid.set_ylabel("predicted max |Δθ| (deg)")
+    mid.set_title("the prediction split: Padé part (band-limited input) and hold part")
+    low.set_ylabel("max |delay error| (norm)")
+    low.set_title("open loop on the exact run's delay input, no feedback")
+    low.set_xlabel("Padé order n")
+    for axis in (ax, mid, low):
+        axis.legend(fontsize=7, ncol=2)
+        axis.grid(alpha=0.3, which="both")
     fig.tight_layout()
     fig.savefig(path)
     return path
+
+
+def _plot_fit(ax: Any, fit: Mapping[str, Any], colour: str) -> None:
+    """The fitted regimes over their orders: exponential dashed, algebraic dotted."""
+    if fit["fast"]:
+        f = fit["fast"]
+        x = np.linspace(f["orders"][0], fit["handover_order"] or f["orders"][1], 50)
+        ax.loglog(x, np.exp(f["intercept"] - f["rate_per_order"] * x), "--", color=colour, lw=0.9)
+    if fit["slow"]:
+        s = fit["slow"]
+        x = np.geomspace(fit["handover_order"] or s["orders"][0], s["orders"][1], 50)
+        ax.loglog(x, np.exp(s["intercept"]) * x ** s["slope"], ":", color=colour, lw=1.4)
 
 
 def plot_spectrum(
