@@ -820,17 +820,18 @@ def plot_spectrum(
     ax.loglog(w, amp, lw=0.8, color="black", label="|U(ω)|, delay input of the exact run")
     top = float(np.max(amp))
     if pred.divisor == 1:  # the loop's response on the same grid: what of the input reaches θ
-        loop = np.abs(np.fft.rfft(pred.impulse, 2 * ol.u.size))[1:]
+        through = amp * np.abs(np.fft.rfft(pred.impulse, 2 * ol.u.size))[1:]
         ax.loglog(
-            w, amp * loop, lw=0.8, color="grey", label="|H(ω) U(ω)| (deg): what reaches θ through the loop"
+            w, through, lw=0.8, color="grey", label="|H(ω) U(ω)| (deg): what reaches θ through the loop"
         )
+        top = max(top, float(np.max(through)))
     for i, n in enumerate(orders):
         band = PadeApproximant(ol.tau, n).accurate_band(BAND_TOLERANCE)
         ax.axvline(band, color=f"C{i}", lw=1.0, ls="--", label=f"Padé-{n} band edge {band:.0f} rad/s")
     ax.axvline(math.pi / ol.dt, color="red", lw=1.2, label=f"Nyquist {math.pi / ol.dt:.0f} rad/s")
-    ax.set_ylim(top * 1e-7, top * 3)
+    ax.set_ylim(top * 1e-8, top * 3)
     ax.set_xlabel("ω (rad/s)")
-    ax.set_ylabel("amplitude (norm)")
+    ax.set_ylabel("amplitude (norm; grey: deg)")
     ax.set_title(
         f"{result['scenario']}: input spectrum and the bands where |e^(-jωτ) − P_n(jω)| < {BAND_TOLERANCE:g}"
         f" (τ={case['tau']:g} s)"
