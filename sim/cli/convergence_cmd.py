@@ -121,7 +121,8 @@ def handle(args: argparse.Namespace) -> int:
         print_json(data)
     else:
         _print(data)
-    ok = all(r["status"] == "completed" for c in data["cases"] for r in c["rows"])
+    ok = all(c["exact"]["status"] == "completed" for c in data["cases"])
+    ok = ok and all(r["status"] == "completed" for c in data["cases"] for r in c["rows"])
     return 0 if ok else EXIT_FAILED
 
 
@@ -137,6 +138,8 @@ def _print(data: dict) -> None:
         print(f"note: {data['linear_note']}")
     for case in data["cases"]:
         print(f"\nτ = {case['tau']:g} s, {case['method']}, {case['rate_hz']:g} Hz")
+        if case["exact"]["status"] != "completed":
+            print(f"warning: the exact-delay run {case['exact']['status']} ({case['exact']['reason']})")
         rows = []
         for r in case["rows"]:
             nl, li, ol, pr = r["nonlinear"], r["linear"] or {}, r["open_loop"], r["predicted"]
@@ -208,12 +211,13 @@ def _regime_lines(case: dict) -> list[str]:
     orders = [r["order"] for r in case["rows"]]
     for tol, m in case["min_order"].items():
         lo, hi = m["bracket"]
+        bracket = "none up to 500" if lo is None else f"{lo}-{'>500' if hi is None else hi}"
         measured = m["measured"]
         below = [n for n in orders if measured is not None and n < measured]
         failing = f", {below[-1]} fails" if below and measured - below[-1] > 1 else ""
         lines.append(
             f"max|Δθ| < {tol} deg: measured min order {_g(measured)} (of the orders flown{failing}), "
-            f"predicted {_g(m['predicted'])} (bracket {_g(lo)}-{_g(hi)}), limited by the "
+            f"predicted {_g(m['predicted'])} (bracket {bracket}), limited by the "
             f"{m['limiting_regime']} regime"
         )
     return lines

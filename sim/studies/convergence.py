@@ -630,6 +630,7 @@ def convergence_study(
                         row["linear"] = _deviation(fly_linear(model, pade_spec).signals, lin_exact.signals)
                     rows.append(row)
                 case = _case(tau, rate, method, rows, pred, tolerances, lin_exact is not None)
+                case["exact"] = {"status": exact.status, "reason": exact.reason}
                 cases.append(case)
                 objects.append(pred)
     return {

@@ -76,3 +76,15 @@ def test_unknown_scenario_is_one_line_exit_2(pitl):
     r = pitl("convergence", "no_such_scenario", "--no-plots")
     assert r.returncode == 2, r.stderr
     assert "no_such_scenario" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_a_diverged_run_is_reported_and_exits_1(pitl):
+    """Kp = 0.09/deg is above the c172p's critical gain (≈ 0.07) with τ = 0.3 s: the exact run diverges."""
+    r = pitl(
+        "convergence", "pitch_step", "--set", "pilot.params.Kp=0.09", "--orders", "4,8", "--duration", "12",
+        "--no-linear", "--no-plots",
+    )  # fmt: skip
+    assert r.returncode == 1, r.stderr
+    assert "warning: the exact-delay run diverged" in r.stdout
+    row = next(line.split() for line in r.stdout.splitlines() if line.strip().startswith("4 "))
+    assert row[1] == "diverged"
