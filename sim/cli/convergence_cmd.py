@@ -16,7 +16,7 @@ from sim.cli.common import format_table, print_json, tty_progress, usage_checked
 EXIT_FAILED = 1
 
 
-def _word_list(text: str, flag: str) -> list[str]:
+def _word_list(text: str) -> list[str]:
     words = [w.strip() for w in text.split(",") if w.strip()]
     if not words:
         raise argparse.ArgumentTypeError(f"give a comma list, got {text!r}")
@@ -24,10 +24,16 @@ def _word_list(text: str, flag: str) -> list[str]:
 
 
 def methods(text: str) -> list[str]:
-    """``foh,zoh,tustin`` -> the hold methods (each checked)."""
+    """``foh,zoh,tustin`` -> the hold methods (each checked, repeats dropped).
+
+    Parameters
+    ----------
+    text : str
+        One command-line word.
+    """
     from pilots.blocks import DISCRETISATION_METHODS
 
-    words = _word_list(text, "--methods")
+    words = _word_list(text)
     for w in words:
         if w not in DISCRETISATION_METHODS:
             raise argparse.ArgumentTypeError(
@@ -37,9 +43,15 @@ def methods(text: str) -> list[str]:
 
 
 def positive_numbers(text: str) -> list[float]:
-    """``60,120,240`` -> finite numbers > 0 (the scenario's ranges judge them further)."""
+    """``60,120,240`` -> finite numbers > 0 (the scenario's ranges judge them further).
+
+    Parameters
+    ----------
+    text : str
+        One command-line word.
+    """
     values = []
-    for w in _word_list(text, ""):
+    for w in _word_list(text):
         try:
             value = float(w)
         except ValueError:

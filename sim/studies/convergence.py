@@ -160,11 +160,25 @@ class OpenLoop:
         return np.concatenate([self.u, self.u[-1] * taper])
 
     def block_error(self, order: int, method: str) -> np.ndarray:
-        """d_n = Padé-n block(u) − exact ring(u), per pilot step."""
+        """d_n = Padé-n block(u) − exact ring(u), per pilot step.
+
+        Parameters
+        ----------
+        order : int
+            Padé order n.
+        method : {"foh", "zoh", "tustin"}
+            The block's hold method.
+        """
         return PadeDelay(self.tau, order, self.dt, method).simulate(self.u) - self.exact
 
     def pade_part(self, order: int) -> np.ndarray:
-        """(P_n(jω) − e^{−jωτ}) applied to the band-limited u: the Padé error proper."""
+        """(P_n(jω) − e^{−jωτ}) applied to the band-limited u: the Padé error proper.
+
+        Parameters
+        ----------
+        order : int
+            Padé order n.
+        """
         w = self.omega
         dp = PadeApproximant(self.tau, order).frequency_response(w) - np.exp(-1j * w * self.tau)
         return np.fft.irfft(self.spectrum * dp, 2 * self.u.size)[: self.u.size]
@@ -229,7 +243,19 @@ def _through_loop(h: np.ndarray, d: np.ndarray, divisor: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class PredictedDeviation:
-    """Predicted max|Δθ| (deg) of Padé-n from the exact run: total, its Padé part and hold part."""
+    """Predicted max|Δθ| (deg) of Padé-n from the exact run: total, its Padé part and hold part.
+
+    Attributes
+    ----------
+    order : int
+        Padé order n.
+    max_dtheta_deg, pade_dtheta_deg, hold_dtheta_deg : float
+        max|h * d_n|, and the same for the Padé part and the hold part of d_n (deg).
+    open_loop_max, open_loop_rms : float
+        max and RMS of the open-loop delay error d_n (the delay's units).
+    open_loop_pade_max, open_loop_hold_max : float
+        max of its Padé part and of its hold part.
+    """
 
     order: int
     max_dtheta_deg: float
@@ -269,7 +295,13 @@ class Prediction:
         self._cache: dict[int, PredictedDeviation] = {}
 
     def deviation(self, order: int) -> PredictedDeviation:
-        """Predicted deviation of Padé-``order`` (cached)."""
+        """Predicted deviation of Padé-``order`` (cached).
+
+        Parameters
+        ----------
+        order : int
+            Padé order n.
+        """
         if order not in self._cache:
             ol = self.open_loop
             d = ol.block_error(order, self.method)
@@ -320,7 +352,13 @@ class Prediction:
         return hi
 
     def bracket(self, tolerance: float) -> tuple[int | None, int | None]:
-        """(lo, hi): the orders where the predicted deviation crosses tolerance·2 and tolerance/2."""
+        """(lo, hi): the orders where the predicted deviation crosses tolerance·2 and tolerance/2.
+
+        Parameters
+        ----------
+        tolerance : float
+            max|Δθ| in deg.
+        """
         return (
             self.min_order(tolerance, 1.0 / BRACKET_FACTOR),
             self.min_order(tolerance, BRACKET_FACTOR),
@@ -331,6 +369,11 @@ class Prediction:
 
         ``floor`` if no order ≤ 500 reaches it; else the dominant part at the last order that
         fails (``fast``: the Padé band; ``slow``: the hold).
+
+        Parameters
+        ----------
+        tolerance : float
+            max|Δθ| in deg.
         """
         n = self.min_order(tolerance)
         if n is None:
@@ -509,7 +552,13 @@ def _measured_min_order(rows: Sequence[dict], key: str, tolerance: float) -> int
 
 
 def check_methods(methods: Sequence[str]) -> list[str]:
-    """The hold methods, each one of :data:`pilots.blocks.DISCRETISATION_METHODS` (ConfigError)."""
+    """The hold methods, each one of :data:`pilots.blocks.DISCRETISATION_METHODS` (ConfigError).
+
+    Parameters
+    ----------
+    methods : sequence of str
+        ``foh``, ``zoh``, ``tustin``; repeats are dropped.
+    """
     out = []
     for m in methods:
         if m not in DISCRETISATION_METHODS:
@@ -717,7 +766,13 @@ def handover_by_parts(rows: Sequence[Mapping[str, Any]]) -> int | None:
 
 
 def to_json(result: Mapping[str, Any]) -> dict[str, Any]:
-    """The study without its Python objects (JSON-able)."""
+    """The study without its Python objects (JSON-able).
+
+    Parameters
+    ----------
+    result : mapping
+        From :func:`convergence_study`.
+    """
     return {k: v for k, v in result.items() if not k.startswith("_")}
 
 
