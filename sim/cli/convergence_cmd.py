@@ -219,6 +219,8 @@ def _regime_lines(case: dict) -> list[str]:
     lines.append(
         f"hold part at n = {fl['order']}: {fl['hold_dtheta_deg']:.3g} deg"
         + (f", falling with slope {fl['hold_slope']['slope']:.3g}" if fl["hold_slope"] else "")
+        + "; it stays flat until Padé-n's band reaches the samples' first image at 2π/T"
+        + (f" (by n = {case['image_order']} of the orders flown)" if case["image_order"] else "")
     )
     orders = [r["order"] for r in case["rows"]]
     for tol, m in case["min_order"].items():

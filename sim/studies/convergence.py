@@ -744,7 +744,46 @@ def _case(
         "band_tolerance": BAND_TOLERANCE,
         "band_rad_s": bands,
         "nyquist_rad_s": math.pi / pred.open_loop.dt,
+        "image_order": _first_reaching(2 * math.pi / pred.open_loop.dt, orders, bands),
     }
+
+
+def band_order(
+    tau: float, omega: float, tolerance: float = BAND_TOLERANCE, lo: int = 0, hi: int = MAX_ORDER
+) -> int | None:
+    """Smallest Padé order whose band (|e^{−jωτ} − P_n(jω)| < ``tolerance``) reaches ``omega``.
+
+    With ``omega`` = 2π/T (the first image of the sampled signal's low frequencies) this is
+    about where the hold part stops being flat: from there on Padé-n also delays the images
+    that the hold's kinks or jumps make. Bisection
+    between ``lo`` (known not to reach it) and ``hi``; each new order costs its poles.
+
+    Parameters
+    ----------
+    tau : float
+        Delay in s.
+    omega : float
+        Frequency in rad/s.
+    tolerance : float
+        The band's error limit.
+    lo, hi : int
+        An order known to fall short (0: none) and the largest order tried.
+
+    Returns
+    -------
+    int or None
+        None if ``hi`` does not reach it.
+    """
+    reaches = lambda n: PadeApproximant(tau, n).accurate_band(tolerance) >= omega  # noqa: E731
+    if not reaches(hi):
+        return None
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if reaches(mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi
 
 
 def handover_by_parts(rows: Sequence[Mapping[str, Any]]) -> int | None:
@@ -763,6 +802,12 @@ def handover_by_parts(rows: Sequence[Mapping[str, Any]]) -> int | None:
         else:
             first = None
     return first
+
+
+def _first_reaching(omega: float, orders: Sequence[int], bands: Mapping[str, float]) -> int | None:
+    """The first listed order whose band reaches ``omega`` (:func:`band_order` finds the exact
+    one, at the cost of the poles of every order it tries)."""
+    return next((n for n in orders if bands[str(n)] >= omega), None)
 
 
 def to_json(result: Mapping[str, Any]) -> dict[str, Any]:
@@ -908,6 +953,7 @@ __all__ = [
     "OpenLoop",
     "PredictedDeviation",
     "Prediction",
+    "band_order",
     "check_methods",
     "closed_loop_impulse",
     "convergence_study",

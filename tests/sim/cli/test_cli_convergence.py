@@ -18,7 +18,13 @@ def test_pitch_step_prints_regimes_prediction_and_plots(pitl, tmp_path):
     assert "τ = 0.3 s, foh, 120 Hz" in out
     rows = [line.split() for line in out.splitlines() if line.strip()[:2].strip().isdigit()]
     assert [int(row[0]) for row in rows if row[1] == "completed"] == [1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 24]
-    for text in ("fast regime (orders 1-", "slow regime (orders", "hand-over at n ≈", "why:"):
+    for text in (
+        "fast regime (orders 1-",
+        "slow regime (orders",
+        "hand-over at n ≈",
+        "why:",
+        "stays flat until",
+    ):
         assert text in out, text
     assert "max|Δθ| < 0.01 deg: measured min order 5" in out
     assert "max|Δθ| < 0.001 deg: measured min order" in out

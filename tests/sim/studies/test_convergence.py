@@ -18,6 +18,7 @@ from pilots.errors import ConfigError
 from sim.engine.spec import RunSpec
 from sim.studies.convergence import (
     OpenLoop,
+    band_order,
     convergence_study,
     delay_input,
     fit_regimes,
@@ -69,6 +70,22 @@ def test_pade_part_of_a_sinusoid_is_the_frequency_response_error():
     mid = slice(600, 1800)  # away from the start (no pre-history) and the taper
     assert np.max(np.abs(part[mid] - expected[mid])) < 1e-3 * abs(err)
     assert abs(err) > 1e-3  # a real error at this order
+
+
+def test_band_order_against_a_brute_force_scan():
+    """The smallest n with |e^{-jωτ} - P_n(jω)| < 0.01 on all of [0, 50] rad/s, by scipy on a fine grid."""
+    tau, omega, tol = 0.3, 50.0, 0.01
+    grid = np.linspace(0.0, omega, 20001)
+
+    def max_error(n: int) -> float:
+        tf = PadeApproximant(tau, n).to_control("tf")
+        _, p = signal.freqs(tf.num[0][0], tf.den[0][0], worN=grid)
+        return float(np.max(np.abs(p - np.exp(-1j * grid * tau))))
+
+    brute = next(n for n in range(1, 40) if max_error(n) < tol)
+    assert 5 < brute < 20
+    assert band_order(tau, omega, tol, hi=40) == brute
+    assert band_order(tau, 1e6, tol, hi=20) is None
 
 
 @pytest.mark.jsbsim
