@@ -58,6 +58,7 @@ from pilots.models import equaliser_block
 from sim.engine.plan import ELEVATOR_CMD, READS
 from sim.engine.run import INTERRUPTED, RunResult, run
 from sim.engine.spec import RunSpec
+from sim.studies.compare import HasSignals, deviation
 
 DEFAULT_ORDERS: tuple[int, ...] = tuple(sorted({round(float(x)) for x in np.geomspace(1, 500, 20)}))
 """Log-spaced 1..500 (19 distinct orders)."""
@@ -75,19 +76,13 @@ MAX_ORDER = 500
 
 
 # -- deviations ------------------------------------------------------------------------------
-def _deviation(a: Mapping[str, np.ndarray], b: Mapping[str, np.ndarray]) -> dict[str, float | None]:
-    """max/RMS |Δθ| (deg) and |Δδe| (norm) over the common span of two runs' signals."""
-    n = min(a["time"].size, b["time"].size)
-    if n == 0:
-        return dict.fromkeys(("max_dtheta_deg", "rms_dtheta_deg", "max_delevator", "rms_delevator"))
-    dth = a["theta"][:n] - b["theta"][:n]
-    de = a["elevator_cmd"][:n] - b["elevator_cmd"][:n]
-    return {
-        "max_dtheta_deg": float(np.max(np.abs(dth))),
-        "rms_dtheta_deg": float(np.sqrt(np.mean(dth**2))),
-        "max_delevator": float(np.max(np.abs(de))),
-        "rms_delevator": float(np.sqrt(np.mean(de**2))),
-    }
+def _deviation(run_a: HasSignals, baseline: HasSignals) -> dict[str, float | None]:
+    """:func:`sim.studies.compare.deviation` (max/RMS |Δθ|, max |Δδe|) and the RMS of Δδe."""
+    out = deviation(run_a, baseline)
+    n = min(run_a.signals["time"].size, baseline.signals["time"].size)
+    de = run_a.signals["elevator_cmd"][:n] - baseline.signals["elevator_cmd"][:n]
+    out["rms_delevator"] = float(np.sqrt(np.mean(de**2))) if n else None
+    return out
 
 
 def delay_input(spec: RunSpec, signals: Mapping[str, np.ndarray]) -> np.ndarray:
@@ -542,12 +537,10 @@ def _flown(spec: RunSpec, output_dir: str | os.PathLike | None) -> RunResult:
 
 def _measured_min_order(rows: Sequence[dict], key: str, tolerance: float) -> int | None:
     """Smallest completed order with max|Δθ| below ``tolerance`` (the sweep's ``min_order.csv`` rule)."""
-    ok = [
-        r["order"]
-        for r in rows
-        if r["status"] == "completed" and (r[key] or {}).get("max_dtheta_deg") is not None
+    devs = [
+        (r["order"], (r[key] or {}).get("max_abs_dtheta_deg")) for r in rows if r["status"] == "completed"
     ]
-    ok = [n for n in ok if next(r for r in rows if r["order"] == n)[key]["max_dtheta_deg"] < tolerance]
+    ok = [n for n, dev in devs if dev is not None and dev < tolerance]
     return min(ok) if ok else None
 
 
@@ -660,7 +653,7 @@ def convergence_study(
                     row = {
                         "order": n,
                         "status": r.status,
-                        "nonlinear": _deviation(r.signals, exact.signals),
+                        "nonlinear": _deviation(r, exact),
                         "linear": None,
                         "open_loop": {
                             "max": p.open_loop_max,
@@ -669,14 +662,14 @@ def convergence_study(
                             "hold_max": p.open_loop_hold_max,
                         },
                         "predicted": {
-                            "max_dtheta_deg": p.max_dtheta_deg,
+                            "max_abs_dtheta_deg": p.max_dtheta_deg,
                             "pade_dtheta_deg": p.pade_dtheta_deg,
                             "hold_dtheta_deg": p.hold_dtheta_deg,
                             "regime": p.regime,
                         },
                     }
                     if lin_exact is not None:
-                        row["linear"] = _deviation(fly_linear(model, pade_spec).signals, lin_exact.signals)
+                        row["linear"] = _deviation(fly_linear(model, pade_spec), lin_exact)
                     rows.append(row)
                 case = _case(tau, rate, method, rows, pred, tolerances, lin_exact is not None)
                 case["exact"] = {"status": exact.status, "reason": exact.reason}
@@ -709,10 +702,10 @@ def _case(
         return [None if r[key] is None else r[key][stat] for r in rows]
 
     regimes = {
-        "nonlinear": fit_regimes(orders, values("nonlinear", "max_dtheta_deg")),
-        "linear": fit_regimes(orders, values("linear", "max_dtheta_deg")) if linear else None,
+        "nonlinear": fit_regimes(orders, values("nonlinear", "max_abs_dtheta_deg")),
+        "linear": fit_regimes(orders, values("linear", "max_abs_dtheta_deg")) if linear else None,
         "open_loop": fit_regimes(orders, values("open_loop", "max")),
-        "predicted": fit_regimes(orders, values("predicted", "max_dtheta_deg")),
+        "predicted": fit_regimes(orders, values("predicted", "max_abs_dtheta_deg")),
     }
     last = rows[-1]["predicted"]
     floor = {
@@ -854,10 +847,10 @@ def plot_deviation(result: Mapping[str, Any], path: Path) -> Path:
         def column(key: str, stat: str, rows: list = rows) -> list[float]:
             return [np.nan if r[key] is None or not r[key][stat] else r[key][stat] for r in rows]
 
-        (line,) = ax.loglog(n, column("nonlinear", "max_dtheta_deg"), "o-", lw=1.4, ms=3.5, label=label)
+        (line,) = ax.loglog(n, column("nonlinear", "max_abs_dtheta_deg"), "o-", lw=1.4, ms=3.5, label=label)
         c = line.get_color()
-        ax.loglog(n, column("predicted", "max_dtheta_deg"), "x", color=c, ms=5)
-        ax.loglog(n, column("linear", "max_dtheta_deg"), "+", color=c, ms=6)
+        ax.loglog(n, column("predicted", "max_abs_dtheta_deg"), "x", color=c, ms=5)
+        ax.loglog(n, column("linear", "max_abs_dtheta_deg"), "+", color=c, ms=6)
         _plot_fit(ax, case["regimes"]["nonlinear"], c)
         mid.loglog(
             n, column("predicted", "pade_dtheta_deg"), "s--", color=c, ms=3, lw=1.0, label=f"{label}: Padé"

@@ -47,7 +47,8 @@ def test_json_per_method_and_rate(pitl):
         assert [row["order"] for row in case["rows"]] == [4, 16]
         assert all(row["linear"] is None for row in case["rows"])
     dev = {
-        k: {row["order"]: row["nonlinear"]["max_dtheta_deg"] for row in c["rows"]} for k, c in cases.items()
+        k: {row["order"]: row["nonlinear"]["max_abs_dtheta_deg"] for row in c["rows"]}
+        for k, c in cases.items()
     }
     # FOH converges; ZOH's staircase has a jump per sample: it stops at its floor
     assert dev[("foh", 120.0)][16] < dev[("foh", 120.0)][4] / 10

@@ -114,7 +114,7 @@ def test_pitch_step_reproduces_the_issue_numbers_and_slow_slope():
     orders = sorted(ISSUE_STEP)
     result = convergence_study(spec, orders=orders, linear=False, tolerances=())
     (case,) = result["cases"]
-    measured = {r["order"]: r["nonlinear"]["max_dtheta_deg"] for r in case["rows"]}
+    measured = {r["order"]: r["nonlinear"]["max_abs_dtheta_deg"] for r in case["rows"]}
     for n, ref in ISSUE_STEP.items():
         assert measured[n] == pytest.approx(ref, rel=0.15), n
     fit = case["regimes"]["nonlinear"]
@@ -169,8 +169,8 @@ def test_smooth_command_keeps_the_fast_regime_far_below_the_step():
     assert s_drop > 1e5 and t_drop < 1e3
     # JSBSim: the smooth command's deviation at its hand-over is far below the step's at the step's
     s_fit, t_fit = smooth["cases"][0]["regimes"]["nonlinear"], step["cases"][0]["regimes"]["nonlinear"]
-    s_level = min(r["nonlinear"]["max_dtheta_deg"] for r in s_rows.values() if r["order"] <= 8)
-    t_level = min(r["nonlinear"]["max_dtheta_deg"] for r in t_rows.values() if r["order"] <= 8)
+    s_level = min(r["nonlinear"]["max_abs_dtheta_deg"] for r in s_rows.values() if r["order"] <= 8)
+    t_level = min(r["nonlinear"]["max_abs_dtheta_deg"] for r in t_rows.values() if r["order"] <= 8)
     assert s_level < t_level / 30
     assert s_fit["fast"] is not None and t_fit["fast"] is not None
 
