@@ -147,7 +147,7 @@ def test_prediction_brackets_the_measured_min_order(scenario, duration):
         lo, hi = m["bracket"]
         assert m["measured"] is not None, tol
         assert lo <= m["measured"] <= hi, (tol, m)
-        assert abs(m["predicted"] - m["measured"]) <= 2, (tol, m)
+        assert abs(m["predicted"] - m["measured"]) <= 1, (tol, m)  # issue 18: "within one order"
         assert hi < 2 * m["measured"] + 2  # a bracket that says something
 
 
