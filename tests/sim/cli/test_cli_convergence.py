@@ -70,6 +70,10 @@ def test_json_per_method_and_rate(pitl):
         (["--taus", "20"], "tau"),
         (["--tolerances", "0"], "--tolerances"),
         (["--duration", "-1"], "duration"),
+        (
+            ["--set", 'pilot.kind="os.path:Foo"'],
+            "built-in pilot kind",
+        ),  # a user class: no equaliser to rebuild
     ],
 )
 def test_bad_input_is_one_line_exit_2(pitl, args, message):
