@@ -179,8 +179,8 @@ class OpenLoop:
         return np.fft.irfft(self.spectrum * dp, 2 * self.u.size)[: self.u.size]
 
     def amplitude(self) -> np.ndarray:
-        """One-sided amplitude spectrum of u (same units as u), on :attr:`omega`."""
-        return 2.0 * np.abs(self.spectrum) / self.spectrum.size
+        """One-sided amplitude spectrum of u on :attr:`omega` (a sine of amplitude A all along u shows as A)."""
+        return 2.0 * np.abs(self.spectrum) / self.u.size
 
 
 def _stats(x: np.ndarray) -> tuple[float, float]:

@@ -70,6 +70,9 @@ def test_pade_part_of_a_sinusoid_is_the_frequency_response_error():
     mid = slice(600, 1800)  # away from the start (no pre-history) and the taper
     assert np.max(np.abs(part[mid] - expected[mid])) < 1e-3 * abs(err)
     assert abs(err) > 1e-3  # a real error at this order
+    # a unit sine all along u shows as a line of height 1
+    k = np.argmin(np.abs(ol.omega - w0))
+    assert ol.amplitude()[k] == pytest.approx(1.0, rel=0.02)
 
 
 def test_band_order_against_a_brute_force_scan():
