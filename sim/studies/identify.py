@@ -1,0 +1,638 @@
+"""Identify the pilot of tracking runs: pitl logs or CSV files -> describing function, fitted model.
+
+A pitl log gives e (``error``), u (``pilot_output``), the forcing signal (``command``) and
+the forcing frequencies (from the spec's sum-of-sines command); a CSV file gives the columns
+named by the caller and the lines from ``frequencies`` or the forcing columns' spectra.
+The numerics are :mod:`pilots.identification`; this module reads the inputs, writes the
+result (``<log stem>.identify.json`` beside each log) and the plots, and runs the Padé-bias
+study.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pilots import KINDS
+from pilots.errors import ConfigError
+from pilots.identification import (
+    DescribingFunction,
+    FitResult,
+    PilotModel,
+    Record,
+    describing_function,
+    identify,
+    predict,
+)
+from pilots.identification.fit import DEFAULT_STARTS
+from sim.logs.encoding import PARTIAL_SUFFIX
+
+ERROR_COLUMN, OUTPUT_COLUMN, FORCING_COLUMN = "error", "pilot_output", "command"
+"""Signals of a pitl log used as e, u and the (target) forcing."""
+RESULT_SUFFIX = ".identify.json"
+
+
+@dataclass
+class Source:
+    """One input: its record and what it says about the task.
+
+    Attributes
+    ----------
+    path : Path
+        The file.
+    record : Record
+        Its signals.
+    frequencies : list of ndarray or None
+        Forcing lines per set (from a log's spec), or None.
+    pilot : dict or None
+        The pilot table of a log's spec (the truth), or None.
+    """
+
+    path: Path
+    record: Record
+    frequencies: list[np.ndarray] | None = None
+    pilot: dict[str, Any] | None = None
+
+    @property
+    def is_log(self) -> bool:
+        """Whether the input is a pitl MCAP log."""
+        return is_log_path(self.path)
+
+
+@dataclass
+class Identification:
+    """Everything one identification produced.
+
+    Attributes
+    ----------
+    sources : list of Source
+        The inputs.
+    describing_function : DescribingFunction
+        The estimate at the forcing lines.
+    fit : FitResult
+        The fitted model.
+    vaf_pct : float
+        Mean VAF of the time-domain check over the window.
+    result : dict
+        The JSON result (see :func:`identify_inputs`).
+    """
+
+    sources: list[Source]
+    describing_function: DescribingFunction
+    fit: FitResult
+    vaf_pct: float
+    result: dict[str, Any] = field(default_factory=dict)
+
+
+def is_log_path(path: str | os.PathLike[str]) -> bool:
+    """Whether ``path`` names a pitl MCAP log (``.mcap`` or ``.mcap.partial``).
+
+    Parameters
+    ----------
+    path : path-like
+        A file name.
+    """
+    name = Path(path).name
+    return name.endswith(".mcap") or name.endswith(".mcap" + PARTIAL_SUFFIX)
+
+
+def sum_of_sines_lines(spec: Mapping[str, Any], where: str) -> list[np.ndarray]:
+    """Forcing lines (rad/s) of a run's spec: its sum-of-sines command's frequencies.
+
+    Parameters
+    ----------
+    spec : mapping
+        The run's configuration (a log's ``spec``).
+    where : str
+        Name of the log in messages.
+
+    Raises
+    ------
+    ConfigError
+        The run's task has no sum-of-sines command (no forcing lines).
+    """
+    from scenarios.commands import sum_of_sines_components
+
+    command = (spec.get("task") or {}).get("command") or {}
+    if command.get("type") != "sum_of_sines":
+        raise ConfigError(
+            f"{where}: no forcing lines: the run's command is {command.get('type', 'absent')!r}, "
+            "not 'sum_of_sines' (give --frequencies)"
+        )
+    return [sum_of_sines_components(command)[0]]
+
+
+def log_source(
+    path: str | os.PathLike[str],
+    error: str = ERROR_COLUMN,
+    output: str = OUTPUT_COLUMN,
+    forcing: Sequence[str] = (FORCING_COLUMN,),
+    frequencies: Sequence[Sequence[float]] | None = None,
+) -> Source:
+    """A pitl log as an identification input.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.mcap`` log.
+    error, output : str
+        Signals used as e and u.
+    forcing : sequence of str
+        Forcing signals (instruments; the first is the target).
+    frequencies : sequence of sequence of float, optional
+        Forcing lines instead of the spec's.
+
+    Raises
+    ------
+    LogError
+        Not a readable pitl log.
+    ConfigError
+        A signal missing, or no forcing lines.
+    """
+    from sim.logs.run_log import load_run
+
+    log = load_run(path)
+    where = str(log.path)
+    cols = {"time": "time", "error": error, "output": output}
+    for flag, name in cols.items():
+        if name not in log.signals:
+            raise ConfigError(f"{where}: no signal {name!r} for {flag}; signals: {', '.join(log.signals)}")
+    for name in forcing:
+        if name not in log.signals:
+            raise ConfigError(f"{where}: no forcing signal {name!r}; signals: {', '.join(log.signals)}")
+    lines = [np.asarray(f, dtype=float) for f in frequencies] if frequencies else None
+    if lines is None:
+        lines = sum_of_sines_lines(log.spec, where)
+    record = Record(
+        log.signals["time"],
+        log.signals[error],
+        log.signals[output],
+        tuple(log.signals[n] for n in forcing),
+        name=where,
+        labels=("time", error, output, *forcing),
+    )
+    return Source(Path(path), record, lines, dict(log.spec.get("pilot") or {}) or None)
+
+
+def csv_source(
+    path: str | os.PathLike[str],
+    time: str,
+    error: str,
+    output: str,
+    forcing: Sequence[str] = (),
+    frequencies: Sequence[Sequence[float]] | None = None,
+) -> Source:
+    """A CSV file with a header row as an identification input.
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    time, error, output : str
+        Columns of the sample times (s), e and u.
+    forcing : sequence of str
+        Forcing columns (their spectra give the lines without ``frequencies``).
+    frequencies : sequence of sequence of float, optional
+        Forcing lines (rad/s) per set.
+
+    Raises
+    ------
+    ConfigError
+        A column missing, a cell that is not a number, NaN, or neither lines nor forcing.
+    """
+    path = Path(path)
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    if not rows:
+        raise ConfigError(f"{path}: an empty file (a CSV file needs a header row)")
+    header = [h.strip() for h in rows[0]]
+    wanted = {"--time": time, "--error": error, "--output": output}
+    wanted |= {f"--forcing {i + 1}": name for i, name in enumerate(forcing)}
+    for flag, name in wanted.items():
+        if name not in header:
+            raise ConfigError(f"{path}: no column {name!r} ({flag}); columns: {', '.join(header)}")
+    names = [time, error, output, *forcing]
+    data = {name: _column(path, rows, header.index(name), name) for name in names}
+    if not frequencies and not forcing:
+        raise ConfigError(f"{path}: no forcing lines: give --frequencies w1,w2,... or --forcing COLUMN")
+    record = Record(
+        data[time],
+        data[error],
+        data[output],
+        tuple(data[n] for n in forcing),
+        name=str(path),
+        labels=tuple(names),
+    )
+    lines = [np.asarray(f, dtype=float) for f in frequencies] if frequencies else None
+    return Source(path, record, lines)
+
+
+def _column(path: Path, rows: list[list[str]], index: int, name: str) -> np.ndarray:
+    values = np.empty(len(rows) - 1)
+    for i, row in enumerate(rows[1:]):
+        try:
+            values[i] = float(row[index])
+        except (ValueError, IndexError):
+            cell = row[index] if index < len(row) else ""
+            raise ConfigError(f"{path}: column {name!r} row {i + 2}: {cell!r} is not a number") from None
+    return values
+
+
+def load_inputs(
+    paths: Sequence[str | os.PathLike[str]],
+    *,
+    time: str | None = None,
+    error: str | None = None,
+    output: str | None = None,
+    forcing: Sequence[str] = (),
+    frequencies: Sequence[Sequence[float]] | None = None,
+) -> list[Source]:
+    """Read every input: ``.mcap`` files as pitl logs, any other file as CSV.
+
+    Parameters
+    ----------
+    paths : sequence of path-like
+        The inputs.
+    time, error, output : str, optional
+        Columns (CSV: ``time``, ``error`` and ``output`` are required) or signals (logs:
+        default ``error`` and ``pilot_output``).
+    forcing : sequence of str
+        Forcing columns or signals (logs: default ``command``).
+    frequencies : sequence of sequence of float, optional
+        Forcing lines per set (rad/s), instead of the spec's or the forcing spectra.
+
+    Raises
+    ------
+    ConfigError
+        No inputs, a CSV input without ``time``/``error``/``output``, or a bad input.
+    LogError
+        An unreadable log.
+    """
+    if not paths:
+        raise ConfigError("give at least one INPUT (a pitl .mcap log or a CSV file)")
+    sources = []
+    for p in paths:
+        if not Path(p).is_file():
+            raise ConfigError(f"{p}: no such file")
+        if is_log_path(p):
+            sources.append(
+                log_source(
+                    p,
+                    error or ERROR_COLUMN,
+                    output or OUTPUT_COLUMN,
+                    forcing or (FORCING_COLUMN,),
+                    frequencies,
+                )
+            )
+        else:
+            missing = [
+                f"--{k}" for k, v in (("time", time), ("error", error), ("output", output)) if v is None
+            ]
+            if missing:
+                raise ConfigError(f"{p}: a CSV input needs {', '.join(missing)} COLUMN")
+            assert time is not None and error is not None and output is not None
+            sources.append(csv_source(p, time, error, output, forcing, frequencies))
+    return sources
+
+
+def default_model(sources: Sequence[Source]) -> str:
+    """The pilot kind that flew the logs (all the same), for ``--model`` left out.
+
+    Parameters
+    ----------
+    sources : sequence of Source
+        The inputs.
+
+    Raises
+    ------
+    ConfigError
+        A CSV input, a custom pilot, or logs of different pilot kinds.
+    """
+    kinds = {(s.pilot or {}).get("kind") if s.is_log else None for s in sources}
+    if len(kinds) != 1 or None in kinds:
+        raise ConfigError(
+            f"--model is needed (a pilot kind, optionally +nms: {', '.join(KINDS)}) unless every input is "
+            "a pitl log of the same built-in pilot kind"
+        )
+    kind = kinds.pop()
+    if kind not in KINDS:
+        raise ConfigError(f"--model is needed: the logs' pilot {kind!r} is not a built-in kind")
+    return str(kind)
+
+
+def identify_inputs(
+    sources: Sequence[Source],
+    model: str | None = None,
+    free: Sequence[str] = (),
+    fixed: Mapping[str, object] | None = None,
+    *,
+    window_s: tuple[float, float] | None = None,
+    skip_periods: int | None = None,
+    n_starts: int = DEFAULT_STARTS,
+) -> Identification:
+    """Describing function, fitted model and time-domain check of inputs of one task.
+
+    Parameters
+    ----------
+    sources : sequence of Source
+        The inputs (averaged).
+    model : str, optional
+        ``KIND`` or ``KIND+nms`` (default: the logs' pilot kind, see :func:`default_model`).
+    free : sequence of str
+        Parameters with defaults to fit too.
+    fixed : mapping, optional
+        Parameters held at given values.
+    window_s : (float, float), optional
+        The measurement window, s (default: whole periods after a run-in period).
+    skip_periods : int, optional
+        Run-in periods dropped (default: 1 if the record holds two or more).
+    n_starts : int
+        Least-squares starts.
+
+    Returns
+    -------
+    Identification
+        With ``result`` the JSON: ``model``, ``params``, ``stderr``, ``vaf_pct``, ``cost``,
+        ``frequencies_rad_s``, ``describing_function`` ([re, im] per line), ``coherence``,
+        and ``describing_function_stderr``, ``sets``, ``free``, ``window_s``,
+        ``n_records``, ``inputs``, ``truth`` (a log's pilot table).
+
+    Raises
+    ------
+    ConfigError
+        Inputs of different forcing lines, an unknown model or parameter, a non-periodic
+        window, fewer lines than free parameters.
+    """
+    if not sources:
+        raise ConfigError("give at least one INPUT")
+    pilot_model = PilotModel.parse(model or default_model(sources), free, fixed)
+    lines = sources[0].frequencies
+    for s in sources[1:]:
+        if (s.frequencies is None) != (lines is None) or (
+            lines is not None
+            and s.frequencies is not None
+            and not all(np.allclose(a, b) for a, b in zip(lines, s.frequencies, strict=False))
+        ):
+            raise ConfigError(
+                f"{s.path}: inputs averaged together must share the forcing lines of {sources[0].path}"
+            )
+    records = [s.record for s in sources]
+    df = describing_function(records, lines, skip_periods=skip_periods, window_s=window_s)
+    fitted, score = identify(records, df, pilot_model, n_starts)
+    out = Identification(list(sources), df, fitted, score)
+    out.result = result_dict(out)
+    return out
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def result_dict(ident: Identification) -> dict[str, Any]:
+    """The JSON result of an identification (see :func:`identify_inputs`).
+
+    Parameters
+    ----------
+    ident : Identification
+        The identification.
+    """
+    df, fitted = ident.describing_function, ident.fit
+    truths = [s.pilot for s in ident.sources if s.pilot]
+    return {
+        "model": fitted.model.label,
+        "params": {k: (v if isinstance(v, str) else float(v)) for k, v in fitted.params.items()},  # type: ignore[arg-type]
+        "stderr": {k: float(v) for k, v in fitted.stderr.items()},
+        "vaf_pct": _finite(ident.vaf_pct),
+        "cost": fitted.cost,
+        "frequencies_rad_s": [float(w) for w in df.frequencies],
+        "describing_function": [[float(h.real), float(h.imag)] for h in df.values],
+        "coherence": [float(c) for c in df.coherence],
+        "describing_function_stderr": [_finite(float(s)) for s in df.stderr],
+        "sets": list(df.sets),
+        "free": list(fitted.model.free),
+        "window_s": [df.window.start_s, df.window.end_s],
+        "n_records": df.n_records,
+        "inputs": [str(s.path) for s in ident.sources],
+        "truth": truths[0] if truths else None,
+    }
+
+
+def result_path(log_path: str | os.PathLike[str]) -> Path:
+    """``<log stem>.identify.json`` beside a log.
+
+    Parameters
+    ----------
+    log_path : path-like
+        The ``.mcap`` (or ``.mcap.partial``) log.
+    """
+    p = Path(log_path)
+    name = p.name
+    for suffix in (PARTIAL_SUFFIX, ".mcap"):
+        name = name.removesuffix(suffix)
+    return p.with_name(name + RESULT_SUFFIX)
+
+
+def store_beside_logs(ident: Identification) -> list[Path]:
+    """Write the JSON result beside every log input (``<log stem>.identify.json``).
+
+    Parameters
+    ----------
+    ident : Identification
+        The identification.
+    """
+    written = []
+    for s in ident.sources:
+        if s.is_log:
+            path = result_path(s.path)
+            path.write_text(json.dumps(ident.result, indent=2) + "\n")
+            written.append(path)
+    return written
+
+
+def _figure(size: tuple[float, float]) -> Any:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=size, dpi=110)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def plot_identification(ident: Identification, out: Path, name: str) -> list[Path]:
+    """Bode plot of the describing function (2σ error bars) with the fitted model, and
+    the measured and predicted output over the window (PNGs).
+
+    Parameters
+    ----------
+    ident : Identification
+        The identification.
+    out : Path
+        Folder of the PNGs.
+    name : str
+        Stem of the file names (``<name>_identify_bode.png``, ``<name>_identify_time.png``).
+    """
+    df, fitted = ident.describing_function, ident.fit
+    paths = []
+    w = df.frequencies
+    dense = np.geomspace(w.min() / 2, w.max() * 2, 400)
+    model = fitted.response(dense)
+    sigma = np.nan_to_num(df.stderr / np.sqrt(2), nan=0.0)  # per component of the complex error
+    mag = np.abs(df.values)
+    fig = _figure((7, 6))
+    ax_mag, ax_ph = fig.subplots(2, 1, sharex=True)
+    for label in dict.fromkeys(df.sets):
+        on = np.array([s == label for s in df.sets])
+        ax_mag.errorbar(w[on], mag[on], yerr=2 * sigma[on], fmt="o", capsize=3, label=f"measured ({label})")
+        phase = np.degrees(np.unwrap(np.angle(df.values)))[on]
+        ax_ph.errorbar(w[on], phase, yerr=np.degrees(2 * sigma[on] / mag[on]), fmt="o", capsize=3)
+    ax_mag.plot(dense, np.abs(model), "-", label=f"fitted {fitted.model.label}")
+    model_phase = np.degrees(np.unwrap(np.angle(model)))
+    measured_phase = np.degrees(np.unwrap(np.angle(df.values)))
+    shift = 360.0 * np.round((np.interp(w[0], dense, model_phase) - measured_phase[0]) / 360.0)
+    ax_ph.plot(dense, model_phase - shift, "-")
+    ax_mag.set_xscale("log")
+    ax_mag.set_yscale("log")
+    ax_mag.set_ylabel("|H_p|")
+    ax_ph.set_ylabel("phase (deg)")
+    ax_ph.set_xlabel("ω (rad/s)")
+    ax_mag.set_title(f"{name}: describing function (2σ bars), VAF {ident.vaf_pct:.1f} %", fontsize=9)
+    ax_mag.legend(fontsize=8)
+    for ax in (ax_mag, ax_ph):
+        ax.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    paths.append(out / f"{name}_identify_bode.png")
+    fig.savefig(paths[-1])
+
+    rec = ident.sources[0].record
+    part = df.window.slice
+    fig = _figure((8, 4))
+    ax = fig.subplots()
+    ax.plot(rec.time[part], rec.output[part], lw=1, label="measured u")
+    ax.plot(
+        rec.time[part],
+        predict(fitted.model, fitted.params, rec.time, rec.error)[part],
+        lw=1,
+        label="predicted û",
+    )
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("pilot output")
+    ax.set_title(f"{rec.name}: fitted {fitted.model.label} driven by the measured error", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    paths.append(out / f"{name}_identify_time.png")
+    fig.savefig(paths[-1])
+    return paths
+
+
+PADE_BIAS_TAUS = (0.2, 0.3)
+PADE_BIAS_ORDERS = tuple(range(1, 9))
+
+
+def pade_bias(
+    taus: Sequence[float] = PADE_BIAS_TAUS,
+    orders: Sequence[int] = PADE_BIAS_ORDERS,
+    scenario: str = "pitch_sum_of_sines",
+    overrides: Sequence[str] = (),
+) -> list[dict[str, Any]]:
+    """Fly ``scenario`` with a Padé-n pilot delay and identify it with the exact-delay model.
+
+    Each run lasts two of the task's base periods (the first is the run-in); the model is
+    the scenario's own pilot kind with ``tau`` free.
+
+    Parameters
+    ----------
+    taus : sequence of float
+        True delays τ, s.
+    orders : sequence of int
+        Padé orders n.
+    scenario : str
+        A sum-of-sines scenario.
+    overrides : sequence of str
+        Scenario overrides (``key=value``).
+
+    Returns
+    -------
+    list of dict
+        Per (τ, n): ``tau``, ``order``, ``tau_hat``, ``tau_bias_ms``, ``kp``, ``kp_hat``,
+        ``kp_bias_pct``, ``vaf_pct``, ``status``.
+    """
+    from sim.engine.run import run
+    from sim.engine.spec import RunSpec
+
+    rows = []
+    for tau in taus:
+        for n in orders:
+            spec = RunSpec.from_scenario(scenario, list(overrides), delay=f"pade:{n}", tau=tau)
+            period = spec.config["task"]["command"]["base_period_s"]
+            spec = RunSpec.from_scenario(
+                scenario, [*overrides, f"duration_s={2 * period}"], delay=f"pade:{n}", tau=tau
+            )
+            result = run(spec)
+            sig = result.signals
+            record = Record(sig["time"], sig[ERROR_COLUMN], sig[OUTPUT_COLUMN], (sig[FORCING_COLUMN],))
+            source = Source(Path(spec.config["name"]), record, sum_of_sines_lines(spec.config, scenario))
+            ident = identify_inputs([source], spec.config["pilot"]["kind"])
+            kp = float(spec.config["pilot"]["params"]["Kp"])
+            kp_hat = float(ident.fit.params["Kp"])  # type: ignore[arg-type]
+            tau_hat = float(ident.fit.params["tau"])  # type: ignore[arg-type]
+            rows.append(
+                {
+                    "tau": tau,
+                    "order": n,
+                    "tau_hat": tau_hat,
+                    "tau_bias_ms": 1e3 * (tau_hat - tau),
+                    "kp": kp,
+                    "kp_hat": kp_hat,
+                    "kp_bias_pct": 100 * (kp_hat / kp - 1),
+                    "vaf_pct": ident.vaf_pct,
+                    "status": result.status,
+                }
+            )
+    return rows
+
+
+def pade_bias_table(rows: Sequence[Mapping[str, Any]]) -> str:
+    """The Padé-bias rows as a Markdown table (τ bias in ms and K_p bias in %, per n and τ).
+
+    Parameters
+    ----------
+    rows : sequence of mapping
+        From :func:`pade_bias`.
+    """
+    taus = sorted({r["tau"] for r in rows})
+    orders = sorted({r["order"] for r in rows})
+    by = {(r["tau"], r["order"]): r for r in rows}
+    head = ["n"] + [f"τ = {t:g} s: τ̂ − τ (ms)" for t in taus] + [f"τ = {t:g} s: K̂p/Kp − 1 (%)" for t in taus]
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---:" for _ in head) + "|"]
+    for n in orders:
+        cells = [str(n)]
+        cells += [f"{by[(t, n)]['tau_bias_ms']:+.1f}" if (t, n) in by else "" for t in taus]
+        cells += [f"{by[(t, n)]['kp_bias_pct']:+.2f}" if (t, n) in by else "" for t in taus]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+__all__ = [
+    "Identification",
+    "Source",
+    "csv_source",
+    "default_model",
+    "identify_inputs",
+    "load_inputs",
+    "log_source",
+    "pade_bias",
+    "pade_bias_table",
+    "plot_identification",
+    "result_dict",
+    "result_path",
+    "store_beside_logs",
+]
