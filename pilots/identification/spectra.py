@@ -422,7 +422,7 @@ class DescribingFunction:
 
 def describing_function(
     records: Sequence[Record],
-    frequencies: Sequence[Sequence[float]] | None = None,
+    frequencies: Sequence[Sequence[float] | np.ndarray] | None = None,
     *,
     skip_periods: int | None = None,
     window_s: tuple[float, float] | None = None,
@@ -484,7 +484,7 @@ def describing_function(
 
 def _window_and_lines(
     record: Record,
-    frequencies: Sequence[Sequence[float]] | None,
+    frequencies: Sequence[Sequence[float] | np.ndarray] | None,
     skip_periods: int | None,
     window_s: tuple[float, float] | None,
 ) -> tuple[Window, list[np.ndarray]]:
