@@ -111,7 +111,7 @@ def test_bad_models_are_refused():
         1,
         df.variance[:3],
     )
-    with pytest.raises(ConfigError, match="6 free parameters .* only 3 forcing lines"):
+    with pytest.raises(ConfigError, match=r"6 free parameters .* only 3 forcing lines"):
         fit(small, PilotModel.parse("PD-1O-TD+nms"))
 
 

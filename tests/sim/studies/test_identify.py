@@ -151,6 +151,7 @@ def test_a_csv_from_an_independent_simulation_is_identified(tmp_path, plant, pil
         assert r["params"]["Kp"] == pytest.approx(kp, rel=0.02)
         assert r["params"]["tau"] == pytest.approx(tau, abs=0.005)
         assert r["params"]["Tp"] == pytest.approx(tp, rel=0.02)
+        assert r["params"]["T1"] == pytest.approx(t1, rel=0.05)
         assert r["vaf_pct"] > 99.0
 
 
