@@ -157,6 +157,10 @@ cdef class CompiledRun:
     cdef object r_elev, r_wow, set_elevator, set_aileron, throttles, step_fdm, check_fn
     cdef double[:, ::1] out
     cdef const double[::1] commands
+    cdef const double[::1] remnants
+    cdef bint has_remnant
+    cdef double remnant
+    cdef Py_ssize_t c_remnant
     cdef Chain pilot, outer
     cdef bint glide, autothrottle, leveller
     cdef long steps, divisor, check_div, lev_div, n_raw, n_logged
@@ -194,6 +198,10 @@ cdef class CompiledRun:
                          "alpha", "airspeed", "altitude", "agl", "hdot", "phi", "psi", "lat", "lon",
                          "throttle", "gs_dev_ft", "gs_dev_deg")
         ]
+        self.has_remnant = plan.remnant is not None
+        self.remnants = np.ascontiguousarray(plan.remnant if self.has_remnant else np.zeros(1), dtype=float)
+        self.c_remnant = plan.raw_index("remnant") if self.has_remnant else -1
+        self.remnant = 0.0
         sched, lim, lev, trim = plan.schedule, plan.limits, plan.leveller, plan.trim
         self.steps, self.divisor = sched.steps, sched.pilot_divisor
         self.check_div, self.lev_div = sched.check_divisor, sched.leveller_divisor
@@ -285,6 +293,9 @@ cdef class CompiledRun:
                 self.pilot_out = self.pilot.step(self.command - theta)
                 if not isfinite(self.pilot_out):
                     return self.BAD_OUTPUT
+                if self.has_remnant:  # after the delay, before sign and clip
+                    self.remnant = self.remnants[k // self.divisor]
+                    self.pilot_out = self.pilot_out + self.remnant
                 u = self.sign * self.pilot_out
                 self.change = self.lim_hi if u > self.lim_hi else (self.lim_lo if u < self.lim_lo else u)
                 if self.glide and self.autothrottle:
@@ -302,6 +313,8 @@ cdef class CompiledRun:
             out[k, self.c_phi] = phi; out[k, self.c_psi] = psi; out[k, self.c_lat] = lat
             out[k, self.c_lon] = lon; out[k, self.c_throttle] = self.throttle
             out[k, self.c_dev_ft] = self.dev_ft; out[k, self.c_dev_deg] = self.dev_deg
+            if self.has_remnant:
+                out[k, self.c_remnant] = self.remnant
             if self.n_logged:
                 self.pilot.store_state(out, k, self.n_raw, self.n_logged)
             self.done = k + 1

@@ -55,10 +55,13 @@ _SIG = {name: i for i, (name, _) in enumerate(LOGGED_COLUMNS)}
 
 
 @lru_cache(maxsize=16)
-def _copies(n_states: int) -> tuple[np.ndarray, np.ndarray]:
+def _copies(
+    raw_columns: tuple[str, ...], signal_names: tuple[str, ...], n_states: int
+) -> tuple[np.ndarray, np.ndarray]:
     """(raw columns, signal columns) copied unchanged: the raw signals, then the pilot states."""
-    pairs = [(_RAW[name], i) for i, (name, _) in enumerate(LOGGED_COLUMNS) if name in _RAW]
-    pairs += [(len(RAW_COLUMNS) + j, len(LOGGED_COLUMNS) + j) for j in range(n_states)]
+    raw = {name: i for i, name in enumerate(raw_columns)}
+    pairs = [(raw[name], i) for i, name in enumerate(signal_names) if name in raw]
+    pairs += [(len(raw_columns) + j, len(signal_names) + j) for j in range(n_states)]
     src, dst = zip(*pairs, strict=False)
     return np.array(src, dtype=np.intp), np.array(dst, dtype=np.intp)
 
@@ -159,18 +162,24 @@ class RunState:
         return self.recorder is not None and self.plan.n_states > 0
 
     @property
+    def signal_names(self) -> tuple[str, ...]:
+        """Names of the logged signals before the pilot states (the plan's signal columns)."""
+        return tuple(name for name, _ in self.plan.signal_columns)
+
+    @property
     def n_logged_states(self) -> int:
         """Number of state columns of a raw row."""
         return self.plan.n_states if self.log_states else 0
 
     def rows_to_signals(self, block: np.ndarray, start: int) -> np.ndarray:
-        """Raw rows (RAW_COLUMNS + states) from step ``start`` -> LOGGED_COLUMNS columns (+ states)."""
-        n, n_states = block.shape[0], block.shape[1] - len(RAW_COLUMNS)
-        out = np.empty((n, len(LOGGED_COLUMNS) + n_states))
+        """Raw rows (raw columns + states) from step ``start`` -> signal columns (+ states)."""
+        raw_columns, signal_names = self.plan.raw_columns, self.signal_names
+        n, n_states = block.shape[0], block.shape[1] - len(raw_columns)
+        out = np.empty((n, len(signal_names) + n_states))
         if n == 0:
             return out
         trim, sign = self.plan.trim.elevator, self.plan.elevator_sign
-        src, dst = _copies(n_states)
+        src, dst = _copies(raw_columns, signal_names, n_states)
         out[:, dst] = block[:, src]
         theta, command = block[:, _RAW["theta"]], block[:, _RAW["command"]]
         out[:, _SIG["time"]] = np.arange(start, start + n) * self.plan.dt
@@ -207,8 +216,8 @@ class RunState:
                 self.log(self.pending(self.flushed), self.flushed)
             if self.logged:
                 return np.concatenate(self.logged)
-            return np.zeros((0, len(LOGGED_COLUMNS) + self.n_logged_states))
-        rest = self.pending(0) if self.pending is not None else np.zeros((0, len(RAW_COLUMNS)))
+            return np.zeros((0, len(self.signal_names) + self.n_logged_states))
+        rest = self.pending(0) if self.pending is not None else np.zeros((0, len(self.plan.raw_columns)))
         return self.rows_to_signals(rest, 0)
 
 
@@ -332,7 +341,9 @@ def fly_python(loop: RunState) -> tuple[str, str] | None:
     command = pilot_out = change = 0.0
     throttle, last_sink = trim.throttle, 0.0
     dev_ft = dev_deg = math.nan
-    append, n_raw = raw.append, len(RAW_COLUMNS)
+    append, n_raw = raw.append, len(plan.raw_columns)
+    remnants = None if plan.remnant is None else plan.remnant.tolist()
+    remnant = 0.0
 
     def pending(start: int) -> np.ndarray:
         # a Ctrl-C between the two appends of a step leaves one more row than state
@@ -401,6 +412,9 @@ def fly_python(loop: RunState) -> tuple[str, str] | None:
             pilot_out = pilot_step(command - theta)  # type: ignore[assignment]
             if type(pilot_out) is not float or not isfinite(pilot_out):
                 pilot_out = pilot_output(pilot_out, kind)
+            if remnants is not None:  # after the delay, before sign and clip
+                remnant = remnants[k // divisor]
+                pilot_out = pilot_out + remnant
             change = sign * pilot_out
             change = lim_hi if change > lim_hi else (lim_lo if change < lim_lo else change)
             if log_states:
@@ -412,28 +426,27 @@ def fly_python(loop: RunState) -> tuple[str, str] | None:
                 throttle = 1.0 if cmd > 1.0 else (0.0 if cmd < 0.0 else cmd)
                 for w in throttles:
                     w(throttle)
-        append(
-            (
-                command,
-                pilot_out,
-                change,
-                theta,
-                q,
-                r_elev(),
-                alpha,
-                airspeed,
-                alt,
-                agl,
-                hdot,
-                phi,
-                psi,
-                lat,
-                lon,
-                throttle,
-                dev_ft,
-                dev_deg,
-            )
+        row = (
+            command,
+            pilot_out,
+            change,
+            theta,
+            q,
+            r_elev(),
+            alpha,
+            airspeed,
+            alt,
+            agl,
+            hdot,
+            phi,
+            psi,
+            lat,
+            lon,
+            throttle,
+            dev_ft,
+            dev_deg,
         )
+        append(row if remnants is None else (*row, remnant))
         if log_states:
             snaps.append(snap)
         if loop.recorder is not None and len(raw) - loop.flushed >= flush_every:
@@ -464,7 +477,7 @@ def fly_compiled(loop: RunState) -> tuple[str, str] | None:
     plan, ac = loop.plan, loop.ac
     assert CompiledRun is not None and plan.pilot is not None
     sched = plan.schedule
-    out = np.zeros((sched.steps + 1, len(RAW_COLUMNS) + loop.n_logged_states))
+    out = np.zeros((sched.steps + 1, len(plan.raw_columns) + loop.n_logged_states))
     trim = plan.trim
 
     def check_at(

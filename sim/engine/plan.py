@@ -5,7 +5,7 @@ A run step is: read the aircraft (:data:`READS`), check the limits (every
 glide-path outer loop on the beam deviation), step the pilot (every ``pilot_divisor``
 steps; it holds its output in between), turn its output into an elevator change (sign,
 clip about trim), drive the autothrottle (glide path), store one raw row
-(:data:`RAW_COLUMNS`, then the pilot state), write the elevator, run the wings leveller
+(:data:`RAW_COLUMNS`, then ``remnant`` when the run has one, then the pilot state), write the elevator, run the wings leveller
 (every ``leveller_divisor`` steps) and advance JSBSim. The rows are handed to the log
 every ``flush_every`` steps.
 
@@ -13,6 +13,11 @@ Everything that sequence needs -- rates, gains, limits, block matrices, delay le
 the beam geometry, the row layout -- is a field of the plan; the two executors
 (:mod:`sim.engine.loop`: Python reference; ``sim.engine._fastloop``: compiled) read it
 from there and type none of it themselves.
+
+The pilot remnant (``[pilot.remnant]``, :mod:`pilots.remnant`) is a precomputed
+sequence, one value per pilot update, added to the pilot's output (after its delay,
+before the sign and the clip: it is part of what the pilot commands) and logged as the
+``remnant`` column (only when the run has one, after :data:`LOGGED_COLUMNS`).
 
 Pilot blocks are data (:class:`LinearStage`, :class:`RingStage`): matrices or a delay
 length plus an initial state. The executor keeps the state vectors.
@@ -29,6 +34,7 @@ import numpy as np
 
 from pilots import LinearBlock, PilotSpec
 from pilots.delays import ExactDelay
+from pilots.remnant import remnant_sequence
 from scenarios import geodesy
 
 RAD2DEG = 180.0 / math.pi
@@ -107,6 +113,8 @@ RAW_COLUMNS: tuple[str, ...] = (
     "gs_dev_deg",
 )
 """What an executor stores per step (then the pilot state); LOGGED_COLUMNS are derived from it."""
+REMNANT_COLUMN = ("remnant", "norm")
+"""The remnant's raw and logged column (name, unit), present only when the run has a remnant."""
 
 ENVELOPE: dict[str, float] = {
     "theta_dev_deg": 45.0,
@@ -350,7 +358,20 @@ class RunPlan:
     """Properties read each step, in this order (named by :attr:`read_names`)."""
     read_names: tuple[str, ...] = tuple(READS)
     writes_throttle: tuple[str, ...] = field(default=())
-    raw_columns: tuple[str, ...] = RAW_COLUMNS
+    remnant: np.ndarray | None = None
+    """The pilot remnant, one value per pilot update (step ``k`` uses ``k // pilot_divisor``), or None."""
+    remnant_rms: float | None = None
+    """Its stationary RMS (resolved from ``ratio`` when given so), or None."""
+
+    @property
+    def raw_columns(self) -> tuple[str, ...]:
+        """The columns of a raw row before the pilot states: RAW_COLUMNS (+ ``remnant``)."""
+        return RAW_COLUMNS if self.remnant is None else (*RAW_COLUMNS, REMNANT_COLUMN[0])
+
+    @property
+    def signal_columns(self) -> tuple[tuple[str, str], ...]:
+        """The logged columns before the pilot states: LOGGED_COLUMNS (+ ``remnant``)."""
+        return LOGGED_COLUMNS if self.remnant is None else (*LOGGED_COLUMNS, REMNANT_COLUMN)
 
     @property
     def has_glide_path(self) -> bool:
@@ -359,8 +380,8 @@ class RunPlan:
 
     @property
     def columns(self) -> list[tuple[str, str]]:
-        """The logged columns: LOGGED_COLUMNS, then the pilot states."""
-        return list(LOGGED_COLUMNS) + [(f"pilot_state_{i}", "") for i in range(self.n_states)]
+        """The logged columns: :attr:`signal_columns`, then the pilot states."""
+        return list(self.signal_columns) + [(f"pilot_state_{i}", "") for i in range(self.n_states)]
 
     def raw_index(self, name: str) -> int:
         """Column of raw signal ``name`` in a raw row."""
@@ -404,6 +425,7 @@ def plan(
     engine_count: int,
     user_pilot: Callable[[], UserPilot] | None = None,
     flush_every_s: float = FLUSH_EVERY_S,
+    remnant_rms: float | None = None,
 ) -> RunPlan:
     """The run's plan: from the spec, its task and the trimmed aircraft's values.
 
@@ -421,6 +443,10 @@ def plan(
         Builds the user pilot class instance (for ``pkg.mod:Class`` kinds).
     flush_every_s : float
         How often (simulated s) the rows go to the recorder; shorter for a live view.
+    remnant_rms : float, optional
+        The remnant's RMS when the spec has ``[pilot.remnant]``; by default
+        :func:`sim.engine.remnant.resolved_remnant_rms` (a ``ratio`` flies the spec
+        without remnant first, once per process).
     """
     cfg, dt = spec.config, spec.dt
     steps = round(cfg["duration_s"] / dt)
@@ -454,6 +480,21 @@ def plan(
         sequence = task.command_sequence()
         assert sequence is not None
         command = PitchCommand(np.ascontiguousarray(sequence, dtype=float))
+    remnant_cfg = cfg["pilot"].get("remnant")
+    remnant = None
+    if remnant_cfg is not None:
+        if remnant_rms is None:
+            from sim.engine.remnant import resolved_remnant_rms  # it flies runs: imported when needed
+
+            remnant_rms = resolved_remnant_rms(spec)  # type: ignore[arg-type]
+        assert remnant_rms is not None
+        remnant = remnant_sequence(
+            steps // schedule.pilot_divisor + 1,
+            pilot_dt,
+            float(remnant_cfg["Tn"]),
+            remnant_rms,
+            int(cfg["seed"]),
+        )
     return RunPlan(
         dt=dt,
         pilot_dt=pilot_dt,
@@ -468,6 +509,8 @@ def plan(
         n_states=n_states,
         pilot_kind=str(cfg["pilot"]["kind"]),
         writes_throttle=tuple(throttle_property(i) for i in range(engine_count)),
+        remnant=remnant,
+        remnant_rms=None if remnant is None else float(remnant_rms),  # type: ignore[arg-type]
     )
 
 

@@ -53,6 +53,7 @@ from sim.engine.plan import (
     plan,
     throttle_property,
 )
+from sim.engine.remnant import resolved_remnant_rms
 from sim.engine.spec import RunSpec
 from sim.engine.tasks import make_task
 
@@ -172,6 +173,7 @@ def run(
         Status ``completed``, ``crashed``, ``diverged``, ``error`` or ``interrupted``, with
         its reason; an interrupted run returns (its log finished) rather than raising.
     """
+    resolved_remnant_rms(spec)  # a [pilot.remnant] ratio flies the spec without remnant first (cached)
     run_started()  # a signal kept since a previous run ended (sim.engine.interrupts) stops us here
     if engine not in ("auto", "python"):
         raise ConfigError(f"engine must be 'auto' or 'python', got {engine!r}")

@@ -71,9 +71,11 @@ except ImportError:  # pragma: no cover - depends on the build
 def run_facts(spec: RunSpec, engine: str = "") -> dict[str, str]:
     """Key facts of a RunSpec (and the executor that flies it) as MCAP metadata (all strings)."""
     from sim import __version__
+    from sim.engine.remnant import remnant_config, resolved_remnant_rms
 
     cfg, delay = spec.config, spec.delay
-    return {
+    remnant = remnant_config(spec)
+    facts = {
         "pitl_version": __version__,
         "run_id": spec.run_id,
         "scenario": spec.name,
@@ -93,6 +95,10 @@ def run_facts(spec: RunSpec, engine: str = "") -> dict[str, str]:
         "seed": str(cfg.get("seed", 0)),
         "engine": engine,
     }
+    if remnant is not None:  # the RMS the run used (resolved from a ratio by a run without remnant)
+        facts["remnant_rms"] = repr(resolved_remnant_rms(spec))
+        facts["remnant_Tn"] = repr(float(remnant["Tn"]))
+    return facts
 
 
 def log_name(spec: RunSpec) -> str:

@@ -1,0 +1,84 @@
+"""Pilot remnant: seeded white noise through a first-order filter ``1/(Tn s + 1)``.
+
+A human operator's output holds, besides the part linear in the error, a remnant: noise
+roughly as large as a tenth of the output's power, with most of its power below a few
+rad/s. pitl models it as white noise shaped by ``1/(Tn s + 1)``, sampled at the pilot's
+rate. The sampled output of that continuous filter is exactly the AR(1) recursion
+
+.. math:: n_{i+1} = a\\, n_i + \\sigma \\sqrt{1 - a^2}\\, w_i, \\qquad a = e^{-\\Delta t / T_n},
+
+with ``w_i`` independent standard normal numbers (the exact discretisation of the
+Ornstein-Uhlenbeck process). Started from its stationary distribution
+(``n_0 = σ w_0``), the sequence is stationary from the first sample: RMS ``σ``,
+autocorrelation ``σ² a^|k|`` and spectrum ``σ² (1 - a²) / |1 - a e^{-jωΔt}|²``, which is
+``∝ 1/(1 + (ω Tn)²)`` well below the Nyquist frequency.
+
+The numbers come from numpy's PCG64 generator seeded with the scenario's ``seed``: the
+same seed gives the same bits.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+import numpy as np
+from scipy.signal import lfilter
+
+from pilots.errors import ConfigError, ConfigTypeError
+
+
+def remnant_pole(dt: float, Tn: float) -> float:
+    """The AR(1) coefficient ``a = exp(-dt/Tn)`` of the sampled filter."""
+    return math.exp(-dt / Tn)
+
+
+def remnant_sequence(n: int, dt: float, Tn: float, rms: float, seed: int) -> np.ndarray:
+    """``n`` samples (every ``dt`` s) of the stationary filtered remnant of RMS ``rms``.
+
+    Parameters
+    ----------
+    n : int
+        Number of samples (≥ 0).
+    dt : float
+        Sample time, s (> 0): the pilot's sample time.
+    Tn : float
+        Time constant of the shaping filter ``1/(Tn s + 1)``, s (> 0).
+    rms : float
+        Stationary RMS (≥ 0), in the pilot's output units.
+    seed : int
+        Seed of numpy's PCG64 generator (≥ 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        float64, shape ``(n,)``; bit-identical for the same arguments.
+
+    Raises
+    ------
+    pilots.errors.ConfigError
+        A value outside its range (ConfigTypeError for a non-number).
+    """
+    for name, value in (("n", n), ("seed", seed)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+            raise ConfigTypeError(f"remnant {name} must be an integer, got {value!r}")
+        if value < 0:
+            raise ConfigError(f"remnant {name} must be >= 0, got {value!r}")
+    for name, value, low_open in (("dt", dt, True), ("Tn", Tn, True), ("rms", rms, False)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise ConfigTypeError(f"remnant {name} must be a number, got {value!r}")
+        if not math.isfinite(value) or value < 0 or (low_open and value == 0):
+            raise ConfigError(
+                f"remnant {name} must be a finite number {'>' if low_open else '>='} 0, got {value!r}"
+            )
+    w = np.random.Generator(np.random.PCG64(int(seed))).standard_normal(int(n))
+    if n == 0:
+        return w
+    a = remnant_pole(float(dt), float(Tn))
+    gain = float(rms) * math.sqrt(-math.expm1(-2.0 * float(dt) / float(Tn)))  # σ √(1 - a²)
+    first = float(rms) * w[0]
+    rest = lfilter([gain], [1.0, -a], w[1:], zi=[a * first])[0]
+    return np.concatenate([[first], rest])
+
+
+__all__ = ["remnant_pole", "remnant_sequence"]
