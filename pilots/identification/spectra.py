@@ -426,7 +426,7 @@ def describing_function(
     *,
     skip_periods: int | None = None,
     window_s: tuple[float, float] | None = None,
-    neighbours: int = 2,
+    neighbours: int = 4,
 ) -> DescribingFunction:
     """Estimate H = U/E at the forcing lines of one or several records of the same task.
 

@@ -193,3 +193,30 @@ def test_pade_bias_matches_the_frequency_domain_prediction():
     assert rows[1]["tau_hat"] < 0.3 - 0.005
     assert rows[8]["tau_hat"] == pytest.approx(0.3, abs=0.005)
     assert rows[8]["kp_bias_pct"] == pytest.approx(0.0, abs=2.0)
+
+
+@pytest.mark.jsbsim
+@pytest.mark.slow
+@pytest.mark.parametrize("ratio", [0.1, 0.3])
+def test_with_remnant_the_truth_is_inside_the_reported_intervals(tmp_path, ratio):
+    """Four seeds of remnant: each record's estimate within 3σ, their average within 2σ."""
+    logs = [
+        fly(tmp_path, f"r{seed}", "PD-1O-TD", PD1O, [f"pilot.remnant={{ratio={ratio}}}", f"seed={seed}"])
+        for seed in range(4)
+    ]
+    sources = load_inputs(logs)
+    truth = PD1O | {"tau": 0.3}
+    singles = [identify_inputs([s]).result for s in sources]
+    for r in singles:
+        assert min(r["coherence"]) < 0.999  # the remnant is there
+        for name in ("Kp", "tau"):
+            assert abs(r["params"][name] - truth[name]) <= 3 * r["stderr"][name], (
+                name,
+                r["params"],
+                r["stderr"],
+            )
+    average = identify_inputs(sources).result
+    assert average["n_records"] == 4
+    for name in ("Kp", "tau"):
+        assert abs(average["params"][name] - truth[name]) <= 2 * average["stderr"][name], (name, average)
+        assert average["stderr"][name] < 0.75 * np.median([r["stderr"][name] for r in singles])
