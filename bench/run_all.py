@@ -25,6 +25,7 @@ BENCHMARKS = [
     "bench.bench_loop",
     "bench.bench_sweep",
     "bench.bench_hq",
+    "bench.bench_identify",
 ]
 REPORT = ROOT / "docs" / "performance.md"
 

@@ -3,7 +3,7 @@
 Pure numerics (numpy, scipy): records in, estimates out. :mod:`.spectra` estimates the
 describing function H = U/E at the forcing lines of a periodic task (with its variance
 from the remnant and the coherence), :mod:`.model` describes the models (any pitl pilot
-kind with an exact delay ``tau``, optionally ``+nms``), :mod:`.fit` fits them and checks
+kind with an exact delay ``tau``, optionally ``+nms``), :mod:`.fitting` fits them and checks
 them in the time domain (VAF).
 
 Examples
@@ -19,7 +19,7 @@ Examples
 (0.5, 0.2)
 """
 
-from .fit import FitResult, fit, identify, predict, vaf
+from .fitting import FitResult, fit, identify, predict, vaf
 from .model import FIT_BOUNDS, NMS_PARAMS, PilotModel
 from .spectra import DescribingFunction, Record, Window, common_period, describing_function
 

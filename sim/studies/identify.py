@@ -32,7 +32,7 @@ from pilots.identification import (
     identify,
     predict,
 )
-from pilots.identification.fit import DEFAULT_STARTS
+from pilots.identification.fitting import DEFAULT_STARTS
 from sim.logs.encoding import PARTIAL_SUFFIX
 
 ERROR_COLUMN, OUTPUT_COLUMN, FORCING_COLUMN = "error", "pilot_output", "command"
@@ -615,8 +615,8 @@ def pade_bias_table(rows: Sequence[Mapping[str, Any]]) -> str:
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---:" for _ in head) + "|"]
     for n in orders:
         cells = [str(n)]
-        cells += [f"{by[(t, n)]['tau_bias_ms']:+.1f}" if (t, n) in by else "" for t in taus]
-        cells += [f"{by[(t, n)]['kp_bias_pct']:+.2f}" if (t, n) in by else "" for t in taus]
+        cells += [f"{by[(t, n)]['tau_bias_ms']:+.3g}" if (t, n) in by else "" for t in taus]
+        cells += [f"{by[(t, n)]['kp_bias_pct']:+.2g}" if (t, n) in by else "" for t in taus]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
