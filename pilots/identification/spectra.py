@@ -342,7 +342,7 @@ def find_window(
     skip = (1 if whole >= 2 else 0) if skip_periods is None else skip_periods
     if not 0 <= skip < whole:
         raise ConfigError(
-            f"skip_periods must be in 0..{whole - 1} (the record holds {whole} periods), got {skip}"
+            f"--skip-periods must be in 0..{whole - 1} (the record holds {whole} periods), got {skip}"
         )
     return Window(skip * period, (whole - skip) * period, period, dt, t0)
 
