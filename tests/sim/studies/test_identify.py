@@ -93,19 +93,23 @@ def test_a_neuromuscular_pilot_is_identified_with_nms(tmp_path):
     assert without["cost"] > 100 * with_nms["cost"]  # the second order is needed to explain the lines
 
 
-def sum_of_sines(t, seed=4):
-    harmonics = np.array([2, 3, 5, 8, 13, 21, 34, 55])  # of 2π/40 s: 0.31 .. 8.6 rad/s
-    w = 2 * np.pi / 40.0 * harmonics
+def sum_of_sines(t, seed=4, harmonics=(2, 3, 5, 8, 13, 21, 34, 55)):
+    """Harmonics of 2π/40 s (default 0.31 .. 8.6 rad/s), flat below 1.5 rad/s, 0.2 above."""
+    w = 2 * np.pi / 40.0 * np.asarray(harmonics)
     amps = np.where(w < 1.5, 1.0, 0.2)
     phases = np.random.default_rng(seed).uniform(0, 2 * np.pi, w.size)
     return w, np.sum(amps[:, None] * np.sin(w[:, None] * t[None, :] + phases[:, None]), axis=0)
 
 
-def simulate_loop(plant_num, plant_den, pilot, tau, duration=80.0):
-    """Compensatory loop e = f - y, u = Yp(e) delayed by tau, y = plant(u): 1 kHz, sampled at 100 Hz."""
+def simulate_loop(plant_num, plant_den, pilot, tau, duration=80.0, disturbance=None):
+    """Compensatory loop e = f - y, u = Yp(e) delayed by tau, y = plant(u + d): 1 kHz, sampled at 100 Hz.
+
+    ``disturbance``: harmonics of a second sum of sines d added to the plant's input.
+    """
     dt = 1e-3
     t = np.arange(round(duration / dt) + 1) * dt
     w, f = sum_of_sines(t)
+    d = np.zeros(t.size) if disturbance is None else 0.5 * sum_of_sines(t, 9, disturbance)[1]
     kp, tp, t1 = pilot
     Ae, Be, Ce, De, _ = cont2discrete(tf2ss([kp * tp, kp], [t1, 1.0]), dt, method="foh")
     Ap, Bp, Cp, _, _ = cont2discrete(tf2ss(plant_num, plant_den), dt, method="zoh")
@@ -119,8 +123,10 @@ def simulate_loop(plant_num, plant_den, pilot, tau, duration=80.0):
         v[k] = Ce @ xe + De * e[k]
         xe = Ae @ xe + Be * e[k]
         u[k] = v[k - lag] if k >= lag else 0.0
-        xp = Ap @ xp + Bp * u[k]
+        xp = Ap @ xp + Bp * (u[k] + d[k])
     keep = slice(None, None, 10)
+    if disturbance is not None:
+        return w, t[keep], e[keep], u[keep], f[keep], d[keep]
     return w, t[keep], e[keep], u[keep], f[keep]
 
 
@@ -153,6 +159,26 @@ def test_a_csv_from_an_independent_simulation_is_identified(tmp_path, plant, pil
         assert r["params"]["Tp"] == pytest.approx(tp, rel=0.02)
         assert r["params"]["T1"] == pytest.approx(t1, rel=0.05)
         assert r["vaf_pct"] > 99.0
+
+
+def test_target_and_disturbance_lines_are_both_identified(tmp_path):
+    """A disturbance on interleaved lines at the plant input: H_p at both sets of lines."""
+    harmonics = (4, 6, 10, 16, 27, 44)  # between the target's 2, 3, 5, 8, 13, 21, 34, 55
+    _, t, e, u, f, d = simulate_loop([1.0], [1.0, 0.0], (2.0, 0.3, 0.2), 0.25, disturbance=harmonics)
+    path = tmp_path / "two.csv"
+    np.savetxt(
+        path, np.column_stack([t, e, u, f, d]), delimiter=",", header="t,e,u,ft,fd", comments="", fmt="%.12g"
+    )
+    r = identify_inputs([csv_source(path, "t", "e", "u", forcing=["ft", "fd"])], "PD-1O-TD").result
+    lines = np.round(np.array(r["frequencies_rad_s"]) * 40 / (2 * np.pi)).astype(int)
+    assert [x for x, s in zip(lines, r["sets"], strict=True) if s == "disturbance"] == list(harmonics)
+    assert sorted(lines) == sorted([2, 3, 5, 8, 13, 21, 34, 55, *harmonics])
+    s = 1j * np.array(r["frequencies_rad_s"])
+    truth = 2.0 * (1 + 0.3 * s) / (1 + 0.2 * s) * np.exp(-0.25 * s)
+    measured = np.array([complex(a, b) for a, b in r["describing_function"]])
+    np.testing.assert_allclose(measured, truth, rtol=1e-4)
+    assert r["params"]["Kp"] == pytest.approx(2.0, rel=0.02)
+    assert r["params"]["tau"] == pytest.approx(0.25, abs=0.005)
 
 
 def test_csv_inputs_are_checked(tmp_path):
