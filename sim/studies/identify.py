@@ -376,11 +376,7 @@ def identify_inputs(
     pilot_model = PilotModel.parse(model or default_model(sources), free, fixed)
     lines = sources[0].frequencies
     for s in sources[1:]:
-        if (s.frequencies is None) != (lines is None) or (
-            lines is not None
-            and s.frequencies is not None
-            and not all(np.allclose(a, b) for a, b in zip(lines, s.frequencies, strict=False))
-        ):
+        if not _same_lines(lines, s.frequencies):
             raise ConfigError(
                 f"{s.path}: inputs averaged together must share the forcing lines of {sources[0].path}"
             )
@@ -390,6 +386,14 @@ def identify_inputs(
     out = Identification(list(sources), df, fitted, score)
     out.result = result_dict(out)
     return out
+
+
+def _same_lines(a: list[np.ndarray] | None, b: list[np.ndarray] | None) -> bool:
+    if a is None or b is None:
+        return a is b
+    return len(a) == len(b) and all(
+        x.shape == y.shape and np.allclose(x, y) for x, y in zip(a, b, strict=True)
+    )
 
 
 def _finite(x: float) -> float | None:
