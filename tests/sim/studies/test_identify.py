@@ -198,7 +198,9 @@ def test_csv_inputs_are_checked(tmp_path):
     )
     with pytest.raises(ConfigError, match="--model is needed"):
         identify_inputs([csv_source(path, "t", "err", "out", frequencies=[[1.0]])])
-    one, two = (csv_source(path, "t", "err", "out", frequencies=lines) for lines in ([[1.0]], [[1.0, 2.0]]))
+    one, two = (
+        csv_source(path, "t", "err", "out", frequencies=lines) for lines in ([[1.0, 2.0]], [[1.0, 2.0, 3.0]])
+    )
     with pytest.raises(ConfigError, match="must share the forcing lines"):
         identify_inputs([one, two], "P-TD")
 
