@@ -26,6 +26,7 @@ BENCHMARKS = [
     "bench.bench_sweep",
     "bench.bench_hq",
     "bench.bench_convergence",
+    "bench.bench_identify",
 ]
 REPORT = ROOT / "docs" / "performance.md"
 

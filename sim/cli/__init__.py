@@ -49,6 +49,7 @@ COMMANDS = {
     "sweep": ".sweep_cmd",
     "hq": ".hq_cmd",
     "convergence": ".convergence_cmd",
+    "identify": ".identify_cmd",
 }
 
 
