@@ -17,6 +17,7 @@ Markers (registered in pyproject.toml, ``--strict-markers``):
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import os
 import subprocess
@@ -118,17 +119,50 @@ def _one_blas_thread(request: pytest.FixtureRequest):
         yield
 
 
+def _check_flying_marked(request: pytest.FixtureRequest, args: tuple) -> None:
+    """Fail a test that calls a subcommand of ``FLYING_COMMANDS`` without the ``jsbsim`` marker."""
+    command = str(args[0]) if args else ""
+    if command in FLYING_COMMANDS and request.node.get_closest_marker("jsbsim") is None:
+        pytest.fail(f"runs `pitl {command}` but is not marked @pytest.mark.jsbsim", pytrace=False)
+
+
 @pytest.fixture
 def pitl(request: pytest.FixtureRequest) -> Callable[..., subprocess.CompletedProcess]:
     """Callable running the ``pitl`` console script (see :func:`run_pitl`); returns CompletedProcess."""
     assert PITL.exists(), f"console script missing: {PITL} (install the project first)"
-    marked = request.node.get_closest_marker("jsbsim") is not None
 
     def call(*args, **kwargs) -> subprocess.CompletedProcess:
-        command = str(args[0]) if args else ""
-        if command in FLYING_COMMANDS and not marked:
-            pytest.fail(f"runs `pitl {command}` but is not marked @pytest.mark.jsbsim", pytrace=False)
+        _check_flying_marked(request, args)
         return run_pitl(*args, **kwargs)
+
+    return call
+
+
+@pytest.fixture
+def pitl_main(
+    request: pytest.FixtureRequest, capsys: pytest.CaptureFixture[str]
+) -> Callable[..., subprocess.CompletedProcess]:
+    """Callable running ``sim.cli.main(argv)`` in this process; returns a CompletedProcess.
+
+    The console script's own entry point without a new interpreter (~0.6 s saved a call):
+    ``pitl_main(*args, cwd=None)`` gives ``returncode`` (``main``'s return value, or the code
+    of a ``SystemExit`` from ``--help``/``--version``), ``stdout`` and ``stderr`` (captured
+    with ``capsys``). Use the ``pitl`` fixture for what only a process shows: the console
+    script itself, signals, a closed stdout, a terminal, the environment.
+    """
+    from sim.cli import main
+
+    def call(*args: str | os.PathLike, cwd: str | os.PathLike | None = None) -> subprocess.CompletedProcess:
+        _check_flying_marked(request, args)
+        argv = [str(a) for a in args]
+        capsys.readouterr()  # what the test printed before is not the command's
+        with contextlib.chdir(cwd) if cwd is not None else contextlib.nullcontext():
+            try:
+                code = main(argv)
+            except SystemExit as exc:  # argparse's --help and --version
+                code = exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 1
+        out = capsys.readouterr()
+        return subprocess.CompletedProcess(["pitl", *argv], code, out.out, out.err)
 
     return call
 
@@ -140,7 +174,7 @@ def pitl_script() -> Path:
     return PITL
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def repo_root() -> Path:
     """The checkout's root folder (holds ``scenarios/``, ``aircraft/``, ``pyproject.toml``)."""
     return ROOT

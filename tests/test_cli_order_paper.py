@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import json
 import subprocess
-import sys
 import time
 
 import pytest
@@ -92,16 +91,14 @@ def test_order_bad_input_one_line_exit_2(capsys, args, words):
     assert captured.out == ""
 
 
-def test_paper_unwritable_dir_one_line_exit_2(tmp_path):
+def test_paper_unwritable_dir_one_line_exit_2(pitl_main, tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")
-    code = (
-        f"import sys; from sim.cli import main; sys.exit(main(['paper', '--out', {str(blocker / 'out')!r}]))"
-    )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "--out" in lines[0] and "Traceback" not in proc.stderr
+    proc = pitl_main("paper", "--out", blocker / "out")
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.startswith(f"pitl: error: --out {str(blocker / 'out')!r} ")
+    assert proc.stderr.count("\n") == 1 and "(Not a directory)" in proc.stderr
+    assert not (tmp_path / "out").exists() and blocker.read_text() == "not a directory"
 
 
 @pytest.mark.slow
@@ -147,10 +144,10 @@ def test_paper_writes_everything_fast(tmp_path, capsys):
         ),
     ],
 )
-def test_order_hopeless_searches_stop_at_once(pitl, extra, code, message):
+def test_order_hopeless_searches_stop_at_once(pitl_main, extra, code, message):
     t0 = time.monotonic()
     gain, *extra = extra
-    res = pitl("order", "--num", gain, "--den", "0.4", "1", *extra, timeout=30)
+    res = pitl_main("order", "--num", gain, "--den", "0.4", "1", *extra)
     assert time.monotonic() - t0 < 15
     assert res.returncode == code, res.stderr
     assert message in (res.stderr if code == 2 else res.stdout), res.stdout + res.stderr
@@ -182,12 +179,12 @@ def _order_on_a_terminal(pitl_script, args):
     return out, seen.decode(errors="replace")
 
 
-def test_order_progress_only_on_a_terminal(pitl, pitl_script):
+def test_order_progress_only_on_a_terminal(pitl_main, pitl_script):
     args = [*PAPER_ARGS[:-1], "1e-9"]
     out, terminal = _order_on_a_terminal(pitl_script, args)
     assert "minimum Padé order" in out
     steps = [int(n) for n in __import__("re").findall(r"n = (\d+)/500", terminal)]
     found = int(out.strip().rsplit(" ", 1)[1])
     assert steps == list(range(1, found + 1)), terminal
-    piped = pitl(*args)
-    assert piped.returncode == 0 and piped.stderr == ""
+    piped = pitl_main(*args)  # stderr is no terminal: no progress
+    assert piped.returncode == 0 and piped.stderr == "" and piped.stdout == out

@@ -11,8 +11,6 @@ import math
 import os
 import re
 import subprocess
-import sys
-import textwrap
 
 import pytest
 
@@ -125,11 +123,11 @@ SET_CASES = [
     "scenario, overrides, shown", SET_CASES, ids=[f"{s}:{' '.join(o)[:40]}" for s, o, _ in SET_CASES]
 )
 @pytest.mark.jsbsim
-def test_hostile_set_overrides(pitl, tmp_path, scenario, overrides, shown):
+def test_hostile_set_overrides(pitl_main, tmp_path, scenario, overrides, shown):
     args = ["run", scenario, "--out", tmp_path, "--no-log"]
     for o in overrides:
         args += ["--set", o]
-    out = pitl(*args, timeout=60)
+    out = pitl_main(*args)
     assert_one_line_exit_2(out, *shown)
     assert not list(tmp_path.glob("**/*.mcap"))
 
@@ -166,10 +164,10 @@ FLAG_CASES = [
     [pytest.param(a, s, marks=[pytest.mark.jsbsim] if a[0] == "run" else []) for a, s in FLAG_CASES],
     ids=[" ".join(a)[:50] for a, _ in FLAG_CASES],
 )
-def test_hostile_flags(pitl, tmp_path, args, shown):
+def test_hostile_flags(pitl_main, tmp_path, args, shown):
     if args[0] == "run":
         args = [*args, "--out", tmp_path, "--no-log"]
-    assert_one_line_exit_2(pitl(*args, timeout=60), *shown)
+    assert_one_line_exit_2(pitl_main(*args), *shown)
 
 
 # -- scenario files written here ----------------------------------------------------------------
@@ -199,28 +197,28 @@ FILE_CASES = [
 
 @pytest.mark.parametrize("label, content, shown", FILE_CASES, ids=[c[0] for c in FILE_CASES])
 @pytest.mark.jsbsim
-def test_hostile_scenario_files(pitl, tmp_path, label, content, shown):
+def test_hostile_scenario_files(pitl_main, tmp_path, label, content, shown):
     path = tmp_path / f"{label}.toml"
     path.write_bytes(content)
-    out = pitl("run", path, "--out", tmp_path / "out", "--no-log", timeout=60)
+    out = pitl_main("run", path, "--out", tmp_path / "out", "--no-log")
     assert_one_line_exit_2(out, str(path), *shown)
 
 
 @pytest.mark.jsbsim
-def test_a_missing_scenario_path_is_an_error_not_the_shipped_one(pitl, tmp_path):
+def test_a_missing_scenario_path_is_an_error_not_the_shipped_one(pitl_main, tmp_path):
     missing = tmp_path / "nowhere" / "pitch_step.toml"
-    out = pitl("run", missing, "--out", tmp_path, "--duration", "0.2", "--no-log", timeout=60)
+    out = pitl_main("run", missing, "--out", tmp_path, "--duration", "0.2", "--no-log")
     assert_one_line_exit_2(out, f"scenario '{missing}' not found")
-    out = pitl(
-        "run", "pitch_step.toml", "--out", tmp_path, "--duration", "0.2", "--no-log", cwd=tmp_path, timeout=60
+    out = pitl_main(
+        "run", "pitch_step.toml", "--out", tmp_path, "--duration", "0.2", "--no-log", cwd=tmp_path
     )  # a path relative to the cwd, which has no such file
     assert_one_line_exit_2(out, "scenario 'pitch_step.toml' not found")
 
 
 @pytest.mark.jsbsim
-def test_scenario_name_never_writes_outside_out(pitl, tmp_path):
+def test_scenario_name_never_writes_outside_out(pitl_main, tmp_path):
     out_dir = tmp_path / "a" / "b"
-    out = pitl(
+    out = pitl_main(
         "run",
         "pitch_step",
         "--out",
@@ -229,50 +227,49 @@ def test_scenario_name_never_writes_outside_out(pitl, tmp_path):
         "0.2",
         "--set",
         'name="../../escaped"',
-        timeout=60,
     )
     assert_one_line_exit_2(out, "'name'", "'../../escaped'")
     assert not [p for p in tmp_path.rglob("*") if p.is_file()]
 
 
 @pytest.mark.jsbsim
-def test_default_name_from_a_hostile_file_name_is_rejected(pitl, tmp_path):
+def test_default_name_from_a_hostile_file_name_is_rejected(pitl_main, tmp_path):
     path = tmp_path / (".hidden" + ".toml")
     path.write_text(STEP_TASK)
-    out = pitl("run", path, "--out", tmp_path / "out", "--no-log", timeout=60)
+    out = pitl_main("run", path, "--out", tmp_path / "out", "--no-log")
     assert_one_line_exit_2(out, "'name'", "defaults to the file name", "got '.hidden'")
 
 
 # -- OS errors on outputs ------------------------------------------------------------------------
 @pytest.mark.jsbsim
-def test_outputs_in_the_way_are_one_line_naming_the_path(pitl, tmp_path):
+def test_outputs_in_the_way_are_one_line_naming_the_path(pitl_main, tmp_path):
     a_file = tmp_path / "a_file"
     a_file.write_text("x")
     assert_one_line_exit_2(
-        pitl("run", "pitch_step", "--out", a_file, "--duration", "0.2", timeout=60),
+        pitl_main("run", "pitch_step", "--out", a_file, "--duration", "0.2"),
         f"--out '{a_file}' is a file, not a folder",
     )
     assert_one_line_exit_2(
-        pitl("run", "pitch_step", "--out", a_file / "sub", "--duration", "0.2", timeout=60),
+        pitl_main("run", "pitch_step", "--out", a_file / "sub", "--duration", "0.2"),
         f"'{a_file / 'sub'}'",
         "Not a directory",
     )
     out_dir = tmp_path / "out"
     (out_dir / "pitch_step_c172p_exact.mcap").mkdir(parents=True)  # a folder where the log goes
-    out = pitl("run", "pitch_step", "--out", out_dir, "--duration", "0.2", timeout=60)
+    out = pitl_main("run", "pitch_step", "--out", out_dir, "--duration", "0.2")
     assert_one_line_exit_2(out, str(out_dir / "pitch_step_c172p_exact.mcap"), "Is a directory")
 
 
 @pytest.mark.jsbsim
-def test_review_output_in_the_way(pitl, tmp_path):
-    assert pitl("run", "pitch_step", "--out", tmp_path, "--duration", "0.2", timeout=60).returncode == 0
+def test_review_output_in_the_way(pitl_main, tmp_path):
+    assert pitl_main("run", "pitch_step", "--out", tmp_path, "--duration", "0.2").returncode == 0
     assert_one_line_exit_2(
-        pitl("review", tmp_path, "-o", tmp_path, timeout=120), f"-o '{tmp_path}' is a folder, not a file"
+        pitl_main("review", tmp_path, "-o", tmp_path), f"-o '{tmp_path}' is a folder, not a file"
     )
     blocker = tmp_path / "blocker"
     blocker.write_text("x")
     assert_one_line_exit_2(
-        pitl("review", tmp_path, "-o", blocker / "r.rrd", timeout=120), f"'{blocker}' is a file, not a folder"
+        pitl_main("review", tmp_path, "-o", blocker / "r.rrd"), f"'{blocker}' is a file, not a folder"
     )
 
 
@@ -293,37 +290,37 @@ def test_closed_stdout_exits_141_quietly(pitl_script):
     assert out.returncode == 141 and out.stderr == ""
 
 
-INJECT = textwrap.dedent("""
-    import sys
+INJECTED = "injected: an internal invariant failed"
+
+
+@pytest.fixture
+def broken_pade(monkeypatch):
+    """``broken_pade(exc_type)``: ``pitl pade``'s report raises ``exc_type(INJECTED)`` from inside."""
     import sim.cli.pade_cmd as pade_cmd
-    from sim.cli import main
 
-    def broken(*args, **kwargs):
-        raise {exc}("injected: an internal invariant failed")
+    def install(exc_type: type[BaseException]) -> list[str]:
+        def broken(*args, **kwargs):
+            raise exc_type(INJECTED)
 
-    pade_cmd.report = broken
-    sys.exit(main(["pade", "--tau", "0.5", "--order", "2"]))
-""")
+        monkeypatch.setattr(pade_cmd, "report", broken)
+        return ["pade", "--tau", "0.5", "--order", "2"]
+
+    return install
 
 
-@pytest.mark.parametrize("exc", ["TypeError", "ValueError", "KeyError"])
-def test_internal_errors_are_a_traceback_and_exit_3(exc):
-    out = subprocess.run(
-        [sys.executable, "-c", INJECT.format(exc=exc)], capture_output=True, text=True, timeout=60
-    )
+@pytest.mark.parametrize("exc", [TypeError, ValueError, KeyError])
+def test_internal_errors_are_a_traceback_and_exit_3(pitl_main, broken_pade, exc):
+    out = pitl_main(*broken_pade(exc))
     assert out.returncode == 3, out.stderr
     assert "Traceback (most recent call last)" in out.stderr
-    assert f"{exc}: " in out.stderr and "injected: an internal invariant failed" in out.stderr
+    assert f"{exc.__name__}: " in out.stderr and INJECTED in out.stderr
     last = out.stderr.strip().splitlines()[-1]
     assert last == "pitl: internal error (a bug): please report it with the traceback above"
 
 
-def test_a_pitl_error_from_inside_a_command_stays_exit_2():
-    code = INJECT.replace("raise {exc}(", "raise ConfigError(").replace(
-        "import sys\n", "import sys\nfrom pilots.errors import ConfigError\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
-    assert out.returncode == 2 and out.stderr == "pitl: error: injected: an internal invariant failed\n"
+def test_a_pitl_error_from_inside_a_command_stays_exit_2(pitl_main, broken_pade):
+    out = pitl_main(*broken_pade(ConfigError))
+    assert out.returncode == 2 and out.stderr == f"pitl: error: {INJECTED}\n"
 
 
 # -- the API checks too -----------------------------------------------------------------------
@@ -436,11 +433,15 @@ def test_every_numeric_scenario_key_has_a_stated_range():
     assert re.fullmatch(r"in \(0, 3600\] s", scenarios.RANGES["duration_s"].describe())
 
 
-def test_a_broken_pipe_elsewhere_is_not_taken_for_a_closed_stdout():
-    """Only a stdout nobody reads exits 141 quietly; another pipe's EPIPE is reported."""
-    code = INJECT.format(exc="BrokenPipeError")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
-    assert out.returncode == 2 and out.stderr == "pitl: error: injected: an internal invariant failed\n"
+def test_a_broken_pipe_elsewhere_is_not_taken_for_a_closed_stdout(broken_pade, capfd):
+    """Only a stdout nobody reads exits 141 quietly; another pipe's EPIPE is reported.
+
+    ``capfd``: stdout is a real file descriptor (a file someone reads), as in a process.
+    """
+    from sim.cli import main
+
+    assert main(broken_pade(BrokenPipeError)) == 2
+    assert capfd.readouterr().err == f"pitl: error: {INJECTED}\n"
 
 
 def test_a_bare_shipped_name_wins_over_a_folder_of_that_name(tmp_path):

@@ -1,4 +1,5 @@
-"""`pitl pade` through the installed console script."""
+"""`pitl pade`: in this process through ``sim.cli.main`` (the ``pitl_main`` fixture), and once
+through the installed console script, whose exit code and output must be ``main``'s."""
 
 import json
 
@@ -8,8 +9,8 @@ import pytest
 from pilots import scaled_poles
 
 
-def test_json_poles_are_accurate(pitl):
-    out = pitl("pade", "--tau", "0.7", "--order", "150", "--json")
+def test_json_poles_are_accurate(pitl_main):
+    out = pitl_main("pade", "--tau", "0.7", "--order", "150", "--json")
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
     assert data["tau"] == 0.7 and data["order"] == 150
@@ -19,8 +20,8 @@ def test_json_poles_are_accurate(pitl):
     assert data["accurate_band"]["omega_max_rad_s"] > 100
 
 
-def test_text_output_with_dt(pitl):
-    out = pitl("pade", "--tau", "0.5", "--order", "3", "--dt", "0.01")
+def test_text_output_with_dt(pitl_main):
+    out = pitl_main("pade", "--tau", "0.5", "--order", "3", "--dt", "0.01")
     assert out.returncode == 0
     assert "error < 1e-09 for 0 <= ω <=" in out.stdout
     assert "spectral radius" in out.stdout
@@ -39,10 +40,19 @@ def test_text_output_with_dt(pitl):
         (["--order", "2"], "--tau"),
     ],
 )
-def test_bad_input_is_one_line_exit_2(pitl, args, shown):
-    out = pitl("pade", *args)
+def test_bad_input_is_one_line_exit_2(pitl_main, args, shown):
+    out = pitl_main("pade", *args)
     assert out.returncode == 2
     assert out.stdout == ""
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and shown in lines[0], out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_the_console_script_exits_with_mains_code_and_output(pitl, pitl_main):
+    args = ("pade", "--tau", "0.5", "--order", "0")
+    process, in_process = pitl(*args), pitl_main(*args)
+    assert process.returncode == in_process.returncode == 2
+    assert process.stdout == in_process.stdout == ""
+    assert process.stderr == in_process.stderr
+    assert process.stderr.startswith("pitl: error: ") and process.stderr.count("\n") == 1
