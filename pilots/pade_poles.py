@@ -122,51 +122,94 @@ def _local_poly_interp(x: np.ndarray, y: np.ndarray, x_new: np.ndarray, deg: int
     """Piecewise polynomial interpolation of complex data through ``deg+1`` nearest nodes."""
     if x.size == 1:
         return np.full(x_new.shape, y[0], dtype=complex)
-    out = np.empty(x_new.shape, dtype=complex)
     npts = deg + 1
-    for i, xi in enumerate(x_new):
-        j = int(np.searchsorted(x, xi))
-        lo = min(max(j - npts // 2, 0), x.size - npts)
-        xs, ys = x[lo : lo + npts], y[lo : lo + npts]
-        # Lagrange form: stable enough for 4 nodes
-        acc = 0.0j
-        for a in range(npts):
-            weight = 1.0
-            for b in range(npts):
-                if b != a:
-                    weight *= (xi - xs[b]) / (xs[a] - xs[b])
-            acc += weight * ys[a]
-        out[i] = acc
+    lo = np.clip(np.searchsorted(x, x_new) - npts // 2, 0, x.size - npts)
+    nodes = lo[:, None] + np.arange(npts)
+    xs, ys = x[nodes], y[nodes]
+    # Lagrange form: stable enough for 4 nodes
+    out = np.zeros(x_new.shape, dtype=complex)
+    for a in range(npts):
+        weight = np.ones(x_new.shape)
+        for b in range(npts):
+            if b != a:
+                weight *= (x_new - xs[:, b]) / (xs[:, a] - xs[:, b])
+        out += weight * ys[:, a]
     return out
 
 
+def _symmetric_layout(z: np.ndarray, order: int) -> np.ndarray:
+    """Seeds as ``[upper, conj(upper), real]``: m = n // 2 poles with Im > 0, their exact
+    conjugates, and the real pole of an odd order last."""
+    z = np.asarray(z, dtype=complex)
+    real = []
+    if order % 2:
+        k = int(np.argmin(np.abs(z.imag)))
+        real, z = [complex(z[k].real, 0.0)], np.delete(z, k)
+    upper = z[np.argsort(z.imag)][order // 2 :]  # the m largest imaginary parts
+    upper = np.where(upper.imag > 0, upper, upper.real + 1e-3j * np.abs(upper))
+    return np.concatenate([upper, np.conj(upper), np.array(real, dtype=complex)])
+
+
 def _residual_and_jacobian(z: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
-    diff = z[:, None] - z[None, :]
-    np.fill_diagonal(diff, 1.0)
+    """Residuals and complex Jacobian rows of the upper poles and the real one (if any).
+
+    The other equations are the conjugates of these (``z`` in :func:`_symmetric_layout`).
+    """
+    m = order // 2
+    rows = np.r_[0:m, 2 * m : order]
+    own = (np.arange(rows.size), rows)
+    diff = z[rows, None] - z[None, :]
+    diff[own] = 1.0
     inv = 1.0 / diff
-    np.fill_diagonal(inv, 0.0)
-    residual = inv.sum(axis=1) - order / z - 0.5
+    inv[own] = 0.0
+    zr = z[rows]
+    residual = inv.sum(axis=1) - order / zr - 0.5
     jac = inv * inv
-    np.fill_diagonal(jac, 0.0)
-    diag = -jac.sum(axis=1) + order / (z * z)
-    np.fill_diagonal(jac, diag)
+    jac[own] = -jac.sum(axis=1) + order / (zr * zr)
     return residual, jac
 
 
+def _symmetric_step(res: np.ndarray, jac: np.ndarray, order: int) -> np.ndarray:
+    """The Newton step of the full complex system, solved as the real n x n system it is.
+
+    With the lower poles tied to the upper ones (``dz = [du, conj(du), dr]``, ``dr`` real),
+    each upper row reads ``(A + B) x + i (A - B) y + C dr = F`` for ``du = x + i y``
+    (``A``, ``B``, ``C``: the Jacobian's columns of the upper, lower and real poles); its real
+    and imaginary parts and the real part of the real pole's row are n real equations. A real
+    solve costs a quarter of the complex one and gives the same step.
+    """
+    m = order // 2
+    a, b, c = jac[:, :m], jac[:, m : 2 * m], jac[:, 2 * m :]
+    block = np.hstack([a + b, 1j * (a - b), c])
+    upper, real = block[:m], block[m:]
+    matrix = np.vstack([upper.real, upper.imag, real.real])
+    rhs = np.concatenate([res[:m].real, res[:m].imag, res[m:].real])
+    sol = np.linalg.solve(matrix, rhs)
+    du = sol[:m] + 1j * sol[m : 2 * m]
+    return np.concatenate([du, np.conj(du), sol[2 * m :].astype(complex)])
+
+
+def _norm(res: np.ndarray, order: int) -> float:
+    """Norm of the full residual (the upper rows stand for their conjugates too)."""
+    m = order // 2
+    return float(np.sqrt(2.0 * np.sum(np.abs(res[:m]) ** 2) + np.sum(np.abs(res[m:]) ** 2)))
+
+
 def _newton(z: np.ndarray, order: int) -> np.ndarray:
-    """Damped Newton iteration on the electrostatic equations."""
-    z = z.astype(complex).copy()
+    """Damped Newton iteration on the electrostatic equations (conjugate-symmetric)."""
+    z = _symmetric_layout(z, order)
+    rows = np.r_[0 : order // 2, 2 * (order // 2) : order]
     res, jac = _residual_and_jacobian(z, order)
-    norm = np.linalg.norm(res)
+    norm = _norm(res, order)
     final = False
     for _ in range(_MAX_NEWTON):
-        step = np.linalg.solve(jac, res)
+        step = _symmetric_step(res, jac, order)
         lam = 1.0
         while True:
             trial = z - lam * step
             if np.all(np.isfinite(trial)) and np.unique(trial).size == trial.size:
                 t_res, t_jac = _residual_and_jacobian(trial, order)
-                t_norm = np.linalg.norm(t_res)
+                t_norm = _norm(t_res, order)
                 if t_norm < norm or lam < 1e-3 or norm < 1e-10:
                     break
             lam *= 0.5
@@ -176,7 +219,7 @@ def _newton(z: np.ndarray, order: int) -> np.ndarray:
         # quadratic convergence: once a full step is below 1e-7 relative, one more
         # step brings the error to rounding level
         final = lam == 1.0 and bool(np.max(np.abs(step) / np.abs(z)) < 1e-7)
-    if not np.max(np.abs(res) * np.abs(z)) < 1e-9 * order:
+    if not np.max(np.abs(res) * np.abs(z[rows])) < 1e-9 * order:
         raise ArithmeticError(f"Padé pole iteration did not converge for order {order}")
     return z
 
@@ -185,7 +228,6 @@ def _canonical(z: np.ndarray, order: int) -> np.ndarray:
     """Enforce exact conjugate symmetry and a canonical ordering."""
     z = z[np.argsort(np.abs(z.imag))]
     n_pairs = order // 2
-    out = []
     real = None
     if order % 2:
         real, z = z[0].real, z[1:]
@@ -194,10 +236,12 @@ def _canonical(z: np.ndarray, order: int) -> np.ndarray:
     if pairs.size != n_pairs or lower.size != n_pairs:
         raise ArithmeticError(f"Padé poles of order {order} are not conjugate-closed")
     # average each pair with its partner for exact symmetry
-    for p in pairs[np.argsort(pairs.imag)]:
-        partner = lower[np.argmin(np.abs(lower - np.conj(p)))]
-        q = 0.5 * (p + np.conj(partner))
-        out.extend([q, np.conj(q)])
+    out = np.empty(order, dtype=complex)
+    if n_pairs:
+        pairs = pairs[np.argsort(pairs.imag)]
+        partner = lower[np.argmin(np.abs(lower[None, :] - np.conj(pairs)[:, None]), axis=1)]
+        q = 0.5 * (pairs + np.conj(partner))
+        out[0 : 2 * n_pairs : 2], out[1 : 2 * n_pairs : 2] = q, np.conj(q)
     if real is not None:
-        out.append(complex(real, 0.0))
-    return np.array(out, dtype=complex)
+        out[-1] = complex(real, 0.0)
+    return out

@@ -6,7 +6,7 @@ import mpmath
 import numpy as np
 import pytest
 import scipy.linalg
-from mp_reference import horner
+from mp_reference import horner, polished_roots
 
 from pilots import DelaySpec, ExactDelay, PadeApproximant, PadeDelay, exact_coefficients, scaled_poles
 
@@ -42,21 +42,16 @@ def test_exact_delay_reset():
 @functools.cache
 def mp_step_response(order: int, tau: float, times: tuple) -> np.ndarray:
     """Continuous Padé step response by residues in high precision (independent of pitl's matrices)."""
-    mpmath.mp.dps = 60 + 3 * order
-    c = [mpmath.mpf(x.numerator) / x.denominator for x in exact_coefficients(order)]
-    den = [ck * mpmath.mpf(tau) ** k for k, ck in enumerate(c)][::-1]
-    num = [ck * (-mpmath.mpf(tau)) ** k for k, ck in enumerate(c)][::-1]
-    dden = [d * (len(den) - 1 - i) for i, d in enumerate(den[:-1])]
-    poles = []
-    for z0 in scaled_poles(order) / tau:
-        z = mpmath.mpc(z0.real, z0.imag)
-        for _ in range(8):
-            z -= horner(den, z) / horner(dden, z)
-        poles.append(z)
-    # y(t) = P(0) + sum_k N(p_k)/(p_k D'(p_k)) e^{p_k t}
-    weights = [horner(num, p) / (p * horner(dden, p)) for p in poles]
-    out = [1 + sum(wk * mpmath.exp(p * t) for wk, p in zip(weights, poles, strict=True)) for t in times]
-    return np.array([float(mpmath.re(v)) for v in out])
+    with mpmath.workdps(60 + 3 * order):
+        c = [mpmath.mpf(x.numerator) / x.denominator for x in exact_coefficients(order)]
+        den = [ck * mpmath.mpf(tau) ** k for k, ck in enumerate(c)][::-1]
+        num = [ck * (-mpmath.mpf(tau)) ** k for k, ck in enumerate(c)][::-1]
+        dden = [d * (len(den) - 1 - i) for i, d in enumerate(den[:-1])]
+        poles = polished_roots(den, scaled_poles(order) / tau)
+        # y(t) = P(0) + sum_k N(p_k)/(p_k D'(p_k)) e^{p_k t}
+        weights = [horner(num, p) / (p * horner(dden, p)) for p in poles]
+        out = [1 + sum(wk * mpmath.exp(p * t) for wk, p in zip(weights, poles, strict=True)) for t in times]
+        return np.array([float(mpmath.re(v)) for v in out])
 
 
 @pytest.mark.parametrize("order", [1, 2, 3, 5, 10, 20, 40])

@@ -5,36 +5,27 @@ import functools
 import mpmath
 import numpy as np
 import pytest
-from mp_reference import horner
+from mp_reference import polished_roots
 
 from pilots import MAX_PADE_ORDER, PadeApproximant, exact_coefficients, scaled_poles
 
 
 @functools.cache
 def mp_reference(order: int) -> list:
-    """Zeros of the exact denominator polynomial, to ~60 digits.
+    """Zeros of the exact denominator polynomial, to ~50 digits.
 
-    Orders <= 20: mpmath.polyroots of the exact coefficients. Higher orders: Newton's
-    method (4 steps) on the exact polynomial in order + 60 digit arithmetic, started from each
-    computed pole (the roots found are checked to be distinct, so all n are found).
+    Orders <= 10: mpmath.polyroots of the exact coefficients (no input from pitl). Higher
+    orders: Newton's method on the exact polynomial in order + 60 digit arithmetic, started
+    from each computed pole (:func:`mp_reference.polished_roots` checks that the n roots found
+    are distinct, so all n are found).
     """
-    mpmath.mp.dps = order + 60
-    coeffs = [mpmath.mpf(c.numerator) / c.denominator for c in exact_coefficients(order)]
-    if order <= 20:
-        roots = mpmath.polyroots(coeffs, maxsteps=500, extraprec=4 * order + 100, asc=True)
-    else:
-        poly = coeffs[::-1]
-        dpoly = [c * (len(poly) - 1 - i) for i, c in enumerate(poly[:-1])]
-        roots = []
-        for z0 in scaled_poles(order):
-            z = mpmath.mpc(z0.real, z0.imag)
-            for _ in range(4):
-                z -= horner(poly, z) / horner(dpoly, z)
-            roots.append(z)
-        for i in range(len(roots)):
-            for j in range(i):
-                assert abs(roots[i] - roots[j]) > 1e-6
-    return [complex(r) for r in roots]
+    with mpmath.workdps(order + 60):
+        coeffs = [mpmath.mpf(c.numerator) / c.denominator for c in exact_coefficients(order)]
+        if order <= 10:
+            roots = mpmath.polyroots(coeffs, maxsteps=500, extraprec=4 * order + 100, asc=True)
+        else:
+            roots = polished_roots(coeffs[::-1], scaled_poles(order))
+        return [complex(r) for r in roots]
 
 
 @pytest.mark.parametrize("order", [*range(1, 31), 40, 50, 75, 100, 150, 200])
