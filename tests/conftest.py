@@ -3,9 +3,10 @@
 Markers (registered in pyproject.toml, ``--strict-markers``):
 
 ``jsbsim``
-    The test flies JSBSim, in-process or through a ``pitl run/sweep/analyze/demo/review``
-    subprocess. Checked here: a test that creates a JSBSim FDM in this process, or calls one
-    of those subcommands through the ``pitl`` fixture, fails unless it carries the marker.
+    The test flies JSBSim, in-process or in a subprocess. Checked here: a test that creates a
+    JSBSim FDM in this process or in any process it starts (``child_hook/sitecustomize.py``,
+    put on ``PYTHONPATH`` for them), or calls a subcommand of ``FLYING_COMMANDS`` through the
+    ``pitl`` or ``pitl_main`` fixture, fails unless it carries the marker.
 ``slow``
     The test takes more than ~5 s on a 2-core machine.
 ``blas_threads``
@@ -19,9 +20,12 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import itertools
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -30,12 +34,16 @@ from threadpoolctl import threadpool_limits
 
 ROOT = Path(__file__).resolve().parent.parent
 PITL = Path(sys.executable).with_name("pitl")
+CHILD_HOOK = Path(__file__).resolve().parent / "child_hook"  # counts FDMs in child processes
 
 # subcommands that fly JSBSim (or may: analyze of a scenario, review of what they wrote)
 FLYING_COMMANDS = frozenset({"run", "sweep", "analyze", "demo", "review"})
 
 _fdm_count = 0
 _FDM_COUNT_AT_START = pytest.StashKey[int]()
+_CHILD_FDM_LOG = pytest.StashKey[Path]()
+_CHILD_FDM_LOGS = pytest.StashKey[Path]()
+_test_number = itertools.count()
 
 
 def run_pitl(
@@ -86,20 +94,40 @@ def _count_fdms() -> None:
 
 def pytest_configure(config: pytest.Config) -> None:
     _count_fdms()
+    # every process a test starts with this environment counts its FDMs into the test's log
+    os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [str(CHILD_HOOK), os.environ.get("PYTHONPATH")]))
+    config.stash[_CHILD_FDM_LOGS] = Path(tempfile.mkdtemp(prefix="pitl-test-fdms-"))
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    logs = config.stash.get(_CHILD_FDM_LOGS, None)
+    if logs is not None:
+        shutil.rmtree(logs, ignore_errors=True)
 
 
 @pytest.hookimpl(tryfirst=True)
 def pytest_runtest_setup(item: pytest.Item) -> None:
-    item.stash[_FDM_COUNT_AT_START] = _fdm_count  # before any fixture of this test flies
+    # before any fixture of this test flies
+    item.stash[_FDM_COUNT_AT_START] = _fdm_count
+    log = item.config.stash[_CHILD_FDM_LOGS] / f"{next(_test_number)}.log"
+    log.touch()
+    item.stash[_CHILD_FDM_LOG] = log
+    os.environ["PITL_TEST_FDM_LOG"] = str(log)
 
 
 @pytest.fixture(autouse=True)
 def _jsbsim_needs_its_marker(request: pytest.FixtureRequest):
-    """Fail a test that flew JSBSim in this process (itself or a fixture) without ``jsbsim``."""
+    """Fail a test that flew JSBSim (itself, a fixture or a process they started) without ``jsbsim``."""
     yield
-    flown = _fdm_count - request.node.stash.get(_FDM_COUNT_AT_START, _fdm_count)
-    if flown and request.node.get_closest_marker("jsbsim") is None:
-        pytest.fail(f"created {flown} JSBSim FDM(s) but is not marked @pytest.mark.jsbsim", pytrace=False)
+    here = _fdm_count - request.node.stash.get(_FDM_COUNT_AT_START, _fdm_count)
+    log = request.node.stash.get(_CHILD_FDM_LOG, None)
+    children = len(log.read_text().splitlines()) if log is not None else 0
+    if (here or children) and request.node.get_closest_marker("jsbsim") is None:
+        pytest.fail(
+            f"created {here} JSBSim FDM(s) in this process and {children} in processes it started, "
+            "but is not marked @pytest.mark.jsbsim",
+            pytrace=False,
+        )
 
 
 @pytest.fixture(autouse=True)

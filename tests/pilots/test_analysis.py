@@ -24,9 +24,7 @@ def test_integrator_with_p_td_matches_the_closed_form(wc, tau):
     pm = 90.0 - wc * tau * 180.0 / math.pi
     gm = math.pi / (2 * wc * tau)
     assert m.crossover_rad_s == pytest.approx(wc, rel=1e-12)
-    assert abs(m.phase_margin_deg - pm) < 0.01
-    assert m.gain_margin == pytest.approx(gm, rel=1e-3)
-    # in fact exact to rounding
+    # exact to rounding
     assert m.phase_margin_deg == pytest.approx(pm, abs=1e-9)
     assert m.gain_margin == pytest.approx(gm, rel=1e-12)
     assert m.pio_freq_rad_s == pytest.approx(math.pi / (2 * tau), rel=1e-12)

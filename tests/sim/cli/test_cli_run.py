@@ -187,13 +187,12 @@ class Dreaming(Fainting):
         ("Dreaming", "pilot 'my_pilots:Dreaming' returned nan", False),
     ],
 )
-def test_a_pilot_class_that_fails_mid_run_exits_1_with_the_reason(pitl, tmp_path, kind, reason, traceback):
-    import os
-
+def test_a_pilot_class_that_fails_mid_run_exits_1_with_the_reason(
+    pitl, user_module, tmp_path, kind, reason, traceback
+):
     from sim.logs.run_log import load_run
 
-    (tmp_path / "my_pilots.py").write_text(PILOTS)
-    env = dict(os.environ, PYTHONPATH=str(tmp_path))
+    env = user_module("my_pilots", PILOTS)  # a real process: the module is found on PYTHONPATH
     out = pitl(
         "run",
         "pitch_step",

@@ -25,9 +25,6 @@ from sim.engine.spec import RunSpec
 from sim.logs.recorder import McapRecorder
 from sim.logs.run_log import TruncatedLogWarning, load_run
 
-ROOT = Path(__file__).resolve().parents[3]
-PITL = Path(sys.executable).with_name("pitl")
-
 # Runs `pitl run` in-process (sim.cli.main, the console script's own entry) once per line
 # of stdin, so that runs after the first start in ~15 ms and many signals fit in seconds.
 DRIVER = textwrap.dedent("""
@@ -57,7 +54,7 @@ class Driver:
         script = tmp / "driver.py"
         script.write_text(DRIVER)
         self.proc = subprocess.Popen(
-            [sys.executable, str(script)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=ROOT
+            [sys.executable, str(script)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=tmp
         )
         self.tmp, self.count = tmp, 0
 
@@ -145,9 +142,9 @@ def test_a_signal_at_any_moment_of_a_run_gives_a_finished_log(tmp_path, delay):
     assert seen.get("in the loop", 0) and seen.get("completed", 0) and seen.get("before the log", 0)
 
 
-def _start_pitl(out: Path, duration: float) -> subprocess.Popen:
+def _start_pitl(pitl_script: Path, out: Path, duration: float) -> subprocess.Popen:
     return subprocess.Popen(
-        [str(PITL), "run", "pitch_step", "--duration", str(duration), "--out", str(out)],
+        [str(pitl_script), "run", "pitch_step", "--duration", str(duration), "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -156,11 +153,11 @@ def _start_pitl(out: Path, duration: float) -> subprocess.Popen:
 
 
 @pytest.mark.jsbsim
-def test_signals_across_start_up_of_the_console_script(tmp_path):
+def test_signals_across_start_up_of_the_console_script(pitl_script, tmp_path):
     """Real `pitl run` processes: a signal while Python imports pitl, parses, trims, opens the log."""
     duration = 30.0
     out = tmp_path / "measure"
-    proc, start = _start_pitl(out, duration), time.perf_counter()
+    proc, start = _start_pitl(pitl_script, out, duration), time.perf_counter()
     while not list(out.glob("*.partial")):  # when does the log appear?
         assert proc.poll() is None, "the run ended before its log was seen"
         time.sleep(0.002)
@@ -172,7 +169,7 @@ def test_signals_across_start_up_of_the_console_script(tmp_path):
     seen = []
     for i, after in enumerate(points):
         out = tmp_path / f"start{i}"
-        proc = _start_pitl(out, duration)
+        proc = _start_pitl(pitl_script, out, duration)
         time.sleep(after)
         proc.send_signal((signal.SIGTERM, signal.SIGINT)[i % 2])
         _stdout, stderr = proc.communicate(timeout=60)
@@ -190,11 +187,11 @@ def test_signals_across_start_up_of_the_console_script(tmp_path):
 
 
 @pytest.mark.jsbsim
-def test_ctrl_c_during_compare_stops_the_whole_command(tmp_path):
+def test_ctrl_c_during_compare_stops_the_whole_command(pitl_script, tmp_path):
     # the second variant is the slow exact-delay one (Python loop, ~0.4 s for 120 s)
     proc = subprocess.Popen(
         [
-            str(PITL),
+            str(pitl_script),
             "run",
             "pitch_step",
             "--compare",

@@ -1,6 +1,5 @@
 """The JSBSim adapter with real JSBSim: quiet, sandboxed, checked, trimmed."""
 
-import os
 import subprocess
 import sys
 import textwrap
@@ -83,15 +82,9 @@ def test_737_opens_no_socket_and_files_stay_in_output_folder(tmp_path):
     """)
     cwd = tmp_path / "cwd"
     cwd.mkdir()
-    out = subprocess.run(
-        [sys.executable, "-c", script],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        env={**os.environ, "PYTHONPATH": os.getcwd()},
-    )
+    out = subprocess.run([sys.executable, "-c", script], cwd=cwd, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "0" and out.stderr == ""
     assert list(cwd.iterdir()) == []
-    # global5000 writes its CSV, but only inside the output folder
-    assert {p.name for p in (tmp_path / "out").iterdir()} <= {"global5000.csv"}
+    # global5000 writes its CSV (the 737 writes nothing), but only inside the output folder
+    assert [p.name for p in (tmp_path / "out").iterdir()] == ["global5000.csv"]

@@ -90,8 +90,9 @@ def test_saturation_is_counted(tmp_path):
     assert np.max(np.abs(result.signals["elevator_cmd"])) <= 1.0
 
 
-def test_a_user_pilot_class_flies(tmp_path, monkeypatch):
-    (tmp_path / "my_pilots.py").write_text(
+def test_a_user_pilot_class_flies(tmp_path, user_module):
+    user_module(
+        "my_pilots",
         textwrap.dedent("""
         class DelayedGain:
             def __init__(self, dt, gain, delay_steps):
@@ -102,9 +103,8 @@ def test_a_user_pilot_class_flies(tmp_path, monkeypatch):
             def step(self, error):
                 self.buffer.append(self.gain * error)
                 return self.buffer.pop(0)
-    """)
+    """),
     )
-    monkeypatch.syspath_prepend(str(tmp_path))
     spec = RunSpec.from_scenario(
         "pitch_step", ['pilot.kind="my_pilots:DelayedGain"', "pilot.params={gain=0.04, delay_steps=36}"]
     )
@@ -176,9 +176,8 @@ BAD_PILOTS = textwrap.dedent("""
 
 
 @pytest.fixture
-def bad_pilots(tmp_path, monkeypatch):
-    (tmp_path / "bad_pilots.py").write_text(BAD_PILOTS)
-    monkeypatch.syspath_prepend(str(tmp_path))
+def bad_pilots(user_module, tmp_path):
+    user_module("bad_pilots", BAD_PILOTS)
     return tmp_path
 
 
