@@ -1,4 +1,7 @@
-"""One command-line convention: every subcommand takes the same spellings (real `pitl` processes).
+"""One command-line convention: every subcommand takes the same spellings.
+
+In this process through ``sim.cli.main`` (``pitl_main``); real `pitl` processes where only a
+process shows it (``sweep``'s workers, ``--version`` from the metadata on the path, ``review``).
 
 Truth used: for L(s) = Kp·e^{-sτ}/s the gain crossover is ω_c = Kp, the phase margin
 90° - Kp·τ (rad → deg) and the critical gain π/(2τ); for the paper's G0 = 10/(0.4s + 1),
@@ -15,7 +18,6 @@ import os
 import subprocess
 
 import pytest
-from conftest import PITL
 
 import aircraft as catalogue
 from pilots import KINDS
@@ -44,19 +46,8 @@ def _one_line_exit_2(res: subprocess.CompletedProcess) -> str:
 
 
 # -- polynomials: --num 10 --den 0.4 1 and --den 0.4,1 ------------------------------------
-ANALYZE = ["analyze", "--param", "Kp=2", "--tau", "0.3", "--orders", "2", "--no-plots", "--json"]
-ORDER = [
-    "order",
-    "--tau",
-    "0.5",
-    "--delta",
-    "0.002",
-    "--criterion",
-    "signed",
-    "--freq-grid",
-    "paper",
-    "--json",
-]
+ANALYZE = "analyze --param Kp=2 --tau 0.3 --orders 2 --no-plots --json".split()
+ORDER = "order --tau 0.5 --delta 0.002 --criterion signed --freq-grid paper --json".split()
 
 
 def _check_analyze(data: dict) -> None:
@@ -80,10 +71,10 @@ def _check_order(data: dict) -> None:
     ],
     ids=["analyze", "order", "order-mixed"],
 )
-def test_polynomial_spellings_are_the_same_everywhere(pitl, tmp_path, command, spellings, check):
+def test_polynomial_spellings_are_the_same_everywhere(pitl_main, tmp_path, command, spellings, check):
     outputs = []
     for spelling in spellings:
-        data = _json(pitl(*command[:1], *spelling, *command[1:], cwd=tmp_path, timeout=60))
+        data = _json(pitl_main(*command[:1], *spelling, *command[1:], cwd=tmp_path))
         check(data)
         outputs.append(data)
     assert outputs[0] == outputs[1]
@@ -91,31 +82,15 @@ def test_polynomial_spellings_are_the_same_everywhere(pitl, tmp_path, command, s
 
 # -- Padé orders: ranges and lists ----------------------------------------------------------
 @pytest.mark.parametrize("spelling", ["1-3,8", "1,2,3,8", "8,1-3", "3,2,1,8,8"])
-def test_analyze_orders_ranges_and_lists(pitl, tmp_path, spelling):
-    data = _json(
-        pitl(
-            "analyze",
-            "--num",
-            "1",
-            "--den",
-            "1",
-            "0",
-            "--param",
-            "Kp=2",
-            "--orders",
-            spelling,
-            "--no-plots",
-            "--json",
-            cwd=tmp_path,
-            timeout=60,
-        )
-    )
+def test_analyze_orders_ranges_and_lists(pitl_main, tmp_path, spelling):
+    args = "analyze --num 1 --den 1 0 --param Kp=2 --no-plots --json".split()
+    data = _json(pitl_main(*args, "--orders", spelling, cwd=tmp_path))
     assert list(data["orders"]) == ["1", "2", "3", "8"]
 
 
-def _refused(pitl, tmp_path, args, *words) -> None:
+def _refused(pitl_main, tmp_path, args, *words) -> None:
     """``pitl ARGS`` is one line naming the words, exit 2, before a (missing) scenario is read."""
-    line = _one_line_exit_2(pitl(*args, cwd=tmp_path, timeout=60))
+    line = _one_line_exit_2(pitl_main(*args, cwd=tmp_path))
     for word in words:
         assert word in line, line
     assert "not found" not in line
@@ -145,83 +120,41 @@ def _sweep_rows(pitl, out, orders: str) -> tuple[list[dict], dict]:
     return rows, json.loads((out / "sweep.json").read_text())["settings"]
 
 
-def test_orders_ranges_and_lists_in_analyze_and_sweep(pitl, tmp_path):
+def test_orders_ranges_and_lists_in_analyze_and_sweep(pitl, pitl_main, tmp_path):
     for i, spelling in enumerate(["1-2", "1,2"]):
-        data = _json(
-            pitl(
-                "analyze",
-                "--num",
-                "1",
-                "--den",
-                "1,0",
-                "--param",
-                "Kp=2",
-                "--orders",
-                spelling,
-                "--no-plots",
-                "--json",
-                cwd=tmp_path,
-                timeout=60,
-            )
-        )
+        args = "analyze --num 1 --den 1,0 --param Kp=2 --no-plots --json".split()
+        data = _json(pitl_main(*args, "--orders", spelling, cwd=tmp_path))
         assert list(data["orders"]) == ["1", "2"]
         rows, settings = _sweep_rows(pitl, tmp_path / f"sweep{i}", spelling)
         assert sorted(r["order"] for r in rows) == ["", "1", "2"]  # the exact baseline has no order
         assert settings["orders"] == [1, 2] and settings["set"] == ["pilot.params.Kp=0.05"]
     for command in (["analyze", "nosuch"], ["sweep", "nosuch", "--out", "x"]):
-        _refused(pitl, tmp_path, [*command, "--orders", "2-1"], "argument --orders", "'2-1' is reversed")
+        _refused(pitl_main, tmp_path, [*command, "--orders", "2-1"], "argument --orders", "'2-1' is reversed")
     assert not (tmp_path / "x").exists()
 
 
 # -- delays: exact, none, pade:N in --delay and --compare ---------------------------------------
-def test_delay_spellings_in_run_and_compare(pitl, tmp_path):
+def test_delay_spellings_in_run_and_compare(pitl_main, tmp_path):
     common = ["--duration", "0.5", "--no-log", "--out", tmp_path, "--json"]
     for text, kind, order in (("pade:2", "pade", 2), ("exact", "exact", None), ("none", "none", None)):
-        delay = _json(pitl("run", "pitch_step", "--delay", text, *common, timeout=120))["spec"]["pilot"][
-            "delay"
-        ]
+        delay = _json(pitl_main("run", "pitch_step", "--delay", text, *common))["spec"]["pilot"]["delay"]
         assert delay["kind"] == kind and delay.get("order") == order
-    data = _json(pitl("run", "pitch_step", "--compare", "pade:1,none", *common, timeout=120))
+    data = _json(pitl_main("run", "pitch_step", "--compare", "pade:1,none", *common))
     assert data["baseline"] == "exact" and [r["delay"] for r in data["runs"]] == ["pade:1", "none"]
     for flag in ("--delay", "--compare"):
-        _refused(pitl, tmp_path, ["run", "nosuch", flag, "pade:x"], f"argument {flag}", "'pade:x'")
+        _refused(pitl_main, tmp_path, ["run", "nosuch", flag, "pade:x"], f"argument {flag}", "'pade:x'")
 
 
 # -- key=value overrides: --set in run, sweep and analyze ---------------------------------------
-def test_set_in_run_and_analyze(pitl, tmp_path):
-    run = _json(
-        pitl(
-            "run",
-            "pitch_step",
-            "--set",
-            "pilot.params.Kp=0.05",
-            "--duration",
-            "0.5",
-            "--no-log",
-            "--out",
-            tmp_path,
-            "--json",
-            timeout=120,
-        )
-    )
+def test_set_in_run_and_analyze(pitl_main, tmp_path):
+    args = ["run", "pitch_step", "--set", "pilot.params.Kp=0.05", "--duration", "0.5", "--no-log", "--json"]
+    run = _json(pitl_main(*args, "--out", tmp_path))
     assert run["spec"]["pilot"]["params"]["Kp"] == 0.05
-    analysis = _json(
-        pitl(
-            "analyze",
-            "pitch_step",
-            "--set",
-            "pilot.params.Kp=0.05",
-            "--orders",
-            "1",
-            "--no-plots",
-            "--json",
-            cwd=tmp_path,
-            timeout=120,
-        )
-    )
+    args = "analyze pitch_step --set pilot.params.Kp=0.05 --orders 1 --no-plots --json".split()
+    analysis = _json(pitl_main(*args, cwd=tmp_path))
     assert analysis["pilot"]["params"]["Kp"] == 0.05
     for command in (["run", "nosuch"], ["analyze", "nosuch"], ["sweep", "nosuch", "--out", "x"]):
-        _refused(pitl, tmp_path, [*command, "--set", "pilot.params.Kp"], "argument --set", "key=value")
+        _refused(pitl_main, tmp_path, [*command, "--set", "pilot.params.Kp"], "argument --set", "key=value")
     assert not (tmp_path / "x").exists()
 
 
@@ -245,8 +178,8 @@ def test_set_in_run_and_analyze(pitl, tmp_path):
         (["analyze", "nosuch", "--num", "nan", "--den", "1"], ["argument --num", "'nan'"]),
     ],
 )
-def test_bad_spelling_names_the_flag_before_the_scenario(pitl, tmp_path, args, words):
-    line = _one_line_exit_2(pitl(*args, cwd=tmp_path, timeout=60))
+def test_bad_spelling_names_the_flag_before_the_scenario(pitl_main, tmp_path, args, words):
+    line = _one_line_exit_2(pitl_main(*args, cwd=tmp_path))
     for word in words:
         assert word in line, line
     assert "not found" not in line
@@ -254,80 +187,37 @@ def test_bad_spelling_names_the_flag_before_the_scenario(pitl, tmp_path, args, w
 
 
 # -- renamed flag: order's frequency grid is --freq-grid, --grid is the sweep's -----------------
-def test_order_frequency_grid_is_freq_grid(pitl):
-    base = [
-        "order",
-        "--num",
-        "10",
-        "--den",
-        "0.4",
-        "1",
-        "--tau",
-        "0.5",
-        "--delta",
-        "0.002",
-        "--criterion",
-        "signed",
-    ]
-    data = _json(pitl(*base, "--freq-grid", "paper", "--json", timeout=60))
+def test_order_frequency_grid_is_freq_grid(pitl_main):
+    base = "order --num 10 --den 0.4 1 --tau 0.5 --delta 0.002 --criterion signed".split()
+    data = _json(pitl_main(*base, "--freq-grid", "paper", "--json"))
     assert data["order"] == 5 and data["grid"] == "paper"
     assert data["dP"][0] == pytest.approx(4.764223, rel=1e-6)  # the paper's Table 1, n = 1
-    line = _one_line_exit_2(pitl(*base, "--grid", "paper", timeout=60))
+    line = _one_line_exit_2(pitl_main(*base, "--grid", "paper"))
     assert "unrecognized arguments: --grid paper" in line
-    assert "--grid" not in pitl("order", "--help").stdout
+    assert "--grid" not in pitl_main("order", "--help").stdout
 
 
 # -- enumerations: choices=, one line, exit 2 ---------------------------------------------------
+ORDER_01 = "order --num 1 --den 1 1 --tau 0.5 --delta 0.1".split()
+
+
 @pytest.mark.parametrize(
     "args, flag, allowed",
     [
-        (
-            [
-                "order",
-                "--num",
-                "1",
-                "--den",
-                "1",
-                "1",
-                "--tau",
-                "0.5",
-                "--delta",
-                "0.1",
-                "--criterion",
-                "best",
-            ],
-            "--criterion",
-            CRITERIA,
-        ),
-        (
-            [
-                "order",
-                "--num",
-                "1",
-                "--den",
-                "1",
-                "1",
-                "--tau",
-                "0.5",
-                "--delta",
-                "0.1",
-                "--freq-grid",
-                "coarse",
-            ],
-            "--freq-grid",
-            GRIDS,
-        ),
+        ([*ORDER_01, "--criterion", "best"], "--criterion", CRITERIA),
+        ([*ORDER_01, "--freq-grid", "coarse"], "--freq-grid", GRIDS),
         (["analyze", "--num", "1", "--den", "1", "0", "--pilot", "PID"], "--pilot", tuple(KINDS)),
         (["analyze", "pitch_step", "--aircraft", "b52"], "--aircraft", tuple(catalogue.names())),
         (["run", "pitch_step", "--aircraft", "b52"], "--aircraft", tuple(catalogue.names())),
     ],
 )
-def test_enumerations_are_choices(pitl, tmp_path, args, flag, allowed):
-    line = _one_line_exit_2(pitl(*args, "--out", tmp_path, timeout=60) if args[0] != "order" else pitl(*args))
+def test_enumerations_are_choices(pitl_main, tmp_path, args, flag, allowed):
+    out = ["--out", tmp_path] if args[0] != "order" else []
+    line = _one_line_exit_2(pitl_main(*args, *out))
     assert f"argument {flag}: invalid choice: '{args[-1]}'" in line
-    for choice in allowed:
+    for choice in allowed:  # argparse quotes the choices in some Python versions only
         assert repr(choice) in line or f" {choice}" in line, (choice, line)
-    assert "{" + ",".join(allowed) + "}" in pitl(args[0], "--help").stdout  # the help lists them
+    assert "{" + ",".join(allowed) + "}" in pitl_main(args[0], "--help").stdout  # the help lists them
 
 
 # -- --version from the package metadata ------------------------------------------------------
@@ -374,9 +264,9 @@ def test_review_save_o_and_default_write_a_readable_rrd(pitl, logdir, tmp_path):
         assert _runs_in(tmp_path / name) == RUNS
 
 
-def test_review_stdout_writes_rrd_bytes_to_a_pipe(logdir, tmp_path):
+def test_review_stdout_writes_rrd_bytes_to_a_pipe(pitl_script, logdir, tmp_path):
     res = subprocess.run(
-        [str(PITL), "review", str(logdir), "--stdout"], capture_output=True, cwd=tmp_path, timeout=120
+        [str(pitl_script), "review", str(logdir), "--stdout"], capture_output=True, cwd=tmp_path, timeout=120
     )
     assert res.returncode == 0, res.stderr
     assert res.stdout[:4] == b"RRF2"  # an .rrd stream, and nothing of pitl's own text in it
