@@ -1,4 +1,4 @@
-"""pitl hq: scenario table and plots, --num/--den JSON against closed forms, bad input."""
+"""pitl hq (in this process): scenario table and plots, --num/--den JSON against closed forms, bad input."""
 
 from __future__ import annotations
 
@@ -7,11 +7,10 @@ import math
 
 import pytest
 
-pytestmark = pytest.mark.jsbsim
 
-
-def test_scenario_737_table_and_plots(pitl, tmp_path):
-    r = pitl(
+@pytest.mark.jsbsim
+def test_scenario_737_table_and_plots(pitl_main, tmp_path):
+    r = pitl_main(
         "hq", "pitch_step", "--aircraft", "737", "--fcs-delay", "0.1", "--orders", "1,4", "--out", tmp_path
     )
     assert r.returncode == 0, r.stderr
@@ -27,9 +26,9 @@ def test_scenario_737_table_and_plots(pitl, tmp_path):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
 
 
-def test_transfer_function_json_closed_form(pitl):
+def test_transfer_function_json_closed_form(pitl_main):
     """2 e^{-0.2 s}/s: w_BW = pi/0.8 from both definitions, tau_p = 0.1 s, exactly."""
-    r = pitl(
+    r = pitl_main(
         "hq", "--num", "2", "--den", "1,0", "--fcs-delay", "0.2", "--orders", "2,8", "--json", "--no-plots"
     )
     assert r.returncode == 0, r.stderr
@@ -44,8 +43,8 @@ def test_transfer_function_json_closed_form(pitl):
     assert data["orders"]["2"]["bandwidth"]["tau_p_s"] < 0.095  # Padé-2: 0.086 s
 
 
-def test_no_phase_crossing_is_null_with_a_note(pitl):
-    r = pitl("hq", "--num", "2.4,3", "--den", "1,3,9,0", "--orders", "2", "--json", "--no-plots")
+def test_no_phase_crossing_is_null_with_a_note(pitl_main):
+    r = pitl_main("hq", "--num", "2.4,3", "--den", "1,3,9,0", "--orders", "2", "--json", "--no-plots")
     assert r.returncode == 0, r.stderr
     bw = json.loads(r.stdout)["exact"]["bandwidth"]
     assert bw["w_180_rad_s"] is None and bw["tau_p_s"] is None and "-180" in bw["note"]
@@ -70,11 +69,13 @@ def test_no_phase_crossing_is_null_with_a_note(pitl):
         ),
         (["--num", "1", "--den", "1,0", "--pilot-delay", "nan"], "--pilot-delay"),
         (["--num", "1", "--den", "1,0", "--orders", "0"], "--orders"),
-        (["pitch_step", "--set", "trim_overrides.speed_kts=25.0"], "trim"),
+        pytest.param(
+            ["pitch_step", "--set", "trim_overrides.speed_kts=25.0"], "trim", marks=pytest.mark.jsbsim
+        ),
     ],
 )
-def test_bad_input_is_one_line_exit_2(pitl, args, message):
-    r = pitl("hq", *args, "--no-plots")
+def test_bad_input_is_one_line_exit_2(pitl_main, args, message):
+    r = pitl_main("hq", *args, "--no-plots")
     assert r.returncode == 2, (r.stdout, r.stderr)
     assert message in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
