@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from scipy.signal import lsim
+from scipy.signal import residue
 
 from pilots.hq.dropback import dropback
 from pilots.hq.evaluate import evaluate, min_orders
@@ -69,11 +69,13 @@ def test_cap_from_airspeed():
 @pytest.mark.parametrize("t2, zeta, w", [(0.8, 0.6, 4.0), (0.3, 1.6, 2.0), (1.5, 0.25, 3.0)])
 def test_dropback_formula_and_peak(t2, zeta, w):
     """DB/q_ss = T_theta2 - 2 zeta/w (Gibson, short-period approximation); q_pk/q_ss against
-    scipy's lsim of the rectangular command on a fine grid."""
+    the step response on a fine grid, summed from scipy's partial fractions of q(s)/s."""
     r = dropback(t2, zeta, w)
     assert r["db_qss_s"] == pytest.approx(t2 - 2 * zeta / w, abs=1e-9)
     t = np.linspace(0, 12 / min(zeta * w, w * (zeta - math.sqrt(max(zeta**2 - 1, 0)))), 200_001)
-    _, q, _ = lsim(([t2 * w * w, w * w], [1.0, 2 * zeta * w, w * w]), np.ones_like(t), t)
+    residues, poles, _ = residue([t2 * w * w, w * w], [1.0, 2 * zeta * w, w * w, 0.0])  # distinct poles
+    q = (residues[None, :] * np.exp(poles[None, :] * t[:, None])).sum(axis=1).real
+    assert q[0] == pytest.approx(0.0, abs=1e-12) and q[-1] == pytest.approx(1.0, rel=1e-4)
     assert r["qpk_qss"] == pytest.approx(max(q.max(), 1.0), rel=1e-6)
 
 

@@ -1,5 +1,6 @@
 """pilots.margins: every crossing of any rational loop times e^{-sτ}, against brute force and closed forms."""
 
+import functools
 import math
 
 import control
@@ -124,12 +125,14 @@ def test_every_crossing_of_random_loops_matches_brute_force(block):
             top = min(top, 4e3 / tau)
         top *= 1 + 1e-9
         gains, phases, lo = _brute_force(z, p, k, tau, top)
-        assert c.gain[(c.gain >= lo) & (c.gain <= top)] == pytest.approx(np.sort(gains), rel=1e-9), seed
+        # assert_allclose, not pytest.approx: approx compares arrays one Python scalar at a time
+        close = functools.partial(np.testing.assert_allclose, rtol=1e-9, atol=0, err_msg=f"seed {seed}")
+        close(c.gain[(c.gain >= lo) & (c.gain <= top)], np.sort(gains))
         inside = (c.phase >= lo) & (c.phase <= top)
-        assert c.phase[inside] == pytest.approx(np.sort(phases), rel=1e-9), seed
+        close(c.phase[inside], np.sort(phases))
         # the margin at every crossing
         L = _response(z, p, k, tau, c.phase[inside])
-        assert c.gain_margins[inside] == pytest.approx(1 / np.abs(L), rel=1e-9)
+        close(c.gain_margins[inside], 1 / np.abs(L))
         pm = np.degrees(np.angle(-_response(z, p, k, tau, c.gain)))
         assert np.all(np.abs(np.mod(c.phase_margins_deg - pm + 180, 360) - 180) < 1e-7)
         checked += c.gain.size + inside.sum()
