@@ -2,10 +2,10 @@
 
 Two wheels, because compiling the two Cython extensions is most of the cost (~15 of ~20 s):
 
-* a pure one (``PITL_NO_EXT=1``, ~4 s, in the fast subset): every module, the scenario and
-  aircraft data files and the ``pitl`` console script, installed with pip and used from there;
-* the full one (``slow``, ``jsbsim``: it flies): the compiled extensions are in it, import from
-  the install and fly a run.
+* a pure one (``PITL_NO_EXT=1``, ~3 s, in the fast subset): every module, the scenario and
+  aircraft data files and the ``pitl`` entry point, used from the unpacked wheel;
+* the full one (``slow``, ``jsbsim``: it flies): the compiled extensions are in it; installed
+  by pip, they import from the install and its ``pitl`` console script flies a run with them.
 
 The sources are copied without ``build/``, generated C or built extensions, so nothing left
 over from an earlier build can stand in for what the build itself must produce.
@@ -109,26 +109,26 @@ def test_the_wheel_carries_every_module_and_data_file(pure_wheel, repo_root):
     assert f"[console_scripts]\npitl = {script}\n" in text
 
 
-def test_an_installed_wheel_finds_its_data_and_runs_its_console_script(pure_wheel, tmp_path):
+def test_an_unpacked_wheel_finds_its_data_and_runs_its_entry_point(pure_wheel, tmp_path):
+    """Unpacked as pip installs a pure wheel (pip's own install, with ``bin/pitl``, is the slow test's)."""
     wheel, _ = pure_wheel
     target = tmp_path / "site"
-    env = _install(wheel, target)
+    zipfile.ZipFile(wheel).extractall(target)
+    (entry_points,) = target.glob("pitl-*.dist-info/entry_points.txt")
+    module, func = entry_points.read_text().split("\npitl = ", 1)[1].split()[0].split(":")
     import aircraft
     import scenarios
 
     lines = _python(
-        "import json, aircraft, scenarios; print(aircraft.__file__);"
-        "print(json.dumps([sorted(aircraft.names()), sorted(scenarios.names())]))",
-        env,
+        "import importlib, json, sys, aircraft, scenarios; print(aircraft.__file__);"
+        "print(json.dumps([sorted(aircraft.names()), sorted(scenarios.names())]), flush=True);"
+        f"sys.argv = ['pitl', 'aircraft', '--json']; importlib.import_module({module!r}).{func}()",
+        {**os.environ, "PYTHONPATH": str(target)},
         tmp_path,
     ).splitlines()
-    assert lines[0].startswith(str(target))  # imported from the install, not the checkout
+    assert lines[0].startswith(str(target))  # imported from the wheel, not the checkout
     assert json.loads(lines[1]) == [sorted(aircraft.names()), sorted(scenarios.names())]
-    listed = subprocess.run(
-        [target / "bin" / "pitl", "aircraft", "--json"], capture_output=True, text=True, env=env, cwd=tmp_path
-    )
-    assert listed.returncode == 0, listed.stderr
-    assert [a["name"] for a in json.loads(listed.stdout)] == list(aircraft.names())
+    assert [a["name"] for a in json.loads("\n".join(lines[2:]))] == list(aircraft.names())
 
 
 @pytest.mark.slow
