@@ -3,6 +3,7 @@
 Issue 11 items 5-6 and issue 13 item 2. Each case names the key or flag and the
 value in its message; no raw library text reaches the user. Nothing here flies
 JSBSim for more than half a second: validation happens before anything is flown.
+The commands run in this process (``pitl_main``); a closed stdout needs a real process.
 """
 
 from __future__ import annotations
