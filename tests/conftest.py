@@ -3,9 +3,10 @@
 Markers (registered in pyproject.toml, ``--strict-markers``):
 
 ``jsbsim``
-    The test flies JSBSim, in-process or through a ``pitl run/sweep/analyze/demo/review``
-    subprocess. Checked here: a test that creates a JSBSim FDM in this process, or calls one
-    of those subcommands through the ``pitl`` fixture, fails unless it carries the marker.
+    The test flies JSBSim, in-process or in a subprocess. Checked here: a test that creates a
+    JSBSim FDM in this process or in any process it starts (``child_hook/sitecustomize.py``,
+    put on ``PYTHONPATH`` for them), or calls a subcommand of ``FLYING_COMMANDS`` through the
+    ``pitl`` or ``pitl_main`` fixture, fails unless it carries the marker.
 ``slow``
     The test takes more than ~5 s on a 2-core machine.
 ``blas_threads``
@@ -17,10 +18,14 @@ Markers (registered in pyproject.toml, ``--strict-markers``):
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import itertools
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -29,12 +34,16 @@ from threadpoolctl import threadpool_limits
 
 ROOT = Path(__file__).resolve().parent.parent
 PITL = Path(sys.executable).with_name("pitl")
+CHILD_HOOK = Path(__file__).resolve().parent / "child_hook"  # counts FDMs in child processes
 
 # subcommands that fly JSBSim (or may: analyze of a scenario, review of what they wrote)
 FLYING_COMMANDS = frozenset({"run", "sweep", "analyze", "demo", "review"})
 
 _fdm_count = 0
 _FDM_COUNT_AT_START = pytest.StashKey[int]()
+_CHILD_FDM_LOG = pytest.StashKey[Path]()
+_CHILD_FDM_LOGS = pytest.StashKey[Path]()
+_test_number = itertools.count()
 
 
 def run_pitl(
@@ -85,20 +94,40 @@ def _count_fdms() -> None:
 
 def pytest_configure(config: pytest.Config) -> None:
     _count_fdms()
+    # every process a test starts with this environment counts its FDMs into the test's log
+    os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [str(CHILD_HOOK), os.environ.get("PYTHONPATH")]))
+    config.stash[_CHILD_FDM_LOGS] = Path(tempfile.mkdtemp(prefix="pitl-test-fdms-"))
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    logs = config.stash.get(_CHILD_FDM_LOGS, None)
+    if logs is not None:
+        shutil.rmtree(logs, ignore_errors=True)
 
 
 @pytest.hookimpl(tryfirst=True)
 def pytest_runtest_setup(item: pytest.Item) -> None:
-    item.stash[_FDM_COUNT_AT_START] = _fdm_count  # before any fixture of this test flies
+    # before any fixture of this test flies
+    item.stash[_FDM_COUNT_AT_START] = _fdm_count
+    log = item.config.stash[_CHILD_FDM_LOGS] / f"{next(_test_number)}.log"
+    log.touch()
+    item.stash[_CHILD_FDM_LOG] = log
+    os.environ["PITL_TEST_FDM_LOG"] = str(log)
 
 
 @pytest.fixture(autouse=True)
 def _jsbsim_needs_its_marker(request: pytest.FixtureRequest):
-    """Fail a test that flew JSBSim in this process (itself or a fixture) without ``jsbsim``."""
+    """Fail a test that flew JSBSim (itself, a fixture or a process they started) without ``jsbsim``."""
     yield
-    flown = _fdm_count - request.node.stash.get(_FDM_COUNT_AT_START, _fdm_count)
-    if flown and request.node.get_closest_marker("jsbsim") is None:
-        pytest.fail(f"created {flown} JSBSim FDM(s) but is not marked @pytest.mark.jsbsim", pytrace=False)
+    here = _fdm_count - request.node.stash.get(_FDM_COUNT_AT_START, _fdm_count)
+    log = request.node.stash.get(_CHILD_FDM_LOG, None)
+    children = len(log.read_text().splitlines()) if log is not None else 0
+    if (here or children) and request.node.get_closest_marker("jsbsim") is None:
+        pytest.fail(
+            f"created {here} JSBSim FDM(s) in this process and {children} in processes it started, "
+            "but is not marked @pytest.mark.jsbsim",
+            pytrace=False,
+        )
 
 
 @pytest.fixture(autouse=True)
@@ -118,17 +147,50 @@ def _one_blas_thread(request: pytest.FixtureRequest):
         yield
 
 
+def _check_flying_marked(request: pytest.FixtureRequest, args: tuple) -> None:
+    """Fail a test that calls a subcommand of ``FLYING_COMMANDS`` without the ``jsbsim`` marker."""
+    command = str(args[0]) if args else ""
+    if command in FLYING_COMMANDS and request.node.get_closest_marker("jsbsim") is None:
+        pytest.fail(f"runs `pitl {command}` but is not marked @pytest.mark.jsbsim", pytrace=False)
+
+
 @pytest.fixture
 def pitl(request: pytest.FixtureRequest) -> Callable[..., subprocess.CompletedProcess]:
     """Callable running the ``pitl`` console script (see :func:`run_pitl`); returns CompletedProcess."""
     assert PITL.exists(), f"console script missing: {PITL} (install the project first)"
-    marked = request.node.get_closest_marker("jsbsim") is not None
 
     def call(*args, **kwargs) -> subprocess.CompletedProcess:
-        command = str(args[0]) if args else ""
-        if command in FLYING_COMMANDS and not marked:
-            pytest.fail(f"runs `pitl {command}` but is not marked @pytest.mark.jsbsim", pytrace=False)
+        _check_flying_marked(request, args)
         return run_pitl(*args, **kwargs)
+
+    return call
+
+
+@pytest.fixture
+def pitl_main(
+    request: pytest.FixtureRequest, capsys: pytest.CaptureFixture[str]
+) -> Callable[..., subprocess.CompletedProcess]:
+    """Callable running ``sim.cli.main(argv)`` in this process; returns a CompletedProcess.
+
+    The console script's own entry point without a new interpreter (~0.6 s saved a call):
+    ``pitl_main(*args, cwd=None)`` gives ``returncode`` (``main``'s return value, or the code
+    of a ``SystemExit`` from ``--help``/``--version``), ``stdout`` and ``stderr`` (captured
+    with ``capsys``). Use the ``pitl`` fixture for what only a process shows: the console
+    script itself, signals, a closed stdout, a terminal, the environment.
+    """
+    from sim.cli import main
+
+    def call(*args: str | os.PathLike, cwd: str | os.PathLike | None = None) -> subprocess.CompletedProcess:
+        _check_flying_marked(request, args)
+        argv = [str(a) for a in args]
+        capsys.readouterr()  # what the test printed before is not the command's
+        with contextlib.chdir(cwd) if cwd is not None else contextlib.nullcontext():
+            try:
+                code = main(argv)
+            except SystemExit as exc:  # argparse's --help and --version
+                code = exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 1
+        out = capsys.readouterr()
+        return subprocess.CompletedProcess(["pitl", *argv], code, out.out, out.err)
 
     return call
 
@@ -140,7 +202,7 @@ def pitl_script() -> Path:
     return PITL
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def repo_root() -> Path:
     """The checkout's root folder (holds ``scenarios/``, ``aircraft/``, ``pyproject.toml``)."""
     return ROOT
