@@ -37,7 +37,7 @@ PITL = Path(sys.executable).with_name("pitl")
 CHILD_HOOK = Path(__file__).resolve().parent / "child_hook"  # counts FDMs in child processes
 
 # subcommands that fly JSBSim (or may: analyze of a scenario, review of what they wrote)
-FLYING_COMMANDS = frozenset({"run", "sweep", "analyze", "demo", "review"})
+FLYING_COMMANDS = frozenset({"run", "sweep", "analyze", "demo", "review", "convergence", "fly"})
 
 _fdm_count = 0
 _FDM_COUNT_AT_START = pytest.StashKey[int]()
