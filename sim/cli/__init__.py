@@ -48,6 +48,7 @@ COMMANDS = {
     "analyze": ".analyze_cmd",
     "sweep": ".sweep_cmd",
     "hq": ".hq_cmd",
+    "fly": ".fly_cmd",
 }
 
 

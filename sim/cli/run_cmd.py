@@ -25,6 +25,7 @@ import aircraft as catalogue
 from pilots.errors import PitlError
 from sim.cli.arguments import add_override_argument, delay, delay_list
 from sim.cli.common import UsageError, format_table, print_json, tty_progress, usage_checked, writable_dir
+from sim.cli.fly_cmd import add_live_argument, open_live
 from sim.engine.interrupts import interrupts_as_keyboard_interrupt
 from sim.engine.run import INTERRUPTED, InterruptedAfterRun, RunResult, run
 from sim.engine.spec import RunSpec
@@ -51,9 +52,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--compare",
         type=delay_list,
         metavar="DELAYS",
-        help="comma list of delays, e.g. exact,pade:1,pade:2,pade:4,pade:8",
+        help="comma list of delays, e.g. exact,pade:1,pade:2,pade:4,pade:8; human:LOG puts a "
+        "person's run (a pitl fly log of the same scenario) beside them",
     )
     p.add_argument("--no-log", action="store_true", help="do not write the .mcap run logs")
+    p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="pace the run against the wall clock (Python executor; lateness in the metrics)",
+    )
+    add_live_argument(p)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(handler=handle)
 
@@ -84,7 +92,11 @@ def handle(args: argparse.Namespace) -> int:
         spec = _spec(args)
         out = writable_dir(args.out)
         if args.compare:
+            if args.realtime or args.live != "none":
+                raise UsageError("--compare flies its runs as fast as possible: drop --realtime and --live")
             return _compare(args, spec, out)
+        if args.realtime or args.live != "none":
+            return _paced(args, spec, out)
         try:
             if args.no_log:
                 result = usage_checked(run, spec, out / "jsbsim")
@@ -92,7 +104,29 @@ def handle(args: argparse.Namespace) -> int:
                 result = usage_checked(run_logged, spec, out, output_dir=out / "jsbsim")
         except InterruptedAfterRun as late:  # the run and its log were complete already
             result = late.result
-        return _report_run(args, spec, result)
+        return report_run(args, spec, result)
+
+
+def _paced(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
+    """One run paced (``--realtime``) and/or streamed (``--live``), logged unless ``--no-log``."""
+    from sim.realtime.session import fly
+
+    stream = open_live(args.live)
+    try:
+        result = usage_checked(
+            fly,
+            spec,
+            None if args.no_log else out,
+            realtime=args.realtime,
+            stream=stream,
+            output_dir=out / "jsbsim",
+        )
+    except InterruptedAfterRun as late:  # the run and its log were complete already
+        result = late.result
+    finally:
+        if stream is not None:
+            stream.flush()
+    return report_run(args, spec, result)
 
 
 def _exit_code(results: list[RunResult]) -> int:
@@ -107,7 +141,7 @@ def _show_error(result: RunResult) -> None:
         traceback.print_exception(result.error, file=sys.stderr)
 
 
-def _report_run(args: argparse.Namespace, spec: RunSpec, result: RunResult) -> int:
+def report_run(args: argparse.Namespace, spec: RunSpec, result: RunResult) -> int:
     _show_error(result)
     data = {
         "status": result.status,

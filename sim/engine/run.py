@@ -46,8 +46,10 @@ from sim.engine.jsbsim_aircraft import JSBSimAircraft
 from sim.engine.loop import COMPILED_AVAILABLE, RunState, fly_compiled, fly_python
 from sim.engine.metrics import compute_metrics
 from sim.engine.plan import (
+    FLUSH_EVERY_S,
     PITCH_TRIM_CMD,
     READS,
+    RunPlan,
     Trim,
     UserPilot,
     plan,
@@ -124,6 +126,23 @@ class RunResult:
         return self.status == "completed"
 
 
+class RunStopped(KeyboardInterrupt):
+    """Raised inside the loop (an input device unplugged, ...) to end the run as ``interrupted``.
+
+    Its message is the run's reason.
+    """
+
+
+class Pacer(Protocol):
+    """Paces a run against the wall clock (:class:`sim.realtime.pacing.Pacer`)."""
+
+    def wrap(self, aircraft: JSBSimAircraft) -> JSBSimAircraft:
+        """The aircraft whose ``step()`` waits for its deadline."""
+
+    def stats(self) -> dict[str, Any]:
+        """Lateness and overrun figures of the run so far (into the metrics as ``realtime``)."""
+
+
 class InterruptedAfterRun(KeyboardInterrupt):
     """SIGINT/SIGTERM arrived after the run's outcome was decided, while its log was finished.
 
@@ -138,6 +157,10 @@ class InterruptedAfterRun(KeyboardInterrupt):
 
 def _user_pilot(spec: RunSpec) -> UserPilot:
     p = spec.config["pilot"]
+    if spec.is_human_pilot:  # a person's stick (opens the device: a ConfigError if it is not there)
+        from sim.realtime.pilot import stick_pilot
+
+        return stick_pilot(p["input"], spec.pilot_dt)
     pilot: UserPilot = build_custom_pilot(p["kind"], p["params"], spec.pilot_dt)
     return pilot
 
@@ -147,6 +170,9 @@ def run(
     output_dir: str | os.PathLike | None = None,
     recorder: Recorder | None = None,
     engine: str = "auto",
+    *,
+    pacer: Pacer | None = None,
+    flush_every_s: float = FLUSH_EVERY_S,
 ) -> RunResult:
     """Fly ``spec`` once.
 
@@ -165,6 +191,12 @@ def run(
         on the Python executor; ``"python"`` forces the Python executor. Both do the same
         reads, writes, checks and pilot update per step, to the bit;
         :attr:`RunResult.engine` says which one ran.
+    pacer : Pacer, optional
+        Paces the run against the wall clock (:class:`sim.realtime.pacing.Pacer`): each
+        JSBSim step waits for its deadline. A paced run flies on the Python executor; its
+        pacing figures go into the metrics as ``realtime``.
+    flush_every_s : float
+        How often (simulated s) the rows go to the recorder (shorter for a live view).
 
     Returns
     -------
@@ -181,7 +213,7 @@ def run(
             if output_dir is None:
                 output_dir = stack.enter_context(tempfile.TemporaryDirectory(prefix="pitl-"))
             stack.enter_context(one_blas_thread())  # spinning BLAS threads would take the other core
-            return _run(spec, output_dir, recorder, engine, done)
+            return _run(spec, output_dir, recorder, engine, done, pacer, flush_every_s)
     except KeyboardInterrupt as exc:  # after the log was finished: the run is complete
         if done and not isinstance(exc, InterruptedAfterRun):
             raise InterruptedAfterRun(done[0]) from None
@@ -194,6 +226,8 @@ def _run(
     recorder: Recorder | None,
     engine: str,
     done: list[RunResult],
+    pacer: Pacer | None = None,
+    flush_every_s: float = FLUSH_EVERY_S,
 ) -> RunResult:
     cfg = spec.config
     entry = spec.aircraft
@@ -211,12 +245,30 @@ def _run(
         throttle=ac.get(throttle_property(0)),
     )
     task.start(trimmed.theta, trimmed.throttle, spec.pilot_dt)
-    the_plan = plan(spec, task, trimmed, ac.engine_count, lambda: _user_pilot(spec))
+    the_plan = plan(spec, task, trimmed, ac.engine_count, lambda: _user_pilot(spec), flush_every_s)
+    try:
+        return _fly(spec, the_plan, ac if pacer is None else pacer.wrap(ac), recorder, engine, done, pacer)
+    finally:
+        close = getattr(the_plan.user_pilot, "close", None)  # a person's input device
+        if callable(close):
+            close()
+
+
+def _fly(
+    spec: RunSpec,
+    the_plan: RunPlan,
+    ac: JSBSimAircraft,
+    recorder: Recorder | None,
+    engine: str,
+    done: list[RunResult],
+    pacer: Pacer | None,
+) -> RunResult:
+    cfg = spec.config
     columns = the_plan.columns
     loop = RunState(the_plan, ac, recorder)
-    compiled = engine == "auto" and COMPILED_AVAILABLE and the_plan.pilot is not None
+    compiled = engine == "auto" and COMPILED_AVAILABLE and the_plan.pilot is not None and pacer is None
     executor = "compiled" if compiled else "python"
-    finish = _Finish(spec, loop, recorder, columns, done, executor)
+    finish = _Finish(spec, loop, recorder, columns, done, executor, pacer)
     opened = False
     try:
         outcome: tuple[str, str] | None = None
@@ -230,10 +282,10 @@ def _run(
                 "completed",
                 f"reached the end of the run ({cfg['duration_s']:g} s)",
             )
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
             if not opened:
                 raise
-            outcome = INTERRUPTED
+            outcome = (INTERRUPTED[0], str(exc)) if isinstance(exc, RunStopped) else INTERRUPTED
         except Exception as exc:
             if not opened or exc is loop.log_error:
                 raise
@@ -263,9 +315,10 @@ class _Finish:
         columns: list[tuple[str, str]],
         done: list[RunResult],
         engine: str,
+        pacer: Pacer | None = None,
     ) -> None:
         self.spec, self.loop, self.recorder, self.columns = spec, loop, recorder, columns
-        self.done, self.engine = done, engine
+        self.done, self.engine, self.pacer = done, engine, pacer
         self.result: RunResult | None = None
 
     def __call__(self, outcome: tuple[str, str], error: BaseException | None) -> RunResult:
@@ -280,6 +333,8 @@ class _Finish:
                         name: table[:, i].copy() for i, (name, _) in enumerate(self.columns[: table.shape[1]])
                     }
                     metrics = compute_metrics(signals, spec, loop.plan.trim.theta) if table.shape[0] else {}
+                    if self.pacer is not None:
+                        metrics["realtime"] = self.pacer.stats()
                 except Exception as exc:  # a bug (or the disk): end the log with what is known
                     if recorder is not None and exc is not loop.log_error:
                         recorder.end("error", _exception_line(exc), max(loop.flushed - 1, 0) * spec.dt, {})
@@ -344,7 +399,9 @@ __all__ = [
     "KT_TO_FPS",
     "TURBULENCE_MODELS",
     "InterruptedAfterRun",
+    "Pacer",
     "Recorder",
     "RunResult",
+    "RunStopped",
     "run",
 ]

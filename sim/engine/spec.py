@@ -19,6 +19,9 @@ from pilots import DelaySpec, PilotSpec
 from pilots._checks import describe_huge
 from pilots.errors import ConfigError, ConfigTypeError
 
+HUMAN_KIND = "human"
+"""``pilot.kind`` of a person flying: the stick of ``pilot.input`` is the pilot output."""
+
 
 def _frozen(value: Any) -> Any:
     return json.loads(json.dumps(value))
@@ -41,6 +44,14 @@ def _checked_pilot(key: str, source: str, build: Callable[[], object]) -> None:
         build()
     except ConfigError as exc:
         raise ConfigError(f"{source}: {key!r}: {exc}") from None
+
+
+def _with_human_input(config: Mapping[str, Any]) -> Mapping[str, Any]:
+    """``config`` with an empty ``pilot.input`` table (every default) when a person flies without one."""
+    pilot = config.get("pilot")
+    if not isinstance(pilot, Mapping) or pilot.get("kind") != HUMAN_KIND or pilot.get("input") is not None:
+        return config
+    return {**config, "pilot": {**pilot, "input": {}}}
 
 
 def delay_from_config(cfg: Mapping[str, Any]) -> DelaySpec:
@@ -144,7 +155,7 @@ class RunSpec:
         if not isinstance(config, Mapping):
             raise ConfigTypeError(f"{source}: a run config must be a mapping, got {config!r}")
         name = config.get("name", "")
-        config = scenarios.validate_config(config, source)
+        config = scenarios.validate_config(_with_human_input(config), source)
         if not name:
             raise ConfigError(f"{source}: missing key 'name' (it names the log files)")
         canonical: dict[str, Any] = _frozen(config)
@@ -161,6 +172,8 @@ class RunSpec:
         if not pilot["kind"]:
             pilot["kind"] = entry.pilot_kind
             pilot["params"] = {**entry.pilot_params, **pilot["params"]}
+        if pilot["kind"] == HUMAN_KIND:  # a person has their own delay: the model's does not apply
+            pilot["delay"].update(kind="none", order=None)
         spec = cls(canonical)
         _checked_pilot("pilot", source, spec.pilot_spec)  # kind and parameters in their ranges
         if canonical["task"]["type"] == "glide_path":
@@ -212,9 +225,14 @@ class RunSpec:
         """A user class ``package.module:ClassName`` instead of a built-in kind."""
         return ":" in self.config["pilot"]["kind"]
 
+    @property
+    def is_human_pilot(self) -> bool:
+        """A person flies (``pilot.kind = "human"``, the device in ``pilot.input``)."""
+        return self.config["pilot"]["kind"] == HUMAN_KIND
+
     def pilot_spec(self) -> PilotSpec | None:
-        """The built-in pilot spec (None for a custom pilot class)."""
-        if self.is_custom_pilot:
+        """The built-in pilot spec (None for a custom pilot class or a person)."""
+        if self.is_custom_pilot or self.is_human_pilot:
             return None
         p = self.config["pilot"]
         return PilotSpec(p["kind"], p["params"], self.delay)

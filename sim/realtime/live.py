@@ -1,0 +1,295 @@
+"""The live view: a recorder that tees a run's rows to a Rerun viewer while the log is written.
+
+``--live`` modes (:func:`open_stream`):
+
+* ``spawn``: start a local Rerun viewer (or use the one already listening) and stream to it;
+* ``connect[:URL]``: stream to a running viewer or gRPC server (default
+  ``rerun+http://127.0.0.1:9876/proxy``);
+* ``serve``: host a gRPC server and the web viewer in this process (open the printed URL in a
+  browser);
+* ``none``: no view.
+
+:class:`LiveRecorder` hands every block of rows to the log first (the log is never
+decimated), then sends the view's signals (θ, command, error, stick, elevator) on the
+``sim_time`` timeline under the entity paths of ``pitl review`` (``/run/<name>/<group>/<signal>``,
+:func:`sim.review.recording.group_of`), and the aircraft's pose in the 3D view through
+``sim.review.recording``'s pose code. The flying blueprint (:func:`flying_blueprint`) shows the
+last :data:`WINDOW_S` seconds, following the newest data.
+
+Streaming never slows a paced run below real time: the view's share of each block is timed,
+and when it takes more than :data:`VIEW_BUDGET` of the block's simulated span, or the pacer
+reports a late step, the view keeps every 2nd, 4th, ... row (up to :data:`MAX_STRIDE`); when
+there is room again it goes back to full rate.
+"""
+
+from __future__ import annotations
+
+import time
+from types import SimpleNamespace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from pilots.errors import ConfigError
+from sim.review.recording import PALETTE, TIMELINE, _log_spatial, group_of
+
+if TYPE_CHECKING:
+    from sim.engine.run import Recorder
+    from sim.engine.spec import RunSpec
+    from sim.realtime.pacing import Pacer
+
+LIVE_MODES = ("spawn", "connect", "serve", "none")
+APP_ID = "pitl_live"
+DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
+WINDOW_S = 10.0
+"""Seconds of history in the flying view."""
+VIEW_SIGNALS = ("command", "theta", "error", "pilot_output", "elevator_cmd", "gs_dev_ft")
+"""The signals streamed to the live view (those the run has)."""
+LIVE_FLUSH_S = 0.05
+"""Block length (simulated s) of a live run: the view lags the flight by at most this."""
+VIEW_BUDGET = 0.25
+"""Largest share of a block's simulated span the view may take before it is decimated."""
+MAX_STRIDE = 32
+TRAJECTORY_EVERY_S = 0.5
+"""Spacing of the trajectory points of the live 3D view."""
+
+
+def parse_live(text: str) -> tuple[str, str | None]:
+    """``"connect:URL"`` -> ``("connect", URL)``; ``"spawn"`` -> ``("spawn", None)``.
+
+    Raises
+    ------
+    ConfigError
+        An unknown mode, or an argument given to a mode that takes none.
+    """
+    mode, sep, arg = str(text).partition(":")
+    if mode not in LIVE_MODES:
+        raise ConfigError(f"--live must be one of spawn, connect[:URL], serve, none, got {text!r}")
+    if sep and mode != "connect":
+        raise ConfigError(f"--live {mode} takes no argument, got {text!r}")
+    return mode, (arg or None) if mode == "connect" else None
+
+
+def open_stream(text: str, recording_id: str | None = None):
+    """A Rerun RecordingStream for ``--live`` mode ``text`` (None for ``none``), and its URL.
+
+    Returns
+    -------
+    stream : rerun.RecordingStream or None
+    url : str or None
+        Where the data goes (the web viewer's address for ``serve``).
+    """
+    mode, arg = parse_live(text)
+    if mode == "none":
+        return None, None
+    import rerun as rr
+
+    rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
+    if mode == "spawn":
+        rec.spawn(hide_welcome_screen=True)
+        return rec, DEFAULT_URL
+    if mode == "connect":
+        url = arg or DEFAULT_URL
+        rec.connect_grpc(url)
+        return rec, url
+    url = rec.serve_grpc()
+    rr.serve_web_viewer(connect_to=url, open_browser=False)
+    return rec, url
+
+
+def flying_blueprint(name: str, glide: bool = False):
+    """θ against its command, the error, the stick, a 10-s window following the data, and 3D."""
+    import rerun.blueprint as rrb
+
+    window = rrb.TimeRange(
+        start=rrb.TimeRangeBoundary.cursor_relative(seconds=-WINDOW_S),
+        end=rrb.TimeRangeBoundary.cursor_relative(),
+    )
+    legend = rrb.PlotLegend(corner=rrb.Corner2D.LeftTop, visible=True)
+
+    def plot(title: str, *signals: str):
+        return rrb.TimeSeriesView(
+            origin="/run",
+            name=title,
+            contents=[f"/run/{name}/{group_of(s)}/{s}" for s in signals],
+            time_ranges=rrb.VisibleTimeRange(TIMELINE, start=window.start, end=window.end),
+            axis_x=rrb.TimeAxis(view_range=window),
+            plot_legend=legend,
+        )
+
+    first = plot("glide-slope deviation (ft)", "gs_dev_ft") if glide else None
+    plots = [
+        plot("pitch attitude θ and command (deg)", "theta", "command"),
+        plot("tracking error (deg)", "error"),
+        plot("stick: pilot output and elevator (norm)", "pilot_output", "elevator_cmd"),
+    ]
+    if first is not None:
+        plots.insert(0, first)
+    spatial = rrb.Spatial3DView(
+        origin="/", name="3D (local frame, m)", contents=["/world/**", f"/run/{name}/**"]
+    )
+    return rrb.Blueprint(
+        rrb.Horizontal(rrb.Vertical(*plots), spatial, column_shares=[3, 2]),
+        rrb.TimePanel(timeline=TIMELINE, play_state="following"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.BlueprintPanel(state="collapsed"),
+        collapse_panels=False,
+    )
+
+
+class LiveRecorder:
+    """Tee a run's rows to a Rerun stream after handing them to ``inner`` (module docstring).
+
+    Parameters
+    ----------
+    inner : Recorder or None
+        The log's recorder (e.g. :class:`sim.realtime.recorder.PacedMcapRecorder`).
+    stream : rerun.RecordingStream
+        Where the view goes (:func:`open_stream`).
+    name : str
+        The run's entity name (``/run/<name>/...``).
+    pacer : Pacer, optional
+        A paced run's pacer: a late step makes the view decimate.
+    clock : callable
+        Wall clock (s) that times the view's work.
+    """
+
+    def __init__(
+        self, inner: Recorder | None, stream, name: str, pacer: Pacer | None = None, clock=time.perf_counter
+    ) -> None:
+        self.inner, self.stream, self.name, self.pacer, self.clock = inner, stream, name, pacer, clock
+        self.stride = 1
+        self.rows_seen = 0
+        self.rows_sent = 0
+        self.max_stride = 1
+        self._next = 0  # index (in the run) of the next row the view takes
+        self._trajectory: list[np.ndarray] = []
+
+    # -- Recorder ---------------------------------------------------------------------------
+    def begin(self, spec: RunSpec, columns: list[tuple[str, str]], engine: str) -> None:
+        """Begin the log; send the blueprint, the series' styles and the spec to the viewer."""
+        import rerun as rr
+
+        if self.inner is not None:
+            self.inner.begin(spec, columns, engine)
+        self.spec, self.dt = spec, spec.dt
+        names = [n for n, _ in columns]
+        self._columns = {s: names.index(s) for s in VIEW_SIGNALS if s in names}
+        self._pose_columns = {
+            s: names.index(s) for s in ("time", "lat", "lon", "altitude", "theta", "phi", "psi")
+        }
+        glide = spec.config["task"]["type"] == "glide_path"
+        if not glide:
+            self._columns.pop("gs_dev_ft", None)
+        rec = self.stream
+        rec.send_blueprint(flying_blueprint(self.name, glide))
+        rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        for j, signal in enumerate(self._columns):
+            rec.log(
+                self._path(signal),
+                rr.SeriesLines(colors=[PALETTE[j % len(PALETTE)]], names=[signal], widths=[2.0]),
+                static=True,
+            )
+        self._spatial_world: dict[str, int] = {}
+
+    def write(self, rows: np.ndarray) -> None:
+        """Hand the block to the log, then send (a decimation of) it to the view."""
+        if self.inner is not None:
+            self.inner.write(rows)
+        n = rows.shape[0]
+        start = self.rows_seen
+        self.rows_seen += n
+        t0 = self.clock()
+        picked = np.arange(self._next - start, n, self.stride) if self._next - start < n else np.arange(0)
+        if picked.size:
+            self._next = start + int(picked[-1]) + self.stride
+            self._send(rows[picked])
+            self.rows_sent += picked.size
+        self._adapt(self.clock() - t0, n * self.dt)
+
+    def end(self, status: str, reason: str, t_end: float, metrics: dict[str, Any]) -> None:
+        """End the log (its metrics with the view's figures) and tell the viewer how the run ended."""
+        import rerun as rr
+
+        metrics["live_view"] = self.stats()
+        if self.inner is not None:
+            self.inner.end(status, reason, t_end, metrics)
+        self.stream.log(
+            f"/run/{self.name}/status",
+            rr.TextDocument(f"{status}: {reason} (t = {t_end:.2f} s)"),
+            static=True,
+        )
+        self.stream.flush()
+
+    # -- the view ---------------------------------------------------------------------------
+    def stats(self) -> dict[str, Any]:
+        """Rows logged, rows sent to the view, the largest decimation stride used."""
+        return {"rows": self.rows_seen, "rows_sent": self.rows_sent, "max_stride": self.max_stride}
+
+    def _path(self, signal: str) -> str:
+        return f"/run/{self.name}/{group_of(signal)}/{signal}"
+
+    def _send(self, block: np.ndarray) -> None:
+        import rerun as rr
+
+        rec = self.stream
+        index = [rr.TimeColumn(TIMELINE, duration=block[:, 0])]
+        for signal, col in self._columns.items():
+            rr.send_columns(
+                self._path(signal),
+                indexes=index,
+                columns=rr.Scalars.columns(scalars=block[:, col]),
+                recording=rec,
+            )
+        pose = SimpleNamespace(
+            signals={s: block[:, c] for s, c in self._pose_columns.items()}, spec=self.spec.to_dict()
+        )
+        _log_spatial(rec, pose, self.name, PALETTE[0], self._spatial_world)  # the pose (and the runway)
+        self._log_trajectory(block)
+
+    def _log_trajectory(self, block: np.ndarray) -> None:
+        """The flown path so far, one point per :data:`TRAJECTORY_EVERY_S` (overwrites the block's)."""
+        import rerun as rr
+
+        from sim.logs.encoding import local_frame, local_positions
+
+        c = self._pose_columns
+        every = max(1, round(TRAJECTORY_EVERY_S / self.dt))
+        keep = np.round(block[:, c["time"]] / self.dt).astype(np.int64) % every == 0
+        frame, _ = local_frame(self.spec.config)
+        if keep.any():
+            b = block[keep]
+            self._trajectory.append(
+                local_positions(frame, b[:, c["lat"]], b[:, c["lon"]], b[:, c["altitude"]])
+            )
+        last = block[-1:]
+        points = np.vstack(
+            [
+                *self._trajectory,
+                local_positions(frame, last[:, c["lat"]], last[:, c["lon"]], last[:, c["altitude"]]),
+            ]
+        )
+        self.stream.log(
+            f"/run/{self.name}/trajectory",
+            rr.LineStrips3D([points], colors=[PALETTE[0]], radii=[0.5]),
+            static=True,
+        )
+
+    def _adapt(self, spent: float, span: float) -> None:
+        """Decimate more when the view took too long or the pacer is late; less when there is room."""
+        late = self.pacer is not None and self.pacer.last_lateness > self.pacer.overrun_s
+        if spent > VIEW_BUDGET * span or late:
+            self.stride = min(MAX_STRIDE, self.stride * 2)
+        elif spent < 0.25 * VIEW_BUDGET * span and self.stride > 1:
+            self.stride = max(1, self.stride // 2)
+        self.max_stride = max(self.max_stride, self.stride)
+
+
+def describe(mode: str, url: str | None) -> str:
+    """One line saying where the live view is."""
+    if mode.startswith("serve"):
+        return f"live view: open the web viewer at http://127.0.0.1:9090/?url={url}"
+    return f"live view: {mode} ({url})"
+
+
+__all__ = ["LIVE_FLUSH_S", "LIVE_MODES", "LiveRecorder", "flying_blueprint", "open_stream", "parse_live"]
