@@ -18,8 +18,8 @@ last :data:`WINDOW_S` seconds, following the newest data.
 
 Streaming never slows a paced run below real time: the view's share of each block is timed,
 and when it takes more than :data:`VIEW_BUDGET` of the block's simulated span, or the pacer
-reports a late step, the view keeps every 2nd, 4th, ... row (up to :data:`MAX_STRIDE`); when
-there is room again it goes back to full rate.
+reports a late step while the view took a good part of that budget, the view keeps every 2nd,
+4th, ... row (up to :data:`MAX_STRIDE`); when there is room again it goes back to full rate.
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from pilots.errors import ConfigError
+from sim.logs.encoding import local_frame, local_positions
 from sim.review.recording import PALETTE, TIMELINE, _log_spatial, group_of
 
 if TYPE_CHECKING:
@@ -172,7 +173,8 @@ class LiveRecorder:
 
         if self.inner is not None:
             self.inner.begin(spec, columns, engine)
-        self.spec, self.dt = spec, spec.dt
+        self.spec, self.dt, self._spec_dict = spec, spec.dt, spec.to_dict()
+        self._frame = local_frame(spec.config)[0]
         names = [n for n, _ in columns]
         self._columns = {s: names.index(s) for s in VIEW_SIGNALS if s in names}
         self._pose_columns = {
@@ -242,7 +244,7 @@ class LiveRecorder:
                 recording=rec,
             )
         pose = SimpleNamespace(
-            signals={s: block[:, c] for s, c in self._pose_columns.items()}, spec=self.spec.to_dict()
+            signals={s: block[:, c] for s, c in self._pose_columns.items()}, spec=self._spec_dict
         )
         _log_spatial(rec, pose, self.name, PALETTE[0], self._spatial_world)  # the pose (and the runway)
         self._log_trajectory(block)
@@ -251,12 +253,9 @@ class LiveRecorder:
         """The flown path so far, one point per :data:`TRAJECTORY_EVERY_S` (overwrites the block's)."""
         import rerun as rr
 
-        from sim.logs.encoding import local_frame, local_positions
-
-        c = self._pose_columns
+        c, frame = self._pose_columns, self._frame
         every = max(1, round(TRAJECTORY_EVERY_S / self.dt))
         keep = np.round(block[:, c["time"]] / self.dt).astype(np.int64) % every == 0
-        frame, _ = local_frame(self.spec.config)
         if keep.any():
             b = block[keep]
             self._trajectory.append(
@@ -278,9 +277,9 @@ class LiveRecorder:
     def _adapt(self, spent: float, span: float) -> None:
         """Decimate more when the view took too long or the pacer is late; less when there is room."""
         late = self.pacer is not None and self.pacer.last_lateness > self.pacer.overrun_s
-        if spent > VIEW_BUDGET * span or late:
+        if spent > VIEW_BUDGET * span or (late and spent > 0.4 * VIEW_BUDGET * span):
             self.stride = min(MAX_STRIDE, self.stride * 2)
-        elif spent < 0.25 * VIEW_BUDGET * span and self.stride > 1:
+        elif spent < 0.4 * VIEW_BUDGET * span and self.stride > 1:
             self.stride = max(1, self.stride // 2)
         self.max_stride = max(self.max_stride, self.stride)
 

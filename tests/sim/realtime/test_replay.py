@@ -7,7 +7,6 @@ the mapped stick.
 
 from __future__ import annotations
 
-import itertools
 import json
 import signal
 import subprocess
@@ -17,43 +16,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mcap.reader import make_reader
+from replay_helpers import expected_output, human_spec, write_replay
 
 from pilots.errors import ConfigError
 from sim.engine.run import run
-from sim.engine.spec import RunSpec
 from sim.logs.run_log import load_run
 from sim.realtime.devices import ReplayDevice, apply_keys, parse_device
 from sim.realtime.pilot import StickMapping
 from sim.realtime.recorder import REALTIME_TOPIC, read_lateness
 from sim.realtime.session import fly
-
-STICK = [(0.0, 0.0), (0.3, 0.0), (0.4, 0.5), (0.8, 0.5), (0.9, -0.4), (1.5, 0.02)]
-
-
-def write_replay(folder: Path, rows=STICK) -> Path:
-    path = folder / "stick.csv"
-    path.write_text("time,stick\n" + "".join(f"{t},{s}\n" for t, s in rows))
-    return path
-
-
-def human_spec(csv: Path, duration: float = 1.5, **mapping) -> RunSpec:
-    extra = ['pilot.kind="human"', f'pilot.input.device="replay:{csv}"']
-    extra += [f"pilot.input.{k}={json.dumps(v)}" for k, v in mapping.items()]
-    return RunSpec.from_scenario("pitch_sum_of_sines", extra, duration=duration)
-
-
-def expected_output(t: float, rows=STICK, invert=False, deadzone=0.05, gain=1.0) -> float:
-    """Linear interpolation of the rows by hand, then the mapping's closed form."""
-    for (t0, s0), (t1, s1) in itertools.pairwise(rows):
-        if t0 <= t <= t1:
-            raw = s0 + (s1 - s0) * (t - t0) / (t1 - t0)
-            break
-    else:
-        raw = rows[0][1] if t < rows[0][0] else rows[-1][1]
-    s = -raw if invert else raw
-    if abs(s) <= deadzone:
-        return 0.0
-    return gain * np.sign(s) * (abs(s) - deadzone) / (1 - deadzone)
 
 
 def test_stick_mapping_closed_form() -> None:

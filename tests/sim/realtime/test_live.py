@@ -1,0 +1,175 @@
+"""The live view: a paced replay streamed to a real Rerun gRPC server that saves what it receives.
+
+The sink is the ``rerun`` CLI itself (``rerun --port P --save FILE``: a gRPC server writing the
+incoming stream to an .rrd); the test reads that file back with ``rerun.chunk.RrdReader`` and
+checks the entities, the values against the MCAP log, and the flying blueprint.
+"""
+
+from __future__ import annotations
+
+import itertools
+import signal
+import socket
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from replay_helpers import human_spec, write_replay
+
+from pilots.errors import ConfigError
+from sim.engine.run import run
+from sim.logs.recorder import McapRecorder
+from sim.logs.run_log import load_run
+from sim.realtime.live import LIVE_FLUSH_S, LiveRecorder, open_stream, parse_live
+from sim.realtime.session import fly
+
+RERUN = Path(sys.executable).with_name("rerun")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def grpc_sink(tmp_path: Path):
+    """A ``rerun`` gRPC server saving what it receives; yields (url, finish() -> rrd path)."""
+    port, rrd = free_port(), tmp_path / "received.rrd"
+    proc = subprocess.Popen(
+        [RERUN, "--port", str(port), "--save", rrd],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + 20
+    while True:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=0.2).close()
+            break
+        except OSError:
+            assert time.monotonic() < deadline and proc.poll() is None, "rerun gRPC server did not start"
+            time.sleep(0.1)
+
+    def finish() -> Path:
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=20)
+        return rrd
+
+    yield f"rerun+http://127.0.0.1:{port}/proxy", finish
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait()
+
+
+def read_rrd(path: Path):
+    """(recording chunks by entity, every string found in the blueprint, application ids)."""
+    import rerun.chunk as rc
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a streamed .rrd has no footer
+        reader = rc.RrdReader(path)
+        recordings, blueprints = reader.recordings(), reader.blueprints()
+        entities: dict[str, list] = {}
+        for chunk in reader.stream(store=recordings[0]):
+            entities.setdefault(chunk.entity_path, []).append(chunk)
+        texts = []
+        for chunk in reader.stream(store=blueprints[0]):
+            for column in chunk.to_record_batch().columns:
+                try:
+                    texts.append(str(column.to_pylist()))
+                except (ValueError, TypeError, OverflowError):
+                    pass
+    apps = {s.application_id for s in [*recordings, *blueprints]}
+    return entities, " ".join(texts), apps
+
+
+def series(chunks) -> tuple[np.ndarray, np.ndarray]:
+    """(sim_time s, value) of a scalar entity's temporal chunks."""
+    t, v = [], []
+    for chunk in chunks:
+        if chunk.is_static:
+            continue
+        batch = chunk.to_record_batch()
+        names = batch.schema.names
+        t += [x.value / 1e9 for x in batch.column(names.index("sim_time"))]
+        v += [row[0] for row in batch.column(names.index("Scalars:scalars")).to_pylist()]
+    order = np.argsort(t, kind="stable")
+    return np.asarray(t)[order], np.asarray(v)[order]
+
+
+@pytest.mark.jsbsim
+def test_live_stream_reaches_a_grpc_sink_with_entities_values_and_blueprint(
+    tmp_path: Path, grpc_sink
+) -> None:
+    url, finish = grpc_sink
+    spec = human_spec(write_replay(tmp_path), duration=1.5)
+    stream, where = open_stream(f"connect:{url}")
+    assert where == url
+    result = fly(spec, tmp_path, stream=stream)
+    stream.flush()
+    stream.disconnect()
+    assert result.status == "completed"
+    view = result.metrics["live_view"]
+    assert view["rows"] == 181 and view["rows_sent"] > 0
+    entities, blueprint, apps = read_rrd(finish())
+    assert apps == {"pitl_live"}
+    name = "pitch_sum_of_sines_c172p_human"
+    for signal_path in ("attitude/theta", "command/command", "command/error", "elevator/pilot_output"):
+        assert f"/run/{name}/{signal_path}" in entities, sorted(entities)
+    assert f"/run/{name}/pose" in entities and f"/run/{name}/trajectory" in entities
+    log = load_run(result.log_path)
+    t, theta = series(entities[f"/run/{name}/attitude/theta"])
+    assert t.size == view["rows_sent"]  # everything sent arrived (all rows, unless the machine was busy)
+    at = np.round(t / spec.dt).astype(int)
+    np.testing.assert_allclose(t, log.signals["time"][at], atol=1e-9)
+    np.testing.assert_array_equal(theta, log.signals["theta"][at])  # the view got the logged values
+    _, stick = series(entities[f"/run/{name}/elevator/pilot_output"])
+    np.testing.assert_array_equal(stick, log.signals["pilot_output"][at])
+    for title in ("pitch attitude θ and command", "tracking error", "stick", "3D"):
+        assert title in blueprint, title
+    assert "completed" in str(entities[f"/run/{name}/status"][0].to_record_batch().columns[-1])
+
+
+class SlowClock:
+    """A wall clock on which every view send seems to take ``per_call`` s (a viewer that cannot keep up)."""
+
+    def __init__(self, per_call: float) -> None:
+        self._t = itertools.count()
+        self.per_call = per_call
+
+    def __call__(self) -> float:
+        return next(self._t) * self.per_call
+
+
+@pytest.mark.jsbsim
+def test_a_slow_view_is_decimated_but_the_log_is_not(tmp_path: Path) -> None:
+    import rerun as rr
+
+    spec = human_spec(write_replay(tmp_path), duration=2.0)
+    stream = rr.RecordingStream("pitl_live")
+    stream.memory_recording()
+    mcap = McapRecorder(tmp_path / "slow.mcap")
+    live = LiveRecorder(
+        mcap, stream, "slow", clock=SlowClock(per_call=LIVE_FLUSH_S)
+    )  # sends take a whole block
+    result = run(spec, recorder=live, flush_every_s=LIVE_FLUSH_S)
+    assert result.status == "completed"
+    steps = round(2.0 / spec.dt) + 1
+    assert load_run(tmp_path / "slow.mcap").signals["time"].size == steps  # the log has every row
+    stats = result.metrics["live_view"]
+    assert stats["rows"] == steps and stats["max_stride"] >= 8
+    assert stats["rows_sent"] < steps / 4  # the view got a decimation
+
+
+def test_live_modes() -> None:
+    assert parse_live("connect:rerun+http://h:1/proxy") == ("connect", "rerun+http://h:1/proxy")
+    assert parse_live("connect") == ("connect", None) and parse_live("serve") == ("serve", None)
+    assert open_stream("none") == (None, None)
+    for bad in ("browser", "spawn:1"):
+        with pytest.raises(ConfigError, match="--live"):
+            parse_live(bad)

@@ -1,0 +1,107 @@
+"""A joystick flight without hardware: SDL2's virtual joystick (SDL_JoystickAttachVirtual).
+
+The test attaches a virtual joystick in this process (SDL devices are per process), sets its
+axis, flies, and checks the logged pilot output against the axis value through the mapping's
+closed form; a second flight detaches the joystick mid-run (unplugged) and must end
+``interrupted`` with a finished log.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pilots.errors import ConfigError
+from sim.engine.spec import RunSpec
+from sim.logs.run_log import load_run
+from sim.realtime.devices import list_sticks, open_device
+from sim.realtime.session import fly
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")
+    sdl2 = pytest.importorskip("sdl2")
+
+
+@pytest.fixture
+def virtual_stick():
+    """A virtual 6-axis joystick as SDL's device 0; detached afterwards (if still attached)."""
+    assert sdl2.SDL_InitSubSystem(sdl2.SDL_INIT_JOYSTICK | sdl2.SDL_INIT_GAMECONTROLLER) == 0
+    index = sdl2.SDL_JoystickAttachVirtual(sdl2.SDL_JOYSTICK_TYPE_GAMECONTROLLER, 6, 4, 0)
+    if index < 0:
+        pytest.skip(f"SDL has no virtual joysticks here: {sdl2.SDL_GetError().decode()}")
+    handle = sdl2.SDL_JoystickOpen(index)
+    state = {"attached": True}
+
+    def detach() -> None:
+        if state["attached"]:
+            sdl2.SDL_JoystickDetachVirtual(index)
+            state["attached"] = False
+
+    yield handle, detach
+    sdl2.SDL_JoystickClose(handle)
+    detach()
+
+
+def stick_spec(duration: float, device: str = "joystick:0", **mapping) -> RunSpec:
+    extra = ['pilot.kind="human"', f'pilot.input.device="{device}"']
+    extra += [f"pilot.input.{k}={v}" for k, v in mapping.items()]
+    return RunSpec.from_scenario("pitch_sum_of_sines", extra, duration=duration)
+
+
+@pytest.mark.jsbsim
+def test_virtual_joystick_axis_is_the_pilot_output(tmp_path: Path, virtual_stick) -> None:
+    handle, _ = virtual_stick
+    assert sdl2.SDL_JoystickSetVirtualAxis(handle, 1, 16384) == 0  # half back: nose up
+    assert any("Virtual" in line for line in list_sticks())
+    result = fly(stick_spec(0.5, deadzone=0.1, stick_gain=0.8), tmp_path)
+    assert result.status == "completed", result.reason
+    raw = 16384 / 32767
+    want = 0.8 * (raw - 0.1) / 0.9
+    log = load_run(result.log_path)
+    np.testing.assert_allclose(log.signals["pilot_output"], want, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(log.signals["pilot_state_0"], raw, atol=1e-12)
+    # c172p: + elevator is nose down, so the command is trim - stick, every step
+    trim = log.signals["elevator_cmd"] + log.signals["pilot_output"]
+    np.testing.assert_allclose(trim, trim[0], atol=1e-12)
+
+
+@pytest.mark.jsbsim
+def test_gamepad_and_unknown_axis(virtual_stick) -> None:
+    handle, _ = virtual_stick
+    sdl2.SDL_JoystickSetVirtualAxis(handle, 3, -32768)
+    pad = open_device("gamepad:0", axis=3)  # right stick y of SDL's game-controller numbering
+    try:
+        assert pad.read(0.0) == -1.0
+    finally:
+        pad.close()
+    with pytest.raises(ConfigError, match=r"--axis must be 0\.\.5"):
+        open_device("joystick:0", axis=9)
+    with pytest.raises(ConfigError, match=r"no such joystick; devices found: 0: Virtual"):
+        open_device("joystick:4")
+
+
+@pytest.mark.jsbsim
+def test_unplugged_joystick_ends_the_run_interrupted_with_a_finished_log(
+    tmp_path: Path, virtual_stick
+) -> None:
+    handle, detach = virtual_stick
+    sdl2.SDL_JoystickSetVirtualAxis(handle, 1, 8000)
+    timer = threading.Timer(0.6, detach)
+    timer.start()
+    t0 = time.perf_counter()
+    try:
+        result = fly(stick_spec(20.0), tmp_path)
+    finally:
+        timer.cancel()
+    assert time.perf_counter() - t0 < 10.0
+    assert result.status == "interrupted" and "unplugged" in result.reason, result.reason
+    log = load_run(result.log_path)
+    assert log.complete and log.status == "interrupted" and "unplugged" in log.reason
+    assert 0.3 < log.t_end < 5.0
