@@ -30,7 +30,14 @@ from sim.engine.interrupts import interrupts_as_keyboard_interrupt
 from sim.engine.run import INTERRUPTED, InterruptedAfterRun, RunResult, run
 from sim.engine.spec import RunSpec
 from sim.logs.recorder import run_logged
-from sim.studies.compare import compare, deviation, parse_variants, plot_comparison
+from sim.studies.compare import (
+    compare,
+    deviation,
+    load_human,
+    parse_variants,
+    plot_comparison,
+    split_humans,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -164,6 +171,7 @@ def report_run(args: argparse.Namespace, spec: RunSpec, result: RunResult) -> in
 def _compare(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
     delay = spec.delay
     variants = usage_checked(parse_variants, args.compare, delay.tau, delay.method)
+    humans = [usage_checked(load_human, path, spec) for path in usage_checked(split_humans, args.compare)[1]]
     progress = tty_progress if sys.stderr.isatty() and not args.json else None
     # a signal stops it (exit 130) until the last run's log is finished; then it is dropped
     baseline, results = usage_checked(
@@ -172,10 +180,11 @@ def _compare(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
     for res in results:
         _show_error(res)
     labels = [v.label for v in variants]
+    human_labels = [f"human:{h.name}" for h in humans]
     png = out / f"{spec.name}_compare.png"
     plot_comparison(
-        results,
-        labels,
+        [*results, *humans],
+        labels + human_labels,
         png,
         f"{spec.name}: exact delay vs Padé orders (τ = {delay.tau:g} s, {spec.config['aircraft']})",
     )
@@ -191,6 +200,17 @@ def _compare(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
                 "metrics": res.metrics,
                 "deviation": deviation(res, baseline),
                 "log": str(res.log_path) if res.log_path else None,
+            }
+        )
+    for log, label in zip(humans, human_labels, strict=True):
+        runs.append(
+            {
+                "delay": label,
+                "status": log.status,
+                "reason": log.reason,
+                "metrics": log.metrics,
+                "deviation": deviation(log, baseline),
+                "log": str(log.path),
             }
         )
     if args.json:

@@ -1,4 +1,9 @@
-"""Compare runs that differ only in the pilot delay: deviation from the exact-delay run."""
+"""Compare runs that differ only in the pilot delay: deviation from the exact-delay run.
+
+A person's run (a ``pitl fly`` log, ``human:LOG`` in the ``--compare`` list) can stand beside
+them: it is read from its log, checked to be of the same aircraft and task, and compared
+with the exact-delay run like any variant.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +15,7 @@ import numpy as np
 
 from pilots import DelaySpec
 from pilots.errors import ConfigError
+from scenarios.schema import shown
 from sim.engine.run import INTERRUPTED, RunResult, run
 from sim.engine.spec import RunSpec
 
@@ -43,13 +49,64 @@ def deviation(run_a: HasSignals, baseline: HasSignals) -> dict[str, float | None
     }
 
 
+HUMAN_PREFIX = "human:"
+"""A ``--compare`` item ``human:LOG`` names a person's run log."""
+
+
+def split_humans(text: str) -> tuple[str, list[Path]]:
+    """``"human:a.mcap,exact,pade:4"`` -> (``"exact,pade:4"``, [a.mcap]).
+
+    Raises
+    ------
+    ConfigError
+        A ``human:`` item without a file.
+    """
+    delays, logs = [], []
+    for item in (v.strip() for v in text.split(",")):
+        if item.startswith(HUMAN_PREFIX):
+            if not item[len(HUMAN_PREFIX) :]:
+                raise ConfigError(f"--compare: human:LOG needs a pitl fly log file, got {item!r}")
+            logs.append(Path(item[len(HUMAN_PREFIX) :]))
+        elif item:
+            delays.append(item)
+    return ",".join(delays), logs
+
+
+def load_human(path: Path, spec: RunSpec):
+    """A person's run log, checked to fly ``spec``'s aircraft and task (a RunLog).
+
+    Raises
+    ------
+    LogError
+        Not a readable pitl log.
+    ConfigError
+        Not a person's run, or another aircraft, trim or task than ``spec``'s.
+    """
+    from sim.logs.run_log import load_run
+
+    log = load_run(path)
+    flown = log.spec
+    if flown.get("pilot", {}).get("kind") != "human":
+        raise ConfigError(
+            f"--compare human:{path}: not a person's run (pilot kind {log.metadata.get('pilot_kind')!r})"
+        )
+    for key in ("aircraft", "trim", "task", "rate_hz"):
+        if flown.get(key) != spec.config[key]:
+            raise ConfigError(
+                f"--compare human:{path}: the log flew another {key!r} ({shown(flown.get(key))}) than "
+                f"the scenario ({shown(spec.config[key])})"
+            )
+    return log
+
+
 def parse_variants(text: str, tau: float, method: str = "foh") -> list[DelaySpec]:
     """``"exact,pade:1,pade:4"`` -> DelaySpecs, the exact-delay baseline first if missing.
 
     Parameters
     ----------
     text : str
-        A comma list of delays (``exact``, ``pade:N``, ``none``).
+        A comma list of delays (``exact``, ``pade:N``, ``none``); ``human:LOG`` items are
+        skipped (:func:`split_humans`), and a list of only those gives the exact delay.
     tau : float
         The delay τ in s of every variant.
     method : str
@@ -59,7 +116,10 @@ def parse_variants(text: str, tau: float, method: str = "foh") -> list[DelaySpec
     -------
     list of pilots.DelaySpec
     """
-    variants = [DelaySpec.parse(v, tau, method) for v in text.split(",") if v.strip()]
+    delays, humans = split_humans(text)
+    if humans and not delays:
+        delays = "exact"
+    variants = [DelaySpec.parse(v, tau, method) for v in delays.split(",") if v.strip()]
     if not variants:
         raise ConfigError(f"--compare needs a comma list such as exact,pade:1,pade:4, got {text!r}")
     if not any(v.kind == "exact" for v in variants):
@@ -119,7 +179,7 @@ def compare(
     return baseline, results
 
 
-def plot_comparison(results: Sequence[RunResult], labels: Sequence[str], path: Path, title: str) -> None:
+def plot_comparison(results: Sequence[HasSignals], labels: Sequence[str], path: Path, title: str) -> None:
     """PNG: command and θ (top) and elevator (bottom) vs time, all variants overlaid.
 
     Parameters
