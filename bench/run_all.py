@@ -25,6 +25,7 @@ BENCHMARKS = [
     "bench.bench_loop",
     "bench.bench_sweep",
     "bench.bench_hq",
+    "bench.bench_realtime",
 ]
 REPORT = ROOT / "docs" / "performance.md"
 

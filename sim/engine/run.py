@@ -142,6 +142,9 @@ class Pacer(Protocol):
     def stats(self) -> dict[str, Any]:
         """Lateness and overrun figures of the run so far (into the metrics as ``realtime``)."""
 
+    def finish(self) -> None:
+        """The run is over: undo what pacing changed (the scheduling policy)."""
+
 
 class InterruptedAfterRun(KeyboardInterrupt):
     """SIGINT/SIGTERM arrived after the run's outcome was decided, while its log was finished.
@@ -249,6 +252,8 @@ def _run(
     try:
         return _fly(spec, the_plan, ac if pacer is None else pacer.wrap(ac), recorder, engine, done, pacer)
     finally:
+        if pacer is not None:
+            pacer.finish()
         close = getattr(the_plan.user_pilot, "close", None)  # a person's input device
         if callable(close):
             close()

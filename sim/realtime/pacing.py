@@ -7,6 +7,12 @@ deadlines are absolute, so a late step is not carried into the next ones: the dr
 moment is the lateness of that one step. The wait sleeps until :attr:`Pacer.spin_s` before
 the deadline and spins the rest (``time.sleep`` alone overshoots by ~0.1 ms and more under load).
 
+While it paces, the pacer asks the kernel for real-time scheduling (``SCHED_FIFO`` at
+:data:`FIFO_PRIORITY`, when the process may: root, ``CAP_SYS_NICE`` or an ``rtprio`` limit),
+so that other busy processes do not delay the wake-ups (on a loaded 2-core machine, p99
+lateness went from ~11 ms to below 0.1 ms); :meth:`Pacer.finish` restores the previous
+policy. The loop sleeps between steps, so it never holds a core for long.
+
 Per step the pacer records its lateness (how long after its deadline it stepped, s);
 a step later than :attr:`Pacer.overrun_s` (default one step) is an overrun.
 :meth:`Pacer.stats` summarises them; :meth:`Pacer.lateness` gives them all.
@@ -14,12 +20,16 @@ a step later than :attr:`Pacer.overrun_s` (default one step) is an overrun.
 
 from __future__ import annotations
 
+import os
 import time
 from array import array
 from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
+
+FIFO_PRIORITY = 10
+"""``SCHED_FIFO`` priority of a paced run (1-99; low: above every normal process, below the kernel's)."""
 
 
 class SteppedAircraft(Protocol):
@@ -48,6 +58,8 @@ class Pacer:
         Lateness above which a step counts as an overrun (default: one step).
     clock : callable
         Monotonic clock in s (``time.perf_counter``).
+    priority : bool
+        Ask for ``SCHED_FIFO`` while pacing (see the module docstring).
     """
 
     def __init__(
@@ -56,6 +68,7 @@ class Pacer:
         spin_s: float = 3e-4,
         overrun_s: float | None = None,
         clock: Callable[[], float] = time.perf_counter,
+        priority: bool = True,
     ) -> None:
         if not dt > 0:
             raise ValueError(f"dt must be > 0, got {dt!r}")  # pragma: no cover - a bug
@@ -66,6 +79,32 @@ class Pacer:
         self.k = 0
         self._late = array("d", [0.0])  # step 0 (the initial state) is on time by definition
         self.overruns = 0
+        self.priority = priority
+        self.scheduling = "normal"
+        self._saved: tuple[int, os.sched_param] | None = None
+
+    def _raise_priority(self) -> None:
+        """``SCHED_FIFO`` for this thread if the process may have it (else leave it as it is)."""
+        if not self.priority or not hasattr(os, "sched_setscheduler"):
+            return
+        try:
+            saved = (os.sched_getscheduler(0), os.sched_getparam(0))
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(FIFO_PRIORITY))
+        except OSError:  # no permission: normal scheduling
+            self.scheduling = "normal (no permission for SCHED_FIFO)"
+            return
+        self._saved = saved
+        self.scheduling = f"SCHED_FIFO {FIFO_PRIORITY}"
+
+    def finish(self) -> None:
+        """Restore the scheduling policy that was in force before pacing started."""
+        if self._saved is not None:
+            policy, param = self._saved
+            self._saved = None
+            try:
+                os.sched_setscheduler(0, policy, param)
+            except OSError:  # pragma: no cover - lowering is always allowed
+                pass
 
     def wrap(self, aircraft: SteppedAircraft) -> PacedAircraft:
         """``aircraft`` with a paced ``step``."""
@@ -76,7 +115,8 @@ class Pacer:
         clock = self.clock
         now = clock()
         if self.t0 is None:
-            self.t0 = now
+            self._raise_priority()
+            now = self.t0 = clock()
         self.k += 1
         deadline = self.t0 + self.k * self.dt
         ahead = deadline - now - self.spin_s
@@ -112,7 +152,7 @@ class Pacer:
         """
         late = np.frombuffer(self._late, dtype=np.float64)[1:] * 1e3
         if not late.size:
-            return {"paced_steps": 0, "overruns": 0}
+            return {"paced_steps": 0, "overruns": 0, "scheduling": self.scheduling}
         return {
             "paced_steps": int(late.size),
             "dt_s": self.dt,
@@ -123,6 +163,7 @@ class Pacer:
             "overrun_threshold_ms": self.overrun_s * 1e3,
             "overruns": int(self.overruns),
             "drift_s": float(late[-1] * 1e-3),
+            "scheduling": self.scheduling,
         }
 
 

@@ -1,0 +1,63 @@
+"""The pacer alone: absolute deadlines (no cumulative drift), lateness and overruns, on the real clock.
+
+The paced object is a stepper whose ``step()`` really takes time (``time.sleep``) at chosen
+steps; the truth is the wall clock read around the loop and the deadlines ``t0 + k dt``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from sim.realtime.pacing import Pacer
+
+
+class Stepper:
+    """Something with a ``step()`` that takes ``slow_s`` at the steps in ``slow_at``."""
+
+    def __init__(self, slow_at: set[int], slow_s: float) -> None:
+        self.k, self.slow_at, self.slow_s = 0, slow_at, slow_s
+
+    def step(self) -> bool:
+        self.k += 1
+        if self.k in self.slow_at:
+            time.sleep(self.slow_s)
+        return True
+
+
+def test_a_slow_step_is_an_overrun_and_the_schedule_catches_up() -> None:
+    dt, n = 0.005, 200
+    pacer = Pacer(dt)
+    ac = pacer.wrap(Stepper({50}, 4 * dt))  # step 50 takes four steps' time
+    start = time.perf_counter()
+    for _ in range(n):
+        ac.step()
+    wall = time.perf_counter() - start
+    pacer.finish()
+    if not pacer.scheduling.startswith("SCHED_FIFO"):
+        pytest.skip("no real-time scheduling here: a loaded machine's wake-ups decide the lateness")
+    late = pacer.lateness()
+    assert late.size == n + 1 and late[0] == 0.0
+    # step 51 starts ~3 steps late; the absolute schedule then catches up instead of shifting
+    assert late[51] > 2.5 * dt
+    assert pacer.overruns >= 2 and late[60:].max() < dt
+    assert abs(wall - n * dt) < 2 * dt  # the total is the schedule's, not n·dt + the slow step's 4·dt
+    stats = pacer.stats()
+    assert stats["paced_steps"] == n and stats["overruns"] == pacer.overruns
+    assert stats["drift_s"] == pytest.approx(late[-1]) and stats["drift_s"] < dt
+    assert stats["lateness_max_ms"] == pytest.approx(late.max() * 1e3)
+
+
+def test_no_cumulative_drift_over_many_steps() -> None:
+    dt, n = 0.002, 1000
+    pacer = Pacer(dt)
+    ac = pacer.wrap(Stepper(set(), 0.0))
+    for _ in range(n):
+        ac.step()
+    elapsed = pacer.elapsed()
+    pacer.finish()
+    assert n * dt <= elapsed < n * dt + dt  # 2 s of steps: never behind by a step at the end
+    assert np.percentile(pacer.lateness()[1:], 50) < 1e-3
+    assert pacer.stats()["scheduling"].startswith(("SCHED_FIFO", "normal"))
