@@ -56,7 +56,13 @@ class Device(Protocol):
     """True when ``read`` depends on the simulated time only (a replay)."""
 
     def read(self, t: float) -> float:
-        """The raw stick value at simulated time ``t`` (s)."""
+        """The raw stick value at simulated time ``t`` (s).
+
+        Parameters
+        ----------
+        t : float
+            Simulated time of the pilot update, s.
+        """
 
     def close(self) -> None:
         """Release the device."""
@@ -64,6 +70,11 @@ class Device(Protocol):
 
 def parse_device(text: str) -> tuple[str, str]:
     """``"joystick:1"`` -> ``("joystick", "1")``; ``"replay:run.csv"`` -> ``("replay", "run.csv")``.
+
+    Parameters
+    ----------
+    text : str
+        An ``--input`` value.
 
     Raises
     ------
@@ -112,6 +123,11 @@ def open_device(text: str, axis: int = 1) -> Device:
 def read_replay(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     """(times, stick values) of a replay CSV (header ``time,stick``).
 
+    Parameters
+    ----------
+    path : path-like
+        The CSV file.
+
     Raises
     ------
     ConfigError
@@ -143,7 +159,13 @@ def read_replay(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
 
 
 class ReplayDevice:
-    """A recorded stick (``time,stick`` CSV), linearly interpolated at the simulated time."""
+    """A recorded stick (``time,stick`` CSV), linearly interpolated at the simulated time.
+
+    Parameters
+    ----------
+    path : path-like
+        The CSV file (:func:`read_replay` checks it).
+    """
 
     deterministic = True
 
@@ -153,7 +175,13 @@ class ReplayDevice:
         self._t, self._stick = read_replay(path)
 
     def read(self, t: float) -> float:
-        """The stick at simulated time ``t`` (held outside the file's time span)."""
+        """The stick at simulated time ``t`` (held outside the file's time span).
+
+        Parameters
+        ----------
+        t : float
+            Simulated time, s.
+        """
         return float(np.interp(t, self._t, self._stick))
 
     def close(self) -> None:
@@ -191,6 +219,15 @@ def list_sticks() -> list[str]:
 
 class SdlStick:
     """One axis of an SDL2 joystick (``joystick:N``) or game controller (``gamepad:N``).
+
+    Parameters
+    ----------
+    kind : {"joystick", "gamepad"}
+        Count ``index`` among all joysticks, or among game controllers only.
+    index : int
+        Which one (0 first).
+    axis : int
+        The axis read (a joystick's own numbering, or SDL's game-controller axes).
 
     Raises
     ------
@@ -232,7 +269,13 @@ class SdlStick:
             raise ConfigError(f"--axis must be 0..{axes - 1} for {self.name}, got {axis}")
 
     def read(self, t: float) -> float:
-        """The axis now, in [-1, 1]; :class:`DeviceLost` if the device was unplugged."""
+        """The axis now, in [-1, 1]; :class:`DeviceLost` if the device was unplugged.
+
+        Parameters
+        ----------
+        t : float
+            Simulated time (unused: a person's stick is read as it is now).
+        """
         sdl2 = self._sdl
         sdl2.SDL_JoystickUpdate()
         if not sdl2.SDL_JoystickGetAttached(self._joystick):
@@ -255,6 +298,11 @@ KEYS = {b"\x1b[A": -1, b"w": -1, b"\x1b[B": 1, b"s": 1}
 
 class KeyboardDevice:
     """The terminal's keys (see :data:`KEYS`), read without blocking; a terminal is needed.
+
+    Parameters
+    ----------
+    stream : file, optional
+        The terminal (default: standard input).
 
     Raises
     ------
@@ -279,7 +327,13 @@ class KeyboardDevice:
         self.value = 0.0
 
     def read(self, t: float) -> float:
-        """Apply the keys pressed since the last read; the stick value."""
+        """Apply the keys pressed since the last read; the stick value.
+
+        Parameters
+        ----------
+        t : float
+            Simulated time (unused).
+        """
         import select
 
         while select.select([self._fd], [], [], 0)[0]:
@@ -299,7 +353,15 @@ class KeyboardDevice:
 
 
 def apply_keys(value: float, data: bytes) -> float:
-    """The stick after the key bytes ``data`` (arrows, ``w``/``s``, space/``0`` centre), in [-1, 1]."""
+    """The stick after the key bytes ``data`` (arrows, ``w``/``s``, space/``0`` centre), in [-1, 1].
+
+    Parameters
+    ----------
+    value : float
+        The stick before.
+    data : bytes
+        The bytes read from the terminal.
+    """
     i = 0
     while i < len(data):
         for key, direction in KEYS.items():

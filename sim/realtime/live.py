@@ -58,6 +58,11 @@ TRAJECTORY_EVERY_S = 0.5
 def parse_live(text: str) -> tuple[str, str | None]:
     """``"connect:URL"`` -> ``("connect", URL)``; ``"spawn"`` -> ``("spawn", None)``.
 
+    Parameters
+    ----------
+    text : str
+        A ``--live`` value.
+
     Raises
     ------
     ConfigError
@@ -73,6 +78,13 @@ def parse_live(text: str) -> tuple[str, str | None]:
 
 def open_stream(text: str, recording_id: str | None = None):
     """A Rerun RecordingStream for ``--live`` mode ``text`` (None for ``none``), and its URL.
+
+    Parameters
+    ----------
+    text : str
+        A ``--live`` value (:func:`parse_live`).
+    recording_id : str, optional
+        The recording id (a fresh one if None).
 
     Returns
     -------
@@ -99,7 +111,15 @@ def open_stream(text: str, recording_id: str | None = None):
 
 
 def flying_blueprint(name: str, glide: bool = False):
-    """θ against its command, the error, the stick, a 10-s window following the data, and 3D."""
+    """θ against its command, the error, the stick, a 10-s window following the data, and 3D.
+
+    Parameters
+    ----------
+    name : str
+        The run's entity name.
+    glide : bool
+        Add the glide-slope deviation (an approach).
+    """
     import rerun.blueprint as rrb
 
     window = rrb.TimeRange(
@@ -168,7 +188,17 @@ class LiveRecorder:
 
     # -- Recorder ---------------------------------------------------------------------------
     def begin(self, spec: RunSpec, columns: list[tuple[str, str]], engine: str) -> None:
-        """Begin the log; send the blueprint, the series' styles and the spec to the viewer."""
+        """Begin the log; send the blueprint and the series' styles to the viewer.
+
+        Parameters
+        ----------
+        spec : RunSpec
+            The run.
+        columns : list of (str, str)
+            The logged columns' (name, unit).
+        engine : str
+            The executor that flies the run.
+        """
         import rerun as rr
 
         if self.inner is not None:
@@ -195,7 +225,13 @@ class LiveRecorder:
         self._spatial_world: dict[str, int] = {}
 
     def write(self, rows: np.ndarray) -> None:
-        """Hand the block to the log, then send (a decimation of) it to the view."""
+        """Hand the block to the log, then send (a decimation of) it to the view.
+
+        Parameters
+        ----------
+        rows : numpy.ndarray
+            A (rows, columns) block.
+        """
         if self.inner is not None:
             self.inner.write(rows)
         n = rows.shape[0]
@@ -210,7 +246,17 @@ class LiveRecorder:
         self._adapt(self.clock() - t0, n * self.dt)
 
     def end(self, status: str, reason: str, t_end: float, metrics: dict[str, Any]) -> None:
-        """End the log (its metrics with the view's figures) and tell the viewer how the run ended."""
+        """End the log (its metrics with the view's figures) and tell the viewer how the run ended.
+
+        Parameters
+        ----------
+        status, reason : str
+            The run's outcome.
+        t_end : float
+            Simulated time of the last row, s.
+        metrics : dict
+            The run's metrics (``live_view`` is added).
+        """
         import rerun as rr
 
         metrics["live_view"] = self.stats()
@@ -285,7 +331,15 @@ class LiveRecorder:
 
 
 def describe(mode: str, url: str | None) -> str:
-    """One line saying where the live view is."""
+    """One line saying where the live view is.
+
+    Parameters
+    ----------
+    mode : str
+        The ``--live`` mode.
+    url : str, optional
+        Where the stream goes.
+    """
     if mode.startswith("serve"):
         return f"live view: open the web viewer at http://127.0.0.1:9090/?url={url}"
     return f"live view: {mode} ({url})"

@@ -36,10 +36,22 @@ class SteppedAircraft(Protocol):
     """What the run engine uses of an aircraft (``sim.engine.jsbsim_aircraft.JSBSimAircraft``)."""
 
     def reader(self, name: str) -> Callable[[], float]:
-        """Bound getter of a property."""
+        """Bound getter of property ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A JSBSim property.
+        """
 
     def writer(self, name: str) -> Callable[[float], object]:
-        """Bound setter of a property."""
+        """Bound setter of property ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A JSBSim property.
+        """
 
     def step(self) -> bool:
         """Advance one step."""
@@ -107,7 +119,13 @@ class Pacer:
                 pass
 
     def wrap(self, aircraft: SteppedAircraft) -> PacedAircraft:
-        """``aircraft`` with a paced ``step``."""
+        """``aircraft`` with a paced ``step``.
+
+        Parameters
+        ----------
+        aircraft : SteppedAircraft
+            The run's aircraft (``reader``, ``writer``, ``step``).
+        """
         return PacedAircraft(aircraft, self)
 
     def wait(self) -> float:
@@ -168,17 +186,37 @@ class Pacer:
 
 
 class PacedAircraft:
-    """An aircraft whose ``step()`` first waits for its deadline (:meth:`Pacer.wait`)."""
+    """An aircraft whose ``step()`` first waits for its deadline (:meth:`Pacer.wait`).
+
+    Parameters
+    ----------
+    aircraft : SteppedAircraft
+        The aircraft wrapped.
+    pacer : Pacer
+        Its pacer.
+    """
 
     def __init__(self, aircraft: SteppedAircraft, pacer: Pacer) -> None:
         self.aircraft, self.pacer = aircraft, pacer
 
     def reader(self, name: str) -> Callable[[], float]:
-        """The aircraft's getter (unchanged)."""
+        """The aircraft's getter of property ``name`` (unchanged).
+
+        Parameters
+        ----------
+        name : str
+            A JSBSim property.
+        """
         return self.aircraft.reader(name)
 
     def writer(self, name: str) -> Callable[[float], object]:
-        """The aircraft's setter (unchanged)."""
+        """The aircraft's setter of property ``name`` (unchanged).
+
+        Parameters
+        ----------
+        name : str
+            A JSBSim property.
+        """
         return self.aircraft.writer(name)
 
     def step(self) -> bool:

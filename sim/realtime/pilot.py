@@ -24,6 +24,15 @@ class StickMapping:
     ``out = gain · sign(s) · (|s| - deadzone) / (1 - deadzone)`` for ``|s| > deadzone``, else 0,
     with ``s`` the raw value, negated first when ``invert``: full deflection stays ``±gain``
     and the output is continuous at the dead zone's edge.
+
+    Attributes
+    ----------
+    invert : bool
+        Negate the raw stick.
+    deadzone : float
+        Half-width of the dead zone about centre (0-0.9).
+    stick_gain : float
+        Pilot output at full stick.
     """
 
     invert: bool = False
@@ -32,7 +41,13 @@ class StickMapping:
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> StickMapping:
-        """From a validated ``pilot.input`` table."""
+        """From a validated ``pilot.input`` table.
+
+        Parameters
+        ----------
+        cfg : Mapping
+            ``invert``, ``deadzone`` and ``stick_gain`` (other keys are ignored).
+        """
         return cls(bool(cfg["invert"]), float(cfg["deadzone"]), float(cfg["stick_gain"]))
 
     def __call__(self, raw: float) -> float:
@@ -69,7 +84,13 @@ class StickPilot:
         self._raw = 0.0
 
     def step(self, error: float) -> float:
-        """The mapped stick at this update's time (the error is shown, not used)."""
+        """The mapped stick at this update's time.
+
+        Parameters
+        ----------
+        error : float
+            The tracking error (shown to the person, not used here).
+        """
         self._raw = self.device.read(self._k * self.dt)
         self._k += 1
         return self.mapping(self._raw)
@@ -86,6 +107,13 @@ class StickPilot:
 
 def stick_pilot(input_cfg: Mapping[str, Any], dt: float) -> StickPilot:
     """The stick pilot of a validated ``pilot.input`` table (opens its device).
+
+    Parameters
+    ----------
+    input_cfg : Mapping
+        ``device``, ``axis``, ``invert``, ``deadzone``, ``stick_gain``.
+    dt : float
+        The pilot sample time, s.
 
     Raises
     ------

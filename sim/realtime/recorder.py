@@ -33,7 +33,13 @@ REALTIME_COLUMNS: tuple[tuple[str, str], ...] = (("time", "s"), ("lateness", "ms
 
 
 def read_lateness(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
-    """(simulated time s, lateness ms) of every step from a paced run's log."""
+    """(simulated time s, lateness ms) of every step from a paced run's log.
+
+    Parameters
+    ----------
+    path : path-like
+        A log written by :class:`PacedMcapRecorder`.
+    """
     from mcap.reader import make_reader
 
     from sim.logs.encoding import decode_rows
@@ -66,7 +72,17 @@ class PacedMcapRecorder(McapRecorder):
         self.pacer = pacer
 
     def begin(self, spec: RunSpec, columns: list[tuple[str, str]], engine: str = "") -> None:
-        """Open the log (:meth:`McapRecorder.begin`), then the pacing channel and ``pitl.input``."""
+        """Open the log (:meth:`McapRecorder.begin`), then the pacing channel and ``pitl.input``.
+
+        Parameters
+        ----------
+        spec : RunSpec
+            The run.
+        columns : list of (str, str)
+            The logged columns' (name, unit).
+        engine : str
+            The executor that flies the run.
+        """
         super().begin(spec, columns, engine)
         f = self._file
         assert f is not None
@@ -82,7 +98,13 @@ class PacedMcapRecorder(McapRecorder):
             raise self._failed(exc) from None
 
     def write(self, rows: np.ndarray) -> None:
-        """Write the rows (:meth:`McapRecorder.write`) and the lateness of their steps."""
+        """Write the rows (:meth:`McapRecorder.write`) and the lateness of their steps.
+
+        Parameters
+        ----------
+        rows : numpy.ndarray
+            A (rows, columns) block in ``columns`` order.
+        """
         start = self.rows
         super().write(rows)
         n = self.rows - start
@@ -107,7 +129,17 @@ class PacedMcapRecorder(McapRecorder):
         self._kept = (self._stream.tell(), float(table[-1, 0]))
 
     def end(self, status: str, reason: str, t_end: float, metrics: dict) -> None:
-        """Write ``pitl.realtime`` (the pacing summary), then end the log (:meth:`McapRecorder.end`)."""
+        """Write ``pitl.realtime`` (the pacing summary), then end the log (:meth:`McapRecorder.end`).
+
+        Parameters
+        ----------
+        status, reason : str
+            The run's outcome.
+        t_end : float
+            Simulated time of the last row, s.
+        metrics : dict
+            The run's metrics.
+        """
         if self._file is not None:
             try:
                 self._file.metadata("pitl.realtime", {k: repr(v) for k, v in self.pacer.stats().items()})

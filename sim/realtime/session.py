@@ -15,7 +15,13 @@ from sim.realtime.recorder import PacedMcapRecorder
 
 
 def human_log_name(spec: RunSpec) -> str:
-    """File stem of a run's log: ``<scenario>_<aircraft>_human`` for a person, else :func:`log_name`."""
+    """File stem of a run's log: ``<scenario>_<aircraft>_human`` for a person, else :func:`log_name`.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run.
+    """
     if spec.is_human_pilot:
         return f"{spec.name}_{spec.config['aircraft']}_human"
     return log_name(spec)

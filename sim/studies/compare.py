@@ -56,6 +56,18 @@ HUMAN_PREFIX = "human:"
 def split_humans(text: str) -> tuple[str, list[Path]]:
     """``"human:a.mcap,exact,pade:4"`` -> (``"exact,pade:4"``, [a.mcap]).
 
+    Parameters
+    ----------
+    text : str
+        A ``--compare`` list: delays and ``human:LOG`` items.
+
+    Returns
+    -------
+    delays : str
+        The delays, as a comma list.
+    logs : list of pathlib.Path
+        The person's run logs, in order.
+
     Raises
     ------
     ConfigError
@@ -73,7 +85,18 @@ def split_humans(text: str) -> tuple[str, list[Path]]:
 
 
 def load_human(path: Path, spec: RunSpec):
-    """A person's run log, checked to fly ``spec``'s aircraft and task (a RunLog).
+    """A person's run log, checked to fly ``spec``'s aircraft and task.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        A ``pitl fly`` log.
+    spec : RunSpec
+        The scenario the model pilots fly.
+
+    Returns
+    -------
+    sim.logs.run_log.RunLog
 
     Raises
     ------
