@@ -20,6 +20,7 @@ from replay_helpers import expected_output, human_spec, write_replay
 
 from pilots.errors import ConfigError
 from sim.engine.run import run
+from sim.engine.spec import RunSpec
 from sim.logs.run_log import load_run
 from sim.realtime.devices import ReplayDevice, apply_keys, parse_device
 from sim.realtime.pilot import StickMapping
@@ -191,3 +192,20 @@ def test_run_realtime_paces_a_model_pilot(tmp_path: Path, pitl) -> None:
     assert wall >= 1.0
     times, _late = read_lateness(data["log"])
     assert times.size == 121
+
+
+@pytest.mark.jsbsim
+def test_a_replay_of_a_model_pilots_output_flies_the_models_run_bit_for_bit(tmp_path: Path) -> None:
+    model = run(RunSpec.from_scenario("pitch_sum_of_sines", duration=1.0))
+    s = model.signals
+    assert np.abs(s["pilot_output"]).max() < 1.0 and np.abs(s["pilot_output"]).max() > 0.01
+    csv = tmp_path / "model.csv"
+    csv.write_text(
+        "time,stick\n"
+        + "".join(
+            f"{t!r},{u!r}\n" for t, u in zip(s["time"].tolist(), s["pilot_output"].tolist(), strict=True)
+        )
+    )
+    person = fly(human_spec(csv, duration=1.0, deadzone=0.0), None, realtime=False)
+    for name in ("pilot_output", "elevator_cmd", "theta", "q", "alpha", "altitude"):
+        np.testing.assert_array_equal(person.signals[name], s[name], err_msg=name)
