@@ -1,0 +1,129 @@
+"""A screenshot of Rerun's web viewer during a live flight (headless Chromium, WebGL via SwiftShader).
+
+A ``rerun --serve-web`` server relays the stream; ``pitl fly --live connect:...`` flies a replay
+of a model pilot's stick (so the picture shows real tracking) in real time; Playwright drives
+the system Chromium (no browser download) to the viewer and takes a screenshot after ~35 s.
+The test checks that the plots were drawn: pixels of the θ and command line colours are there.
+With ``PITL_SAVE_SCREENSHOT=1`` the picture is kept as ``docs/live.png``.
+
+Needs ``chromium`` (``apt-get install -y chromium``) and ``pip install playwright``; skipped
+without them.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim.engine.run import run
+from sim.engine.spec import RunSpec
+from sim.review.recording import PALETTE
+
+ROOT = Path(__file__).resolve().parents[3]
+BIN = Path(sys.executable).parent
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+WAIT_S = 35.0
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_for_port(port: int, proc: subprocess.Popen, timeout: float = 20.0) -> None:
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=0.2).close()
+            return
+        except OSError:
+            assert time.monotonic() < deadline and proc.poll() is None, f"nothing listens on {port}"
+            time.sleep(0.1)
+
+
+def colour_pixels(png: Path, rgb: tuple[int, int, int], tol: int = 30) -> int:
+    from PIL import Image
+
+    image = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    return int((np.abs(image - np.array(rgb)).max(axis=2) <= tol).sum())
+
+
+@pytest.mark.jsbsim
+@pytest.mark.slow
+@pytest.mark.skipif(CHROMIUM is None, reason="needs chromium (apt-get install -y chromium)")
+def test_web_viewer_draws_a_live_flight(tmp_path: Path) -> None:
+    playwright = pytest.importorskip("playwright.sync_api")
+    model = run(RunSpec.from_scenario("pitch_sum_of_sines", duration=WAIT_S + 20))
+    stick = tmp_path / "stick.csv"
+    s = model.signals
+    stick.write_text(
+        "time,stick\n"
+        + "".join(
+            f"{t!r},{u!r}\n" for t, u in zip(s["time"].tolist(), s["pilot_output"].tolist(), strict=True)
+        )
+    )
+    grpc, web = free_port(), free_port()
+    server = subprocess.Popen(
+        [
+            BIN / "rerun",
+            "--serve-web",
+            "--bind",
+            "127.0.0.1",
+            "--web-viewer-port",
+            str(web),
+            "--port",
+            str(grpc),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    flight = None
+    try:
+        wait_for_port(grpc, server)
+        wait_for_port(web, server)
+        flight = subprocess.Popen(
+            [BIN / "pitl", "fly", "pitch_sum_of_sines", "--input", f"replay:{stick}", "--deadzone", "0",
+             "--duration", str(WAIT_S + 20), "--live", f"connect:rerun+http://127.0.0.1:{grpc}/proxy",
+             "--out", tmp_path],
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+        )  # fmt: skip
+        png = tmp_path / "live.png"
+        start = time.monotonic()
+        with playwright.sync_playwright() as p:
+            browser = p.chromium.launch(
+                executable_path=CHROMIUM,
+                args=[
+                    "--no-sandbox",
+                    "--use-gl=angle",
+                    "--use-angle=swiftshader",
+                    "--enable-unsafe-swiftshader",
+                ],
+            )
+            page = browser.new_page(viewport={"width": 1600, "height": 900})
+            page.goto(
+                f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy&renderer=webgl"
+            )
+            time.sleep(max(0.0, WAIT_S - (time.monotonic() - start)))
+            page.screenshot(path=str(png))
+            browser.close()
+        assert flight.poll() is None, f"the flight ended before the screenshot: {flight.stderr.read()}"
+    finally:
+        if flight is not None:
+            flight.terminate()
+            flight.communicate(timeout=30)
+        server.terminate()
+        server.wait(timeout=20)
+    command, theta = PALETTE[0], PALETTE[1]  # the series' colours (sim.realtime.live: one per signal)
+    drawn = {"theta": colour_pixels(png, theta), "command": colour_pixels(png, command)}
+    assert min(drawn.values()) > 500, drawn
+    if os.environ.get("PITL_SAVE_SCREENSHOT") == "1":
+        shutil.copy(png, ROOT / "docs" / "live.png")
