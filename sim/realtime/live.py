@@ -47,10 +47,16 @@ WINDOW_S = 10.0
 VIEW_SIGNALS = ("command", "theta", "error", "pilot_output", "elevator_cmd", "gs_dev_ft")
 """The signals streamed to the live view (those the run has)."""
 LIVE_FLUSH_S = 0.05
-"""Block length (simulated s) of a live run: the view lags the flight by at most this."""
+"""Block length (simulated s) of a live run's rows to the recorder (the view batches them:
+:data:`VIEW_EVERY_S`)."""
 VIEW_BUDGET = 0.25
 """Largest share of a block's simulated span the view may take before it is decimated."""
 MAX_STRIDE = 32
+VIEW_EVERY_S = 0.1
+"""The view's signals are sent in batches of this much simulated time (fewer, larger messages:
+a browser viewer keeps up with them)."""
+SPATIAL_EVERY_S = 0.5
+"""The pose and trajectory are sent in batches of this much simulated time."""
 TRAJECTORY_EVERY_S = 0.5
 """Spacing of the trajectory points of the live 3D view."""
 
@@ -185,6 +191,9 @@ class LiveRecorder:
         self.max_stride = 1
         self._next = 0  # index (in the run) of the next row the view takes
         self._trajectory: list[np.ndarray] = []
+        self._scalars: list[np.ndarray] = []  # rows picked for the view, not sent yet
+        self._poses: list[np.ndarray] = []
+        self._covered = self._spent = 0.0  # simulated span and view time since the last send
 
     # -- Recorder ---------------------------------------------------------------------------
     def begin(self, spec: RunSpec, columns: list[tuple[str, str]], engine: str) -> None:
@@ -241,9 +250,28 @@ class LiveRecorder:
         picked = np.arange(self._next - start, n, self.stride) if self._next - start < n else np.arange(0)
         if picked.size:
             self._next = start + int(picked[-1]) + self.stride
-            self._send(rows[picked])
+            self._scalars.append(rows[picked])
+            self._poses.append(rows[picked])
             self.rows_sent += picked.size
-        self._adapt(self.clock() - t0, n * self.dt)
+        self._covered += n * self.dt
+        self._spent += self.clock() - t0
+        if self._covered >= VIEW_EVERY_S - self.dt / 2:
+            self._flush(force=False)
+
+    def _flush(self, force: bool) -> None:
+        """Send the rows kept for the view (the pose every :data:`SPATIAL_EVERY_S`); adapt the stride."""
+        t0 = self.clock()
+        if self._scalars:
+            self._send_scalars(np.concatenate(self._scalars))
+            self._scalars = []
+        if self._poses and (force or self._poses_span() >= SPATIAL_EVERY_S - self.dt / 2):
+            self._send_spatial(np.concatenate(self._poses))
+            self._poses = []
+        self._adapt(self._spent + self.clock() - t0, self._covered)
+        self._spent = self._covered = 0.0
+
+    def _poses_span(self) -> float:
+        return float(self._poses[-1][-1, 0] - self._poses[0][0, 0]) + self.dt
 
     def end(self, status: str, reason: str, t_end: float, metrics: dict[str, Any]) -> None:
         """End the log (its metrics with the view's figures) and tell the viewer how the run ended.
@@ -259,6 +287,8 @@ class LiveRecorder:
         """
         import rerun as rr
 
+        if self._scalars or self._poses:
+            self._flush(force=True)
         metrics["live_view"] = self.stats()
         if self.inner is not None:
             self.inner.end(status, reason, t_end, metrics)
@@ -277,22 +307,23 @@ class LiveRecorder:
     def _path(self, signal: str) -> str:
         return f"/run/{self.name}/{group_of(signal)}/{signal}"
 
-    def _send(self, block: np.ndarray) -> None:
+    def _send_scalars(self, block: np.ndarray) -> None:
         import rerun as rr
 
-        rec = self.stream
         index = [rr.TimeColumn(TIMELINE, duration=block[:, 0])]
         for signal, col in self._columns.items():
             rr.send_columns(
                 self._path(signal),
                 indexes=index,
                 columns=rr.Scalars.columns(scalars=block[:, col]),
-                recording=rec,
+                recording=self.stream,
             )
+
+    def _send_spatial(self, block: np.ndarray) -> None:
         pose = SimpleNamespace(
             signals={s: block[:, c] for s, c in self._pose_columns.items()}, spec=self._spec_dict
         )
-        _log_spatial(rec, pose, self.name, PALETTE[0], self._spatial_world)  # the pose (and the runway)
+        _log_spatial(self.stream, pose, self.name, PALETTE[0], self._spatial_world)  # pose (and the runway)
         self._log_trajectory(block)
 
     def _log_trajectory(self, block: np.ndarray) -> None:

@@ -1,0 +1,49 @@
+"""The keyboard device in a real terminal: ``pitl fly --input keyboard`` on a pseudo-terminal.
+
+The test is the person: it types on the terminal's master side while the flight runs and
+checks the logged raw stick and pilot output against the keys' closed form
+(``KEY_STEP`` per press, then the dead zone's rescaling).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim.logs.run_log import load_run
+from sim.realtime.devices import KEY_STEP
+
+
+@pytest.mark.jsbsim
+def test_keys_typed_on_a_terminal_move_the_stick(tmp_path: Path, pitl_script) -> None:
+    master, slave = os.openpty()
+    proc = subprocess.Popen(
+        [pitl_script, "fly", "pitch_step", "--input", "keyboard", "--duration", "2.5", "--out", tmp_path, "--json"],
+        stdin=slave, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    os.close(slave)
+    try:
+        log_path = tmp_path / "pitch_step_c172p_human.mcap"
+        deadline = time.monotonic() + 20
+        while not (tmp_path / (log_path.name + ".partial")).exists() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        time.sleep(0.5)
+        os.write(master, b"sss")  # three presses: pulled back 0.3
+        time.sleep(0.5)
+        os.write(master, b"\x1b[A")  # one up arrow: 0.2
+        out, err = proc.communicate(timeout=30)
+    finally:
+        os.close(master)
+    assert proc.returncode == 0, err
+    log = load_run(json.loads(out)["log"])
+    raw = log.signals["pilot_state_0"]
+    levels = sorted(set(np.round(raw, 9).tolist()))
+    assert levels == [0.0, pytest.approx(2 * KEY_STEP), pytest.approx(3 * KEY_STEP)]
+    assert raw[0] == 0.0 and raw[-1] == pytest.approx(2 * KEY_STEP)
+    np.testing.assert_allclose(log.signals["pilot_output"].max(), (3 * KEY_STEP - 0.05) / 0.95, rtol=1e-12)
