@@ -59,7 +59,7 @@ def add_live_argument(p: argparse.ArgumentParser) -> None:
         default="none",
         metavar="MODE",
         help="stream the run to Rerun: spawn (a local viewer), connect[:URL] (a running viewer), "
-        "serve (gRPC + web viewer), none (default)",
+        "serve[:PORT] (gRPC + web viewer), none (default)",
     )
 
 
@@ -86,10 +86,10 @@ def open_live(mode: str):
     """The Rerun stream of ``--live`` (None for none); a one-line note on stderr where it goes."""
     from sim.realtime.live import describe, open_stream, parse_live
 
-    parsed = usage_checked(parse_live, mode)
+    usage_checked(parse_live, mode)
     stream, url = open_stream(mode)
     if stream is not None:
-        print(describe(parsed[0], url), file=sys.stderr)
+        print(describe(mode, url), file=sys.stderr)
     return stream
 
 

@@ -5,8 +5,8 @@
 * ``spawn``: start a local Rerun viewer (or use the one already listening) and stream to it;
 * ``connect[:URL]``: stream to a running viewer or gRPC server (default
   ``rerun+http://127.0.0.1:9876/proxy``);
-* ``serve``: host a gRPC server and the web viewer in this process (open the printed URL in a
-  browser);
+* ``serve[:PORT]``: host a gRPC server and the web viewer in this process (open the printed
+  address in a browser); on Rerun's ports 9876 and 9090, or PORT and PORT + 1;
 * ``none``: no view.
 
 :class:`LiveRecorder` hands every block of rows to the log first (the log is never
@@ -27,6 +27,7 @@ from __future__ import annotations
 import time
 from types import SimpleNamespace
 from typing import TYPE_CHECKING, Any
+from urllib.parse import quote
 
 import numpy as np
 
@@ -42,6 +43,8 @@ if TYPE_CHECKING:
 LIVE_MODES = ("spawn", "connect", "serve", "none")
 APP_ID = "pitl_live"
 DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
+SERVE_PORT, WEB_PORT = 9876, 9090
+"""``--live serve``: Rerun's default gRPC and web-viewer ports (``serve:PORT``: PORT and PORT + 1)."""
 WINDOW_S = 10.0
 """Seconds of history in the flying view."""
 VIEW_SIGNALS = ("command", "theta", "error", "pilot_output", "elevator_cmd", "gs_dev_ft")
@@ -62,24 +65,27 @@ TRAJECTORY_EVERY_S = 0.5
 
 
 def parse_live(text: str) -> tuple[str, str | None]:
-    """``"connect:URL"`` -> ``("connect", URL)``; ``"spawn"`` -> ``("spawn", None)``.
+    """``"connect:URL"`` -> ``("connect", URL)``; ``"serve:9877"`` -> ``("serve", "9877")``.
 
     Parameters
     ----------
     text : str
-        A ``--live`` value.
+        A ``--live`` value: ``spawn``, ``connect[:URL]``, ``serve[:PORT]`` or ``none``.
 
     Raises
     ------
     ConfigError
-        An unknown mode, or an argument given to a mode that takes none.
+        An unknown mode, a port that is not 1-65534, or an argument given to a mode that
+        takes none.
     """
     mode, sep, arg = str(text).partition(":")
     if mode not in LIVE_MODES:
-        raise ConfigError(f"--live must be one of spawn, connect[:URL], serve, none, got {text!r}")
-    if sep and mode != "connect":
+        raise ConfigError(f"--live must be one of spawn, connect[:URL], serve[:PORT], none, got {text!r}")
+    if sep and mode in ("spawn", "none"):
         raise ConfigError(f"--live {mode} takes no argument, got {text!r}")
-    return mode, (arg or None) if mode == "connect" else None
+    if mode == "serve" and sep and not (arg.isdigit() and 1 <= int(arg) <= 65534):
+        raise ConfigError(f"--live serve:PORT needs a gRPC port 1-65534, got {text!r}")
+    return mode, (arg or None)
 
 
 def open_stream(text: str, recording_id: str | None = None):
@@ -111,8 +117,9 @@ def open_stream(text: str, recording_id: str | None = None):
         url = arg or DEFAULT_URL
         rec.connect_grpc(url)
         return rec, url
-    url = rec.serve_grpc()
-    rr.serve_web_viewer(connect_to=url, open_browser=False)
+    port = int(arg) if arg else SERVE_PORT
+    url = rec.serve_grpc(grpc_port=port)
+    rr.serve_web_viewer(web_port=port + 1 if arg else WEB_PORT, connect_to=url, open_browser=False)
     return rec, url
 
 
@@ -361,18 +368,20 @@ class LiveRecorder:
         self.max_stride = max(self.max_stride, self.stride)
 
 
-def describe(mode: str, url: str | None) -> str:
-    """One line saying where the live view is.
+def describe(text: str, url: str | None) -> str:
+    """One line saying where the live view is (for ``serve``: the web viewer's address).
 
     Parameters
     ----------
-    mode : str
-        The ``--live`` mode.
+    text : str
+        The ``--live`` value.
     url : str, optional
-        Where the stream goes.
+        Where the stream goes (:func:`open_stream`).
     """
-    if mode.startswith("serve"):
-        return f"live view: open the web viewer at http://127.0.0.1:9090/?url={url}"
+    mode, arg = parse_live(text)
+    if mode == "serve":
+        web = int(arg) + 1 if arg else WEB_PORT
+        return f"live view: open http://127.0.0.1:{web}/?url={quote(str(url), safe='')} in a browser"
     return f"live view: {mode} ({url})"
 
 

@@ -169,7 +169,61 @@ def test_a_slow_view_is_decimated_but_the_log_is_not(tmp_path: Path) -> None:
 def test_live_modes() -> None:
     assert parse_live("connect:rerun+http://h:1/proxy") == ("connect", "rerun+http://h:1/proxy")
     assert parse_live("connect") == ("connect", None) and parse_live("serve") == ("serve", None)
+    assert parse_live("serve:9877") == ("serve", "9877")
     assert open_stream("none") == (None, None)
-    for bad in ("browser", "spawn:1"):
+    for bad in ("browser", "spawn:1", "serve:http", "serve:65535", "none:x"):
         with pytest.raises(ConfigError, match="--live"):
             parse_live(bad)
+
+
+def free_pair() -> int:
+    """A port P with P + 1 free too (gRPC and web viewer of ``--live serve:P``)."""
+    for _ in range(50):
+        port = free_port()
+        with socket.socket() as s:
+            try:
+                s.bind(("127.0.0.1", port + 1))
+            except OSError:
+                continue
+        return port
+    raise AssertionError("no two free ports in a row")
+
+
+@pytest.mark.jsbsim
+def test_live_serve_hosts_grpc_and_the_web_viewer(tmp_path: Path, pitl_script) -> None:
+    import urllib.request
+
+    csv = write_replay(tmp_path)
+    port = free_pair()
+    flight = subprocess.Popen(
+        [pitl_script, "fly", "pitch_sum_of_sines", "--input", f"replay:{csv}", "--duration", "4",
+         "--live", f"serve:{port}", "--out", tmp_path],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 20
+        for p in (port, port + 1):  # gRPC, then the web viewer
+            while True:
+                try:
+                    socket.create_connection(("127.0.0.1", p), timeout=0.2).close()
+                    break
+                except OSError:
+                    assert time.monotonic() < deadline and flight.poll() is None, (
+                        f"pitl serves nothing on {p}"
+                    )
+                    time.sleep(0.05)
+        with urllib.request.urlopen(f"http://127.0.0.1:{port + 1}/", timeout=10) as page:
+            assert page.status == 200 and b"rerun" in page.read().lower()  # the web viewer
+        rrd = tmp_path / "pulled.rrd"
+        pull = subprocess.run(
+            [RERUN, f"rerun+http://127.0.0.1:{port}/proxy", "--save", rrd, "--port", str(free_port())],
+            capture_output=True, timeout=60,
+        )  # fmt: skip
+        assert pull.returncode == 0, pull.stderr[-500:]
+    finally:
+        _, err = flight.communicate(timeout=60)
+    assert flight.returncode == 0, err
+    assert f"http://127.0.0.1:{port + 1}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{port}%2Fproxy" in err
+    entities, blueprint, apps = read_rrd(rrd)
+    assert apps == {"pitl_live"} and "pitch attitude θ and command" in blueprint
+    assert "/run/pitch_sum_of_sines_c172p_human/attitude/theta" in entities
