@@ -83,14 +83,14 @@ def _toml_string(text: str) -> str:
 
 
 def open_live(mode: str):
-    """The Rerun stream of ``--live`` (None for none); a one-line note on stderr where it goes."""
+    """The Rerun stream of ``--live`` (a ``LiveStream``); a one-line note on stderr where it goes."""
     from sim.realtime.live import describe, open_stream, parse_live
 
     usage_checked(parse_live, mode)
-    stream, url = open_stream(mode)
-    if stream is not None:
-        print(describe(mode, url), file=sys.stderr)
-    return stream
+    live = usage_checked(open_stream, mode)
+    if live.stream is not None:
+        print(describe(mode, live.url), file=sys.stderr)
+    return live
 
 
 def handle(args: argparse.Namespace) -> int:
@@ -114,14 +114,20 @@ def handle(args: argparse.Namespace) -> int:
             duration=args.duration,
         )
         out = writable_dir(args.out)
-        stream = open_live(args.live)
+        live = open_live(args.live)
         try:
             result = usage_checked(
-                fly, spec, out, realtime=not args.no_realtime, stream=stream, output_dir=out / "jsbsim"
+                fly,
+                spec,
+                out,
+                realtime=not args.no_realtime,
+                stream=live.stream,
+                viewer=live.viewer,
+                output_dir=out / "jsbsim",
             )
         except InterruptedAfterRun as late:  # the run and its log were complete already
             result = late.result
         finally:
-            if stream is not None:
-                stream.flush()
+            if live.stream is not None:
+                live.stream.flush()
         return report_run(args, spec, result)

@@ -118,21 +118,22 @@ def _paced(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
     """One run paced (``--realtime``) and/or streamed (``--live``), logged unless ``--no-log``."""
     from sim.realtime.session import fly
 
-    stream = open_live(args.live)
+    live = open_live(args.live)
     try:
         result = usage_checked(
             fly,
             spec,
             None if args.no_log else out,
             realtime=args.realtime,
-            stream=stream,
+            stream=live.stream,
+            viewer=live.viewer,
             output_dir=out / "jsbsim",
         )
     except InterruptedAfterRun as late:  # the run and its log were complete already
         result = late.result
     finally:
-        if stream is not None:
-            stream.flush()
+        if live.stream is not None:
+            live.stream.flush()
     return report_run(args, spec, result)
 
 

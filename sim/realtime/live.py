@@ -2,7 +2,8 @@
 
 ``--live`` modes (:func:`open_stream`):
 
-* ``spawn``: start a local Rerun viewer (or use the one already listening) and stream to it;
+* ``spawn``: start the native Rerun viewer (or use the one already listening on 9876) and
+  stream to it; closing a viewer started so ends the run ``interrupted``;
 * ``connect[:URL]``: stream to a running viewer or gRPC server (default
   ``rerun+http://127.0.0.1:9876/proxy``);
 * ``serve[:PORT]``: host a gRPC server and the web viewer in this process (open the printed
@@ -24,14 +25,20 @@ reports a late step while the view took a good part of that budget, the view kee
 
 from __future__ import annotations
 
+import shutil
+import socket
+import subprocess
+import sys
 import time
+from pathlib import Path
 from types import SimpleNamespace
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 from urllib.parse import quote
 
 import numpy as np
 
 from pilots.errors import ConfigError
+from sim.engine.run import RunStopped
 from sim.logs.encoding import local_frame, local_positions
 from sim.review.recording import PALETTE, TIMELINE, _log_spatial, group_of
 
@@ -88,8 +95,19 @@ def parse_live(text: str) -> tuple[str, str | None]:
     return mode, (arg or None)
 
 
-def open_stream(text: str, recording_id: str | None = None):
-    """A Rerun RecordingStream for ``--live`` mode ``text`` (None for ``none``), and its URL.
+class LiveStream(NamedTuple):
+    """What :func:`open_stream` opened."""
+
+    stream: Any
+    """The ``rerun.RecordingStream`` (None for ``--live none``)."""
+    url: str | None
+    """Where the data goes (the gRPC address)."""
+    viewer: subprocess.Popen | None
+    """The viewer process ``--live spawn`` started (None if it used a running one)."""
+
+
+def open_stream(text: str, recording_id: str | None = None) -> LiveStream:
+    """A Rerun RecordingStream for ``--live`` mode ``text``, its URL and a spawned viewer.
 
     Parameters
     ----------
@@ -100,27 +118,78 @@ def open_stream(text: str, recording_id: str | None = None):
 
     Returns
     -------
-    stream : rerun.RecordingStream or None
-    url : str or None
-        Where the data goes (the web viewer's address for ``serve``).
+    LiveStream
+        ``(None, None, None)`` for ``none``.
+
+    Raises
+    ------
+    ConfigError
+        ``spawn``: the viewer could not start (no display?).
     """
     mode, arg = parse_live(text)
     if mode == "none":
-        return None, None
+        return LiveStream(None, None, None)
     import rerun as rr
 
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
     if mode == "spawn":
-        rec.spawn(hide_welcome_screen=True)
-        return rec, DEFAULT_URL
+        viewer = spawn_viewer(SERVE_PORT)
+        rec.connect_grpc(DEFAULT_URL)
+        return LiveStream(rec, DEFAULT_URL, viewer)
     if mode == "connect":
         url = arg or DEFAULT_URL
         rec.connect_grpc(url)
-        return rec, url
+        return LiveStream(rec, url, None)
     port = int(arg) if arg else SERVE_PORT
     url = rec.serve_grpc(grpc_port=port)
     rr.serve_web_viewer(web_port=port + 1 if arg else WEB_PORT, connect_to=url, open_browser=False)
-    return rec, url
+    return LiveStream(rec, url, None)
+
+
+def _listening(port: int) -> bool:
+    try:
+        socket.create_connection(("127.0.0.1", port), timeout=0.2).close()
+    except OSError:
+        return False
+    return True
+
+
+def spawn_viewer(port: int, timeout: float = 15.0) -> subprocess.Popen | None:
+    """Start the native Rerun viewer listening on ``port`` (None if something listens there already).
+
+    Parameters
+    ----------
+    port : int
+        The viewer's gRPC port.
+    timeout : float
+        Seconds to wait for it to listen.
+
+    Raises
+    ------
+    ConfigError
+        The viewer exited at once or did not listen in time (no display?).
+    """
+    if _listening(port):
+        return None
+    exe = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+    viewer = subprocess.Popen(
+        [exe, "--port", str(port), "--hide-welcome-screen"],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,  # Ctrl-C in the terminal stops the flight, not the viewer
+    )
+    deadline = time.monotonic() + timeout
+    while not _listening(port):
+        if viewer.poll() is not None or time.monotonic() > deadline:
+            if viewer.poll() is None:
+                viewer.kill()
+            raise ConfigError(
+                f"--live spawn: the Rerun viewer did not start (exit {viewer.poll()}; no display?): "
+                "use --live serve and a browser, or --live connect:URL"
+            )
+        time.sleep(0.05)
+    return viewer
 
 
 def flying_blueprint(name: str, glide: bool = False):
@@ -171,6 +240,10 @@ def flying_blueprint(name: str, glide: bool = False):
     )
 
 
+class ViewerClosed(RunStopped):
+    """The spawned viewer was closed during a run: the run ends ``interrupted``."""
+
+
 class LiveRecorder:
     """Tee a run's rows to a Rerun stream after handing them to ``inner`` (module docstring).
 
@@ -186,12 +259,23 @@ class LiveRecorder:
         A paced run's pacer: a late step makes the view decimate.
     clock : callable
         Wall clock (s) that times the view's work.
+    viewer : subprocess.Popen, optional
+        The viewer process to watch: when it has exited (the person closed it), the next
+        block raises :class:`ViewerClosed`, which ends the run ``interrupted`` (once; the
+        log then gets every row as usual).
     """
 
     def __init__(
-        self, inner: Recorder | None, stream, name: str, pacer: Pacer | None = None, clock=time.perf_counter
+        self,
+        inner: Recorder | None,
+        stream,
+        name: str,
+        pacer: Pacer | None = None,
+        clock=time.perf_counter,
+        viewer: subprocess.Popen | None = None,
     ) -> None:
         self.inner, self.stream, self.name, self.pacer, self.clock = inner, stream, name, pacer, clock
+        self.viewer = viewer
         self.stride = 1
         self.rows_seen = 0
         self.rows_sent = 0
@@ -248,6 +332,9 @@ class LiveRecorder:
         rows : numpy.ndarray
             A (rows, columns) block.
         """
+        if self.viewer is not None and self.viewer.poll() is not None:
+            self.viewer = None  # raised once: the rows go to the log when the run finishes
+            raise ViewerClosed("the Rerun viewer was closed")
         if self.inner is not None:
             self.inner.write(rows)
         n = rows.shape[0]
@@ -385,4 +472,14 @@ def describe(text: str, url: str | None) -> str:
     return f"live view: {mode} ({url})"
 
 
-__all__ = ["LIVE_FLUSH_S", "LIVE_MODES", "LiveRecorder", "flying_blueprint", "open_stream", "parse_live"]
+__all__ = [
+    "LIVE_FLUSH_S",
+    "LIVE_MODES",
+    "LiveRecorder",
+    "LiveStream",
+    "ViewerClosed",
+    "flying_blueprint",
+    "open_stream",
+    "parse_live",
+    "spawn_viewer",
+]

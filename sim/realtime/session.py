@@ -35,6 +35,7 @@ def fly(
     stream=None,
     name: str | None = None,
     output_dir: str | os.PathLike | None = None,
+    viewer=None,
 ) -> RunResult:
     """Fly ``spec`` paced against the wall clock and/or streamed live, logged to ``log_dir``.
 
@@ -54,6 +55,8 @@ def fly(
         The log's file stem (default :func:`human_log_name`).
     output_dir : path, optional
         JSBSim's output folder.
+    viewer : subprocess.Popen, optional
+        A viewer process ``--live spawn`` started: closing it ends the run ``interrupted``.
 
     Returns
     -------
@@ -68,7 +71,7 @@ def fly(
     if path is not None:
         recorder = PacedMcapRecorder(path, pacer) if pacer is not None else McapRecorder(path)
     if stream is not None:
-        recorder = LiveRecorder(recorder, stream, stem, pacer)
+        recorder = LiveRecorder(recorder, stream, stem, pacer, viewer=viewer)
     flush = LIVE_FLUSH_S if stream is not None else FLUSH_EVERY_S
     try:
         result = run(spec, output_dir, recorder, pacer=pacer, flush_every_s=flush)

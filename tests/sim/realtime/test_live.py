@@ -12,6 +12,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -38,7 +39,7 @@ def free_port() -> int:
 
 @pytest.fixture
 def grpc_sink(tmp_path: Path):
-    """A ``rerun`` gRPC server saving what it receives; yields (url, finish() -> rrd path)."""
+    """A ``rerun`` gRPC server saving what it receives; yields (url, finish() -> rrd path, process)."""
     port, rrd = free_port(), tmp_path / "received.rrd"
     proc = subprocess.Popen(
         [RERUN, "--port", str(port), "--save", rrd],
@@ -60,7 +61,7 @@ def grpc_sink(tmp_path: Path):
         proc.wait(timeout=20)
         return rrd
 
-    yield f"rerun+http://127.0.0.1:{port}/proxy", finish
+    yield f"rerun+http://127.0.0.1:{port}/proxy", finish, proc
     if proc.poll() is None:
         proc.kill()
         proc.wait()
@@ -106,9 +107,10 @@ def series(chunks) -> tuple[np.ndarray, np.ndarray]:
 def test_live_stream_reaches_a_grpc_sink_with_entities_values_and_blueprint(
     tmp_path: Path, grpc_sink
 ) -> None:
-    url, finish = grpc_sink
+    url, finish, _ = grpc_sink
     spec = human_spec(write_replay(tmp_path), duration=1.5)
-    stream, where = open_stream(f"connect:{url}")
+    stream, where, viewer = open_stream(f"connect:{url}")
+    assert viewer is None
     assert where == url
     result = fly(spec, tmp_path, stream=stream)
     stream.flush()
@@ -170,7 +172,7 @@ def test_live_modes() -> None:
     assert parse_live("connect:rerun+http://h:1/proxy") == ("connect", "rerun+http://h:1/proxy")
     assert parse_live("connect") == ("connect", None) and parse_live("serve") == ("serve", None)
     assert parse_live("serve:9877") == ("serve", "9877")
-    assert open_stream("none") == (None, None)
+    assert open_stream("none") == (None, None, None)
     for bad in ("browser", "spawn:1", "serve:http", "serve:65535", "none:x"):
         with pytest.raises(ConfigError, match="--live"):
             parse_live(bad)
@@ -196,7 +198,7 @@ def test_live_serve_hosts_grpc_and_the_web_viewer(tmp_path: Path, pitl_script) -
     csv = write_replay(tmp_path)
     port = free_pair()
     flight = subprocess.Popen(
-        [pitl_script, "fly", "pitch_sum_of_sines", "--input", f"replay:{csv}", "--duration", "4",
+        [pitl_script, "fly", "pitch_sum_of_sines", "--input", f"replay:{csv}", "--duration", "2.5",
          "--live", f"serve:{port}", "--out", tmp_path],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
@@ -227,3 +229,23 @@ def test_live_serve_hosts_grpc_and_the_web_viewer(tmp_path: Path, pitl_script) -
     entities, blueprint, apps = read_rrd(rrd)
     assert apps == {"pitl_live"} and "pitch attitude θ and command" in blueprint
     assert "/run/pitch_sum_of_sines_c172p_human/attitude/theta" in entities
+
+
+@pytest.mark.jsbsim
+def test_closing_the_viewer_ends_the_run_interrupted_with_every_row_logged(tmp_path: Path, grpc_sink) -> None:
+    url, _, viewer = grpc_sink  # a real Rerun process stands for the viewer window
+    stream, _, _ = open_stream(f"connect:{url}")
+    timer = threading.Timer(0.8, viewer.terminate)  # the person closes the viewer
+    timer.start()
+    try:
+        result = fly(
+            human_spec(write_replay(tmp_path), duration=20.0), tmp_path, stream=stream, viewer=viewer
+        )
+    finally:
+        timer.cancel()
+    assert result.status == "interrupted" and "viewer was closed" in result.reason, result.reason
+    log = load_run(result.log_path)
+    assert log.complete and log.status == "interrupted" and 0.5 < log.t_end < 5.0
+    t = log.signals["time"]
+    np.testing.assert_allclose(np.diff(t), result.spec.dt, rtol=1e-9)  # every row once, in order
+    assert t.size == result.signals["time"].size
