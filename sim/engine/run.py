@@ -43,7 +43,7 @@ from sim.engine.blas_threads import one_blas_thread
 from sim.engine.custom_pilot import build_custom_pilot
 from sim.engine.interrupts import interrupts_held, run_decided, run_started
 from sim.engine.jsbsim_aircraft import JSBSimAircraft
-from sim.engine.loop import COMPILED_AVAILABLE, RunState, fly_compiled, fly_python
+from sim.engine.loop import COMPILED_AVAILABLE, Aircraft, RunState, fly_compiled, fly_python
 from sim.engine.metrics import compute_metrics
 from sim.engine.plan import (
     FLUSH_EVERY_S,
@@ -136,7 +136,7 @@ class RunStopped(KeyboardInterrupt):
 class Pacer(Protocol):
     """Paces a run against the wall clock (:class:`sim.realtime.pacing.Pacer`)."""
 
-    def wrap(self, aircraft: JSBSimAircraft) -> JSBSimAircraft:
+    def wrap(self, aircraft: Aircraft) -> Aircraft:
         """The aircraft whose ``step()`` waits for its deadline."""
 
     def stats(self) -> dict[str, Any]:
@@ -262,7 +262,7 @@ def _run(
 def _fly(
     spec: RunSpec,
     the_plan: RunPlan,
-    ac: JSBSimAircraft,
+    ac: Aircraft,
     recorder: Recorder | None,
     engine: str,
     done: list[RunResult],
