@@ -115,11 +115,6 @@ def handle(args: argparse.Namespace) -> int:
         )
         out = writable_dir(args.out)
         live = open_live(args.live)
-        if live.stream is None and kind != "replay":
-            print(
-                "pitl fly: no --live view: the task's command is not shown (try --live spawn)",
-                file=sys.stderr,
-            )
         try:
             result = usage_checked(
                 fly,
