@@ -27,6 +27,7 @@ BENCHMARKS = [
     "bench.bench_hq",
     "bench.bench_convergence",
     "bench.bench_identify",
+    "bench.bench_realtime",
 ]
 REPORT = ROOT / "docs" / "performance.md"
 

@@ -50,6 +50,7 @@ COMMANDS = {
     "hq": ".hq_cmd",
     "convergence": ".convergence_cmd",
     "identify": ".identify_cmd",
+    "fly": ".fly_cmd",
 }
 
 

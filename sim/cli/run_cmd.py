@@ -25,11 +25,19 @@ import aircraft as catalogue
 from pilots.errors import PitlError
 from sim.cli.arguments import add_override_argument, delay, delay_list
 from sim.cli.common import UsageError, format_table, print_json, tty_progress, usage_checked, writable_dir
+from sim.cli.fly_cmd import add_live_argument, open_live
 from sim.engine.interrupts import interrupts_as_keyboard_interrupt
 from sim.engine.run import INTERRUPTED, InterruptedAfterRun, RunResult, run
 from sim.engine.spec import RunSpec
 from sim.logs.recorder import run_logged
-from sim.studies.compare import compare, deviation, parse_variants, plot_comparison
+from sim.studies.compare import (
+    compare,
+    deviation,
+    load_human,
+    parse_variants,
+    plot_comparison,
+    split_humans,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -51,9 +59,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--compare",
         type=delay_list,
         metavar="DELAYS",
-        help="comma list of delays, e.g. exact,pade:1,pade:2,pade:4,pade:8",
+        help="comma list of delays, e.g. exact,pade:1,pade:2,pade:4,pade:8; human:LOG puts a "
+        "person's run (a pitl fly log of the same scenario) beside them",
     )
     p.add_argument("--no-log", action="store_true", help="do not write the .mcap run logs")
+    p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="pace the run against the wall clock (Python executor; lateness in the metrics)",
+    )
+    add_live_argument(p)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(handler=handle)
 
@@ -84,7 +99,11 @@ def handle(args: argparse.Namespace) -> int:
         spec = _spec(args)
         out = writable_dir(args.out)
         if args.compare:
+            if args.realtime or args.live != "none":
+                raise UsageError("--compare flies its runs as fast as possible: drop --realtime and --live")
             return _compare(args, spec, out)
+        if args.realtime or args.live != "none":
+            return _paced(args, spec, out)
         try:
             if args.no_log:
                 result = usage_checked(run, spec, out / "jsbsim")
@@ -92,7 +111,30 @@ def handle(args: argparse.Namespace) -> int:
                 result = usage_checked(run_logged, spec, out, output_dir=out / "jsbsim")
         except InterruptedAfterRun as late:  # the run and its log were complete already
             result = late.result
-        return _report_run(args, spec, result)
+        return report_run(args, spec, result)
+
+
+def _paced(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
+    """One run paced (``--realtime``) and/or streamed (``--live``), logged unless ``--no-log``."""
+    from sim.realtime.session import fly
+
+    live = open_live(args.live)
+    try:
+        result = usage_checked(
+            fly,
+            spec,
+            None if args.no_log else out,
+            realtime=args.realtime,
+            stream=live.stream,
+            viewer=live.viewer,
+            output_dir=out / "jsbsim",
+        )
+    except InterruptedAfterRun as late:  # the run and its log were complete already
+        result = late.result
+    finally:
+        if live.stream is not None:
+            live.stream.flush()
+    return report_run(args, spec, result)
 
 
 def _exit_code(results: list[RunResult]) -> int:
@@ -107,7 +149,7 @@ def _show_error(result: RunResult) -> None:
         traceback.print_exception(result.error, file=sys.stderr)
 
 
-def _report_run(args: argparse.Namespace, spec: RunSpec, result: RunResult) -> int:
+def report_run(args: argparse.Namespace, spec: RunSpec, result: RunResult) -> int:
     _show_error(result)
     data = {
         "status": result.status,
@@ -130,6 +172,7 @@ def _report_run(args: argparse.Namespace, spec: RunSpec, result: RunResult) -> i
 def _compare(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
     delay = spec.delay
     variants = usage_checked(parse_variants, args.compare, delay.tau, delay.method)
+    humans = [usage_checked(load_human, path, spec) for path in usage_checked(split_humans, args.compare)[1]]
     progress = tty_progress if sys.stderr.isatty() and not args.json else None
     # a signal stops it (exit 130) until the last run's log is finished; then it is dropped
     baseline, results = usage_checked(
@@ -138,10 +181,11 @@ def _compare(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
     for res in results:
         _show_error(res)
     labels = [v.label for v in variants]
+    human_labels = [f"human:{h.name}" for h in humans]
     png = out / f"{spec.name}_compare.png"
     plot_comparison(
-        results,
-        labels,
+        [*results, *humans],
+        labels + human_labels,
         png,
         f"{spec.name}: exact delay vs Padé orders (τ = {delay.tau:g} s, {spec.config['aircraft']})",
     )
@@ -157,6 +201,17 @@ def _compare(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
                 "metrics": res.metrics,
                 "deviation": deviation(res, baseline),
                 "log": str(res.log_path) if res.log_path else None,
+            }
+        )
+    for log, label in zip(humans, human_labels, strict=True):
+        runs.append(
+            {
+                "delay": label,
+                "status": log.status,
+                "reason": log.reason,
+                "metrics": log.metrics,
+                "deviation": deviation(log, baseline),
+                "log": str(log.path),
             }
         )
     if args.json:
