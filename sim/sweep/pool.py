@@ -20,7 +20,7 @@ from multiprocessing.context import ForkContext, ForkServerContext, SpawnContext
 from typing import TYPE_CHECKING, Any, Protocol
 
 from pilots.errors import SweepError
-from sim.sweep.worker import Row, SweepTask, execute
+from sim.sweep.worker import Row, SweepTask, execute, execute_batch
 
 if TYPE_CHECKING:
     from distributed import Future
@@ -30,13 +30,20 @@ class Pool(Protocol):
     """What :func:`sim.sweep.runner.run_sweep` needs from a pool of workers."""
 
     capacity: int
-    """Tasks the pool runs at once."""
+    """Batches the pool takes at once (the runner keeps at most this many in flight)."""
+    writes_logs: bool
+    """True if workers write ``runs_dir`` themselves (same machine); False: logs come back as bytes."""
 
-    def submit(self, key: str, task: SweepTask) -> None:
-        """Start ``task``; its row comes back from :meth:`poll` under ``key``."""
+    @property
+    def busy(self) -> int:
+        """Batches in flight."""
+        ...
 
-    def poll(self, timeout: float | None) -> list[tuple[str, Row]]:
-        """Rows of finished tasks (waiting at most ``timeout`` s for the first)."""
+    def submit(self, tasks: list[SweepTask]) -> None:
+        """Start a batch of tasks; their rows come back from :meth:`poll`."""
+
+    def poll(self, timeout: float | None) -> list[Row]:
+        """Rows of finished runs (waiting at most ``timeout`` s for the first)."""
 
     def close(self) -> None:
         """Stop the workers."""
@@ -80,15 +87,18 @@ def _worker_main(conn: Connection, parent_pid: int | None = None) -> None:
         _die_with_parent(parent_pid)
     while True:
         try:
-            task = conn.recv()
+            tasks = conn.recv()
         except (EOFError, KeyboardInterrupt):
             return
-        if task is None:
+        if tasks is None:
             return
-        conn.send(execute(task))
+        for task in tasks:  # each row as its run ends, then None: the batch is done
+            conn.send(execute(task))
+        conn.send(None)
 
 
-def _died(task: SweepTask, why: str) -> Row:
+def died_row(task: SweepTask, why: str) -> Row:
+    """The row of a run whose worker died running it."""
     return {"run_id": task["run_id"], "status": "worker_died", "reason": why, "metrics": {}, "log": ""}
 
 
@@ -107,12 +117,15 @@ class _Worker:
         self.process = ctx.Process(target=_worker_main, args=(child, os.getpid()), daemon=True)
         self.process.start()
         child.close()
-        self.key = ""
-        self.task: SweepTask | None = None
+        self.tasks: list[SweepTask] = []  # the batch's runs not reported yet, in order
+        self.busy = False
 
 
 class LocalPool:
-    """``workers`` long-lived processes; a dead one is replaced, its task reported failed.
+    """``workers`` long-lived processes; a dead one is replaced, its run reported failed.
+
+    A worker reports each run of its batch as it ends. When it dies, the run it was flying
+    is recorded as ``worker_died`` and the rest of its batch goes to its replacement.
 
     Parameters
     ----------
@@ -121,52 +134,80 @@ class LocalPool:
         multiprocessing start method (``spawn`` is safe with threads in the parent).
     """
 
+    writes_logs = True
+
     def __init__(self, workers: int, start_method: str = "spawn") -> None:
         self._ctx = _context(start_method)
         self.capacity = workers
         self._workers = [_Worker(self._ctx) for _ in range(workers)]
         self.restarts = 0
+        self.batches = 0
 
-    def submit(self, key: str, task: SweepTask) -> None:
-        """Send ``task`` to an idle worker (the caller keeps at most ``capacity`` in flight)."""
-        worker = next(w for w in self._workers if w.task is None)
-        worker.key, worker.task = key, task
-        worker.conn.send(dict(task))
+    @property
+    def busy(self) -> int:
+        """Workers flying a batch."""
+        return sum(w.busy for w in self._workers)
 
-    def poll(self, timeout: float | None) -> list[tuple[str, Row]]:
-        """Finished tasks (waiting at most ``timeout`` s for the first)."""
-        busy = [w for w in self._workers if w.task is not None]
+    def submit(self, tasks: list[SweepTask]) -> None:
+        """Send a batch to an idle worker (the caller keeps at most ``capacity`` in flight)."""
+        worker = next(w for w in self._workers if not w.busy)
+        self.batches += 1
+        self._send(worker, list(tasks))
+
+    @staticmethod
+    def _send(worker: _Worker, tasks: list[SweepTask]) -> None:
+        worker.tasks, worker.busy = tasks, True
+        worker.conn.send(tasks)
+
+    def poll(self, timeout: float | None) -> list[Row]:
+        """Rows of finished runs (waiting at most ``timeout`` s for the first)."""
+        busy = [w for w in self._workers if w.busy]
         if not busy:
             return []
         ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout))
-        done: list[tuple[str, Row]] = []
+        done: list[Row] = []
         for w in busy:
-            if w.task is None or not (w.conn in ready or w.process.sentinel in ready):
-                continue
-            row = None
-            if w.conn.poll():
-                try:
-                    row = w.conn.recv()
-                except (EOFError, OSError):
-                    row = None
-            if row is None:
-                w.process.join(1.0)
-                row = _died(w.task, f"worker process died (exit code {w.process.exitcode})")
-                self._replace(w)
-            done.append((w.key, row))
-            w.key, w.task = "", None
+            if w.conn in ready or w.process.sentinel in ready:
+                done += self._drain(w)
         return done
 
-    def _replace(self, worker: _Worker) -> None:
+    def _drain(self, w: _Worker) -> list[Row]:
+        rows: list[Row] = []
+        alive = True
+        while w.busy:
+            try:
+                if not w.conn.poll():
+                    break
+                row = w.conn.recv()
+            except (EOFError, OSError):
+                alive = False
+                break
+            if row is None:
+                w.busy = False
+            else:
+                w.tasks.pop(0)
+                rows.append(row)
+        if w.busy and (not alive or not w.process.is_alive()):
+            w.process.join(1.0)
+            if w.tasks:  # the run it was flying; the rest of the batch goes to its replacement
+                rows.append(died_row(w.tasks[0], f"worker process died (exit code {w.process.exitcode})"))
+            rest = w.tasks[1:]
+            new = self._replace(w)
+            if rest:
+                self._send(new, rest)
+        return rows
+
+    def _replace(self, worker: _Worker) -> _Worker:
         worker.conn.close()
-        self._workers[self._workers.index(worker)] = _Worker(self._ctx)
+        new = self._workers[self._workers.index(worker)] = _Worker(self._ctx)
         self.restarts += 1
+        return new
 
     def close(self) -> None:
         """Stop every worker (busy ones are terminated)."""
         for w in self._workers:
             try:
-                if w.task is None:
+                if not w.busy:
                     w.conn.send(None)
                 else:
                     w.process.terminate()
@@ -256,8 +297,27 @@ def probe_scheduler(address: str, timeout: float = 3.0) -> None:
         raise SweepError(f"--scheduler: {address!r} answers but is not a Dask scheduler")
 
 
+def _version_problems(versions: Mapping[str, Any], wanted: str) -> list[str]:
+    """Workers whose pitl is missing or of another version, as ``address: why``."""
+    problems = []
+    for address, found in sorted(versions.items()):
+        if isinstance(found, BaseException):
+            why = "pitl is not installed" if isinstance(found, ImportError) else f"{type(found).__name__}"
+            problems.append(f"{address}: {why}")
+        elif found != wanted:
+            problems.append(f"{address}: pitl {found}")
+    return problems
+
+
 class DaskPool:
-    """Submit to a ``dask.distributed`` scheduler (an address, or a new LocalCluster).
+    """Submit batches to a ``dask.distributed`` scheduler (an address, or a new LocalCluster).
+
+    Logs come back through Dask as bytes (``writes_logs`` is False): the workers need no
+    disk in common with the client. On connect every worker is asked for its pitl version
+    (``importlib.metadata.version("pitl")``); a worker without pitl or with another
+    version is refused by name. A batch whose worker is lost is split and its runs are
+    submitted again one by one, so only the run that kills a worker is recorded
+    ``worker_died``.
 
     Parameters
     ----------
@@ -266,16 +326,26 @@ class DaskPool:
     local_workers : int, optional
         Start a LocalCluster with this many single-threaded worker processes.
     connect_timeout : float
-        Seconds to wait for the scheduler before raising ``SweepError``.
+        Seconds to wait for the scheduler, and for its first worker, before raising.
+    orphan_timeout_s : float
+        Seconds the cluster may have no worker at all while runs are pending before
+        :meth:`poll` raises ``SweepError``.
 
     Raises
     ------
     SweepError
-        A malformed address, or no Dask scheduler answering there in time.
+        A malformed address, no Dask scheduler answering there in time, no worker, or a
+        worker without pitl or with another pitl version.
     """
 
+    writes_logs = False
+
     def __init__(
-        self, scheduler: str | None = None, local_workers: int | None = None, connect_timeout: float = 3.0
+        self,
+        scheduler: str | None = None,
+        local_workers: int | None = None,
+        connect_timeout: float = 3.0,
+        orphan_timeout_s: float = 60.0,
     ) -> None:
         import dask
         from distributed import Client, LocalCluster
@@ -283,6 +353,7 @@ class DaskPool:
         # one retry: an innocent task sharing a worker with one that kills it is rerun
         dask.config.set({"distributed.scheduler.allowed-failures": 1})
         self._cluster = None
+        self._address = scheduler or "LocalCluster"
         if local_workers:
             self._cluster = LocalCluster(
                 n_workers=local_workers,
@@ -293,23 +364,67 @@ class DaskPool:
             )
             self._client = Client(self._cluster)
         else:
-            scheduler = check_scheduler_address(scheduler or "")
+            scheduler = self._address = check_scheduler_address(scheduler or "")
             probe_scheduler(scheduler, connect_timeout)
             try:
                 self._client = Client(scheduler, timeout=connect_timeout)
             except (OSError, TimeoutError) as exc:
                 raise SweepError(f"--scheduler: cannot reach Dask scheduler {scheduler!r}: {exc}") from None
+        try:
+            self._check_workers(connect_timeout)
+        except BaseException:
+            self.close()
+            raise
         threads = sum(self._client.nthreads().values())
-        self.capacity = max(1, threads)  # one task per worker thread: a death takes one task
-        self._futures: dict[Future[Row], tuple[str, SweepTask]] = {}
+        # two batches per worker thread: the next one is there when one ends
+        self.capacity = max(2, 2 * threads)
+        self._futures: dict[Future[list[Row]], list[SweepTask]] = {}
+        self._orphan_timeout_s = orphan_timeout_s
+        self._orphaned_since: float | None = None
+        self._batches = 0
 
-    def submit(self, key: str, task: SweepTask) -> None:
-        """Submit ``task`` to the Dask cluster."""
-        fut = self._client.submit(execute, dict(task), pure=False, retries=0)
-        self._futures[fut] = (key, task)
+    def _check_workers(self, timeout: float) -> None:
+        import importlib.metadata
 
-    def poll(self, timeout: float | None) -> list[tuple[str, Row]]:
-        """Rows of finished futures (waiting at most ``timeout`` s for the first)."""
+        from sim import __version__
+
+        try:
+            self._client.wait_for_workers(1, timeout=max(timeout, 1.0))
+        except TimeoutError:
+            raise SweepError(
+                f"--scheduler: {self._address!r} has no Dask workers (none joined within "
+                f"{max(timeout, 1.0):g} s); start some with: dask worker {self._address}"
+            ) from None
+        versions = self._client.run(importlib.metadata.version, "pitl", on_error="return")
+        problems = _version_problems(versions, __version__)
+        if problems:
+            raise SweepError(
+                f"--scheduler: {len(problems)} of {len(versions)} Dask workers cannot run this "
+                f"sweep (pitl {__version__} needed): {'; '.join(problems[:3])}"
+                + (" ..." if len(problems) > 3 else "")
+            )
+
+    @property
+    def busy(self) -> int:
+        """Batches submitted and not finished."""
+        return len(self._futures)
+
+    def submit(self, tasks: list[SweepTask]) -> None:
+        """Submit a batch to the Dask cluster."""
+        self._batches += 1
+        fut = self._client.submit(
+            execute_batch, list(tasks), pure=False, retries=0, key=f"pitl-sweep-batch-{self._batches}"
+        )
+        self._futures[fut] = list(tasks)
+
+    def poll(self, timeout: float | None) -> list[Row]:
+        """Rows of finished batches (waiting at most ``timeout`` s for the first).
+
+        Raises
+        ------
+        SweepError
+            Runs are pending and the cluster has had no worker for ``orphan_timeout_s``.
+        """
         from distributed import wait as dwait
 
         if not self._futures:
@@ -317,23 +432,43 @@ class DaskPool:
         try:
             dwait(list(self._futures), timeout=timeout, return_when="FIRST_COMPLETED")
         except TimeoutError:
+            self._check_orphaned()
             return []
-        done = []
+        done: list[Row] = []
         for fut in [f for f in self._futures if f.done()]:
-            key, task = self._futures.pop(fut)
+            tasks = self._futures.pop(fut)
             try:
-                row = fut.result()
+                done += fut.result()
             except Exception as exc:  # KilledWorker and friends
+                if len(tasks) > 1:  # which run killed it? each alone tells
+                    for task in tasks:
+                        self.submit([task])
+                    continue
                 why = (
                     f"{type(exc).__name__}: the Dask worker died running it"
                     if type(exc).__name__ == "KilledWorker"
                     else f"{type(exc).__name__}: {exc}".splitlines()[0]
                 )
-                row = _died(task, why)
-            done.append((key, row))
+                done.append(died_row(tasks[0], why))
         return done
 
+    def _check_orphaned(self) -> None:
+        if self._client.nthreads():
+            self._orphaned_since = None
+            return
+        now = time.monotonic()
+        if self._orphaned_since is None:
+            self._orphaned_since = now
+        elif now - self._orphaned_since > self._orphan_timeout_s:
+            pending = sum(len(t) for t in self._futures.values())
+            raise SweepError(
+                f"--scheduler: {self._address!r} has had no Dask worker for "
+                f"{self._orphan_timeout_s:g} s with {pending} runs pending; start workers "
+                "and add --resume to fly the missing runs"
+            )
+
     def close(self) -> None:
+        """Disconnect (and stop a LocalCluster)."""
         self._client.close()
         if self._cluster is not None:
             self._cluster.close()

@@ -1,9 +1,12 @@
 """Batch sweeps over Padé order × delay τ (× grid keys) with exact-delay baselines.
 
-Every run writes ``DIR/runs/<run_id>.mcap``; rows go to ``DIR/summary.csv`` as runs
-finish. Baselines run first; a Padé run starts once its baseline has finished, and its
-worker computes the deviation from the baseline's log. ``resume=True`` skips every id
-already in ``summary.csv``.
+Every run's log ends up in ``DIR/runs/<run_id>.mcap`` and its row in ``DIR/summary.csv``
+as it finishes. Baselines are scheduled first; a Padé run is scheduled once its baseline's
+row is in, with the baseline's θ, δe and time arrays in its task, so that its worker
+computes the deviation without reading any file (a baseline that failed becomes a note in
+the Padé run's reason). Runs travel in batches sized to about a second of flying. A pool
+whose workers cannot write ``DIR/runs`` returns each log as bytes, written here.
+``resume=True`` skips every id already in ``summary.csv``.
 
 While a sweep runs, its folder is locked (``fcntl.flock`` on ``DIR/.sweep.lock``; the
 kernel releases it when the process dies, even by SIGKILL). ``DIR/sweep.json`` records
@@ -15,7 +18,9 @@ from __future__ import annotations
 import fcntl
 import json
 import os
+import statistics
 import time
+from collections import deque
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -224,6 +229,87 @@ def check_folder(
     return old_rows
 
 
+TARGET_BATCH_S = 1.0
+"""A batch of runs should take about this long (scheduling then costs little per run)."""
+MAX_BATCH = 256
+
+
+class _Batcher:
+    """Batch sizes from the runs' median time lately: about ``target_s`` per batch, one run
+    per batch until a run has finished, and never so many that a slot is left idle.
+
+    The median, since a worker's first run also pays for its imports."""
+
+    def __init__(self, capacity: int, target_s: float = TARGET_BATCH_S, window: int = 64) -> None:
+        self.capacity, self.target_s = capacity, target_s
+        self._recent: deque[float] = deque(maxlen=window)
+
+    def observe(self, elapsed_s: object) -> None:
+        if isinstance(elapsed_s, float) and elapsed_s >= 0:
+            self._recent.append(elapsed_s)
+
+    def size(self, ready: int) -> int:
+        if not self._recent:
+            return 1
+        typical = max(statistics.median(self._recent), 1e-6)
+        fair = -(-ready // self.capacity)  # ceil: spread what is ready over every slot
+        return max(1, min(MAX_BATCH, int(self.target_s / typical), fair))
+
+
+def store_log(runs_dir: Path, run_id: str, data: bytes) -> Path:
+    """Write a log that came back as bytes to ``runs_dir/<run_id>.mcap`` (whole or not at all)."""
+    path = runs_dir / f"{run_id}.mcap"
+    tmp = path.with_suffix(".mcap.partial")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+    return path
+
+
+def _stored_baseline(runs_dir: Path, row: Mapping[str, str]) -> tuple[dict | None, str]:
+    """Signals of a baseline finished before a resume, read back from its log, or why not."""
+    from sim.logs.run_log import load_run
+    from sim.sweep.worker import baseline_signals
+
+    path = runs_dir / f"{row['run_id']}.mcap"
+    if not path.exists():
+        return None, f"baseline {row['run_id']} {row['status']} ({row['reason']}), no log"
+    try:
+        return baseline_signals(load_run(path).signals), ""
+    except Exception as exc:  # a damaged log is a note on its Padé runs, not a stop
+        return None, f"baseline log {path.name} unreadable ({type(exc).__name__})"
+
+
+class _Baselines:
+    """Baseline signals the client holds for the Padé runs still to fly, dropped after the last."""
+
+    def __init__(self, todo: Sequence[SweepPoint]) -> None:
+        self._left: dict[str, int] = {}
+        for p in todo:
+            if p.baseline_id:
+                self._left[p.baseline_id] = self._left.get(p.baseline_id, 0) + 1
+        self._signals: dict[str, dict | None] = {}
+        self._notes: dict[str, str] = {}
+
+    def keep(self, run_id: str, signals: dict | None, note: str) -> None:
+        if self._left.get(run_id):
+            self._signals[run_id], self._notes[run_id] = signals, note
+
+    def take(self, baseline_id: str) -> tuple[dict | None, str]:
+        """Signals and note for one more Padé run of ``baseline_id``."""
+        signals, note = self._signals.get(baseline_id), self._notes.get(baseline_id, "")
+        self._left[baseline_id] -= 1
+        if not self._left[baseline_id]:
+            self._signals.pop(baseline_id, None)
+            self._notes.pop(baseline_id, None)
+        return signals, note
+
+
+def _baseline_result(row: Mapping[str, Any], signals: dict | None) -> tuple[dict | None, str]:
+    if signals is not None:
+        return signals, ""
+    return None, f"baseline {row['run_id']} {row.get('status')} ({row.get('reason')})"
+
+
 def _run_locked(
     points: Sequence[SweepPoint],
     out: Path,
@@ -233,6 +319,8 @@ def _run_locked(
     progress_every_s: float,
     settings: Mapping[str, Any] | None,
 ) -> list[dict]:
+    from sim.sweep.worker import make_task
+
     old_rows = check_folder(out, points, resume=resume, settings=settings)
     _write_manifest(out, manifest(points, settings))
     runs_dir = out / "runs"
@@ -244,14 +332,36 @@ def _run_locked(
     todo = [p for p in points if p.run_id not in finished]
     rows = [finished[p.run_id] for p in points if p.run_id in finished]
     writer = SummaryWriter(path, header)
-    baselines_done = {p.run_id for p in points if p.is_baseline and p.run_id in finished}
-    ready = [p for p in todo if p.is_baseline or p.baseline_id in baselines_done]
-    waiting = [p for p in todo if not (p.is_baseline or p.baseline_id in baselines_done)]
+    baselines = _Baselines(todo)
+    for p in points:
+        if p.is_baseline and p.run_id in finished:
+            baselines.keep(p.run_id, *_stored_baseline(runs_dir, finished[p.run_id]))
+    todo_ids = {p.run_id for p in todo}
+    # baselines first: a Padé run is ready once its baseline's row is in
+    ready = [p for p in todo if p.is_baseline or p.baseline_id not in todo_ids]
+    waiting: dict[str, list[SweepPoint]] = {}
+    for p in todo:
+        if not p.is_baseline and p.baseline_id in todo_ids:
+            waiting.setdefault(p.baseline_id or "", []).append(p)
     ready.sort(key=lambda p: not p.is_baseline)
+    ready.reverse()  # a stack: pop() takes the next, released Padé runs go on top
+    task_dir = str(runs_dir) if pool.writes_logs else None
+    batcher = _Batcher(pool.capacity)
     t0 = time.perf_counter()
     failures = 0
     in_flight = 0
     last_report = 0.0
+
+    def task(p: SweepPoint):
+        signals, note = baselines.take(p.baseline_id) if p.baseline_id else (None, "")
+        return make_task(
+            p.spec.to_dict(),
+            p.run_id,
+            task_dir,
+            is_baseline=p.is_baseline,
+            baseline=signals,
+            baseline_note=note,
+        )
 
     def report() -> None:
         if progress:
@@ -259,33 +369,30 @@ def _run_locked(
 
     try:
         while ready or waiting or in_flight:
-            while ready and in_flight < pool.capacity:
-                p = ready.pop(0)
-                baseline_log = runs_dir / f"{p.baseline_id}.mcap" if p.baseline_id else None
-                pool.submit(
-                    p.run_id,
-                    {
-                        "config": p.spec.to_dict(),
-                        "run_id": p.run_id,
-                        "runs_dir": str(runs_dir),
-                        "baseline_log": str(baseline_log) if baseline_log else None,
-                    },
-                )
-                in_flight += 1
-            for run_id, result in pool.poll(timeout=progress_every_s):
+            while ready and pool.busy < pool.capacity:
+                batch = [task(ready.pop()) for _ in range(min(batcher.size(len(ready)), len(ready)))]
+                pool.submit(batch)
+                in_flight += len(batch)
+            if not in_flight and not ready:
+                raise RuntimeError(f"sweep: {sum(map(len, waiting.values()))} runs wait for no baseline")
+            for result in pool.poll(timeout=progress_every_s):
                 in_flight -= 1
                 if result.get("status") == "interrupted":
                     raise KeyboardInterrupt  # not a result: --resume runs it again
+                run_id = result["run_id"]
                 point = by_id[run_id]
+                data = result.pop("log_bytes", None)
+                if data is not None:
+                    result["log"] = str(store_log(runs_dir, run_id, data))
+                signals = result.pop("baseline_signals", None)
                 row = _row(point, result)
                 writer.append(row)
                 rows.append(row)
+                batcher.observe(result.get("elapsed_s"))
                 failures += row["status"] in FAILED
                 if point.is_baseline:
-                    baselines_done.add(run_id)
-                    released = [w for w in waiting if w.baseline_id == run_id]
-                    waiting = [w for w in waiting if w.baseline_id != run_id]
-                    ready = released + ready
+                    baselines.keep(run_id, *_baseline_result(row, signals))
+                    ready.extend(reversed(waiting.pop(run_id, [])))
                 report()
             if time.perf_counter() - last_report > progress_every_s:
                 last_report = time.perf_counter()

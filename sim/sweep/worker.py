@@ -1,9 +1,16 @@
-"""The function every sweep worker runs: one logged run plus its deviation from the baseline."""
+"""What every sweep worker runs: logged runs, each with its deviation from its baseline.
+
+A worker needs no file system in common with the sweep's client: a Padé run's task carries
+the baseline's ``time``, ``theta`` and ``elevator_cmd`` arrays (:data:`BASELINE_SIGNALS`),
+a baseline's row carries them back, and with ``runs_dir`` None the log is written to a
+temporary folder and its bytes come back in the row (``log_bytes``) for the client to store.
+"""
 
 from __future__ import annotations
 
+import tempfile
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypedDict
 
@@ -11,48 +18,78 @@ import numpy as np
 
 
 class SweepTask(TypedDict):
-    """What a worker needs for one run (picklable, JSON-ready)."""
+    """What a worker needs for one run (picklable)."""
 
     config: dict[str, Any]
     """The RunSpec configuration (``RunSpec.to_dict()``)."""
     run_id: str
-    runs_dir: str
-    baseline_log: str | None
-    """Path of the exact-delay MCAP to compare with, or None for a baseline run."""
+    runs_dir: str | None
+    """Folder of the log, or None: a temporary folder, the log's bytes returned in the row."""
+    is_baseline: bool
+    baseline: dict[str, np.ndarray] | None
+    """A Padé run's baseline signals (:data:`BASELINE_SIGNALS`), None if there are none."""
+    baseline_note: str
+    """Why a Padé run has no baseline signals ("" otherwise)."""
 
 
 Row = dict[str, Any]
-"""One summary row: ``run_id``, ``status``, ``reason``, ``metrics``, ``log``, ``elapsed_s``, deviations."""
+"""One summary row: ``run_id``, ``status``, ``reason``, ``metrics``, ``log``, ``elapsed_s``,
+deviations; ``baseline_signals`` (a baseline) and ``log_bytes`` (no ``runs_dir``) for the client."""
 
 DEVIATION_KEYS = ("max_abs_dtheta_deg", "rms_dtheta_deg", "max_abs_delevator")
-_DEVIATION_SIGNALS = ("time", "theta", "elevator_cmd")  # what sim.studies.compare.deviation reads
-_BASELINES: dict[str, _Baseline] = {}  # baseline log path -> its signals, a few per worker
-_CACHE_SIZE = 8
+BASELINE_SIGNALS = ("time", "theta", "elevator_cmd")
+"""What :func:`sim.studies.compare.deviation` reads of the baseline."""
 
 
-class _Baseline:
-    """The signals of a baseline run that the deviations need (a stand-in for its RunLog)."""
+class Signals:
+    """Named arrays standing in for a RunLog where only ``signals`` is read."""
 
     def __init__(self, signals: Mapping[str, np.ndarray]) -> None:
-        self.signals = {k: signals[k] for k in _DEVIATION_SIGNALS}
+        self.signals = dict(signals)
 
 
-def _remember(path: str, signals: Mapping[str, np.ndarray]) -> _Baseline:
-    if len(_BASELINES) >= _CACHE_SIZE:
-        _BASELINES.pop(next(iter(_BASELINES)))
-    baseline = _BASELINES[str(Path(path).resolve())] = _Baseline(signals)
-    return baseline
+def baseline_signals(signals: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The arrays of a baseline run that its Padé runs' deviations need."""
+    return {k: np.asarray(signals[k]) for k in BASELINE_SIGNALS}
 
 
-def _baseline(path: str) -> _Baseline:
-    """A baseline's signals: kept from the run if this worker flew it (the log holds the same
-    values bit for bit), else read from its log once per worker process."""
-    baseline = _BASELINES.get(str(Path(path).resolve()))
-    if baseline is None:
-        from sim.logs.run_log import load_run
+def make_task(
+    config: dict[str, Any],
+    run_id: str,
+    runs_dir: str | None,
+    *,
+    is_baseline: bool,
+    baseline: dict[str, np.ndarray] | None = None,
+    baseline_note: str = "",
+) -> SweepTask:
+    """A :class:`SweepTask` (every key given)."""
+    return {
+        "config": config,
+        "run_id": run_id,
+        "runs_dir": runs_dir,
+        "is_baseline": is_baseline,
+        "baseline": baseline,
+        "baseline_note": baseline_note,
+    }
 
-        baseline = _remember(path, load_run(path).signals)
-    return baseline
+
+def _fly(task: SweepTask, folder: str, out: Row) -> None:
+    from sim.engine.spec import RunSpec
+    from sim.logs.recorder import run_logged
+    from sim.studies.compare import deviation
+
+    result = run_logged(RunSpec(task["config"]), folder, name=task["run_id"])
+    out.update(status=result.status, reason=result.reason, metrics=result.metrics, log=str(result.log_path))
+    if task["is_baseline"]:
+        out["baseline_signals"] = baseline_signals(result.signals)
+    elif task["baseline"] is not None:
+        out.update(deviation(result, Signals(task["baseline"])))
+    else:
+        note = f"no deviation: {task['baseline_note'] or 'no baseline'}"
+        out["reason"] = f"{out['reason']}; {note}" if out["reason"] else note
+    if task["runs_dir"] is None:
+        out["log_bytes"] = Path(result.log_path).read_bytes()
+        out["log"] = ""
 
 
 def execute(task: SweepTask) -> Row:
@@ -60,41 +97,30 @@ def execute(task: SweepTask) -> Row:
 
     Parameters
     ----------
-    task : mapping
-        ``config`` (RunSpec configuration), ``run_id``, ``runs_dir`` and ``baseline_log``
-        (path of the exact-delay MCAP, or None for a baseline).
+    task : SweepTask
 
     Returns
     -------
     dict
         ``run_id``, ``status``, ``reason``, ``metrics``, ``log``, ``elapsed_s`` and the
-        deviation keys (None when there is no usable baseline).
+        deviation keys (None when there is no baseline); ``baseline_signals`` for a baseline
+        that flew, ``log_bytes`` when the task has no ``runs_dir``.
     """
-    from sim.engine.spec import RunSpec
-    from sim.logs.recorder import run_logged
-    from sim.studies.compare import deviation
-
     t0 = time.perf_counter()
-    out: Row = {
-        "run_id": task["run_id"],
-        "metrics": {},
-        "log": "",
-        **{k: None for k in DEVIATION_KEYS},
-    }
+    out: Row = {"run_id": task["run_id"], "metrics": {}, "log": "", **{k: None for k in DEVIATION_KEYS}}
     try:
-        spec = RunSpec(task["config"])
-        result = run_logged(spec, task["runs_dir"], name=task["run_id"])
-        out.update(
-            status=result.status, reason=result.reason, metrics=result.metrics, log=str(result.log_path)
-        )
-        baseline = task.get("baseline_log")
-        if not baseline:  # this is a baseline: keep what later runs compare against
-            _remember(str(result.log_path), result.signals)
-        elif Path(baseline).exists():
-            out.update(deviation(result, _baseline(baseline)))
+        if task["runs_dir"] is None:
+            with tempfile.TemporaryDirectory(prefix="pitl-sweep-") as folder:
+                _fly(task, folder, out)
         else:
-            out["reason"] += "; no baseline log"
+            _fly(task, task["runs_dir"], out)
     except Exception as exc:  # every failure is a row
-        out.update(status="error", reason=f"{type(exc).__name__}: {exc}".splitlines()[0])
+        out.pop("log_bytes", None)
+        out.update(status="error", reason=f"{type(exc).__name__}: {exc}".splitlines()[0], log="")
     out["elapsed_s"] = time.perf_counter() - t0
     return out
+
+
+def execute_batch(tasks: Sequence[SweepTask]) -> list[Row]:
+    """:func:`execute` every task in turn (one Dask task runs several short runs)."""
+    return [execute(t) for t in tasks]

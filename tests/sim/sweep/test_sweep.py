@@ -280,30 +280,91 @@ def test_dask_dead_worker_recorded(pitl, tmp_path, summary_rows, user_module):
 
 @pytest.mark.jsbsim
 def test_worker_compares_against_the_baseline_it_flew_as_against_its_log(tmp_path):
-    from sim.sweep import worker as sweep_worker
+    from sim.studies.compare import deviation
+    from sim.sweep.worker import DEVIATION_KEYS, baseline_signals, execute, make_task
 
-    points = build_points("pitch_step", [3], [0.25], duration=3.0)
-    base, pade = points
+    base, pade = build_points("pitch_step", [3], [0.25], duration=3.0)
     runs = tmp_path / "runs"
     runs.mkdir()
-    sweep_worker._BASELINES.clear()
-    assert (
-        sweep_worker.execute(
-            {
-                "config": base.spec.to_dict(),
-                "run_id": base.run_id,
-                "runs_dir": str(runs),
-                "baseline_log": None,
-            }
-        )["status"]
-        == "completed"
-    )
-    log = str(runs / f"{base.run_id}.mcap")
-    task = {"config": pade.spec.to_dict(), "run_id": pade.run_id, "runs_dir": str(runs), "baseline_log": log}
-    from_memory = sweep_worker.execute(task)
-    sweep_worker._BASELINES.clear()  # now the worker must read the baseline's log
-    from_log = sweep_worker.execute(task)
-    keys = sweep_worker.DEVIATION_KEYS
-    assert all(from_memory[k] is not None and from_memory[k] > 0 for k in keys)
-    assert [from_memory[k] for k in keys] == [from_log[k] for k in keys]
-    assert str(Path(log).resolve()) in sweep_worker._BASELINES
+    flown = execute(make_task(base.spec.to_dict(), base.run_id, str(runs), is_baseline=True))
+    assert flown["status"] == "completed" and set(flown["baseline_signals"]) == {
+        "time",
+        "theta",
+        "elevator_cmd",
+    }
+    from_log = baseline_signals(load_run(runs / f"{base.run_id}.mcap").signals)
+    rows = [
+        execute(make_task(pade.spec.to_dict(), pade.run_id, folder, is_baseline=False, baseline=signals))
+        for folder, signals in ((str(runs), flown["baseline_signals"]), (None, from_log))
+    ]
+    assert all(rows[0][k] is not None and rows[0][k] > 0 for k in DEVIATION_KEYS)
+    assert [rows[0][k] for k in DEVIATION_KEYS] == [rows[1][k] for k in DEVIATION_KEYS]
+    # no runs_dir: the log comes back as bytes, the same log the worker would have written
+    assert "log_bytes" not in rows[0] and rows[1]["log"] == ""
+    (tmp_path / "back.mcap").write_bytes(rows[1]["log_bytes"])
+    a, b = load_run(rows[0]["log"]), load_run(tmp_path / "back.mcap")
+    assert all(np.array_equal(a.signals[k], b.signals[k], equal_nan=True) for k in a.signals)
+    # the deviation is the one computed from both logs
+    truth = deviation(a, load_run(runs / f"{base.run_id}.mcap"))
+    assert [rows[0][k] for k in DEVIATION_KEYS] == [truth[k] for k in DEVIATION_KEYS]
+    no_base = execute(make_task(pade.spec.to_dict(), pade.run_id, None, is_baseline=False, baseline_note="x"))
+    assert no_base["max_abs_dtheta_deg"] is None and "no deviation: x" in no_base["reason"]
+
+
+CRASH_ONCE_PILOT = """
+import os
+class Pilot:
+    def __init__(self, dt, Kp=0.04):
+        self.Kp = Kp
+    def reset(self):
+        flag = os.environ["PITL_TEST_FLAG"]
+        if not os.path.exists(flag):  # the first run to start, anywhere, kills its worker
+            open(flag, "w").close()
+            os._exit(3)
+    def step(self, error):
+        return self.Kp * error
+"""
+
+
+@pytest.mark.jsbsim
+@pytest.mark.slow
+def test_pade_runs_of_a_failed_baseline_say_so_and_are_not_retried(pitl, tmp_path, summary_rows, user_module):
+    env = {**user_module("oncemod", CRASH_ONCE_PILOT), "PITL_TEST_FLAG": str(tmp_path / "died")}
+    out = tmp_path / "sw"
+    args = ["sweep", "pitch_step", "--orders", "1-3", "--taus", "0.2", "--duration", "0.5"]
+    args += ["--set", 'pilot.kind="oncemod:Pilot"', "--workers", "2", "--out", out]
+    res = pitl(*args, env=env)
+    assert res.returncode == 1, res.stderr
+    rows = summary_rows(out)
+    assert len(rows) == 4
+    base = [r for r in rows if r["delay"] == "exact"]
+    pade = [r for r in rows if r["delay"] != "exact"]
+    # baselines first: the run that died was the baseline, its Padé runs flew after it
+    assert len(base) == 1 and base[0]["status"] == "worker_died" and rows[0] is not None
+    assert rows[0]["run_id"] == base[0]["run_id"]
+    for r in pade:
+        assert r["status"] == "completed" and r["max_abs_dtheta_deg"] == ""
+        assert f"no deviation: baseline {base[0]['run_id']} worker_died" in r["reason"], r["reason"]
+    again = pitl(*args, "--resume", env=env)
+    assert again.returncode == 1 and "0/0 done" in again.stderr, again.stderr
+    assert summary_rows(out) == rows
+
+
+@pytest.mark.jsbsim
+def test_short_runs_travel_in_batches_each_row_once(tmp_path):
+    from sim.sweep.pool import LocalPool
+    from sim.sweep.runner import run_sweep
+
+    points = build_points("pitch_step", range(1, 9), [0.1, 0.2, 0.3, 0.4], duration=0.05)
+    pool = LocalPool(2)
+    try:
+        rows = run_sweep(points, tmp_path / "sw", pool)
+    finally:
+        pool.close()
+    assert len(rows) == 36 and {r["run_id"] for r in rows} == {p.run_id for p in points}
+    assert all(r["status"] == "completed" for r in rows)
+    assert pool.batches <= 36 // 2  # several runs per task once the run time is known
+    _, written = read_rows(tmp_path / "sw" / "summary.csv")
+    assert [r["run_id"] for r in written] == [r["run_id"] for r in rows]
+    pos = {r["run_id"]: i for i, r in enumerate(written)}
+    assert all(pos[p.baseline_id] < pos[p.run_id] for p in points if p.baseline_id)

@@ -1,0 +1,170 @@
+"""Sweeps on Dask workers that share no disk with the client, and the checks on connect.
+
+Real parts: a `dask scheduler` process, Dask workers in their own processes (one running
+as another Unix user who cannot read or write the sweep folder), the `pitl` console script.
+"""
+
+from __future__ import annotations
+
+import os
+import pwd
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+
+from pilots.errors import SweepError
+from sim.logs.run_log import load_run
+from sim.studies.compare import deviation
+
+FOREIGN_USER = "pitlsweep"
+HERE = Path(__file__).resolve().parent
+DASK = Path(sys.executable).with_name("dask")
+QUIET = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _stop(*procs: subprocess.Popen) -> None:
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def _wait_workers(address: str, n: int, timeout: float = 60.0) -> None:
+    from distributed import Client
+
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            with Client(address, timeout=5) as client:
+                client.wait_for_workers(n, timeout=max(1.0, deadline - time.monotonic()))
+                return
+        except (OSError, TimeoutError):
+            assert time.monotonic() < deadline, "Dask workers did not come up"
+            time.sleep(0.3)
+
+
+def _foreign_user() -> pwd.struct_passwd:
+    """The test's own Unix user (created once, no home, no login)."""
+    if os.geteuid() != 0 or shutil.which("useradd") is None:
+        pytest.skip("needs root and useradd to create a second Unix user")
+    try:
+        return pwd.getpwnam(FOREIGN_USER)
+    except KeyError:
+        subprocess.run(
+            ["useradd", "--system", "--no-create-home", "--shell", "/usr/sbin/nologin", FOREIGN_USER],
+            check=True,
+        )
+        return pwd.getpwnam(FOREIGN_USER)
+
+
+@pytest.fixture
+def scheduler():
+    port = _free_port()
+    proc = subprocess.Popen([str(DASK), "scheduler", "--port", str(port), "--no-dashboard"], **QUIET)
+    yield f"tcp://127.0.0.1:{port}"
+    _stop(proc)
+
+
+@pytest.mark.jsbsim
+@pytest.mark.slow
+def test_worker_of_another_user_returns_every_log(pitl, tmp_path, summary_rows, scheduler):
+    account = _foreign_user()
+    out = tmp_path / "private" / "sw"
+    out.parent.mkdir(mode=0o700)
+    worker = subprocess.Popen(
+        [sys.executable, str(HERE / "foreign_worker.py"), FOREIGN_USER, scheduler], **QUIET
+    )
+    try:
+        _wait_workers(scheduler, 1)
+        assert psutil.Process(worker.pid).uids().real == account.pw_uid
+        from distributed import Client
+
+        with Client(scheduler, timeout=5) as client:  # the worker cannot see the sweep folder
+            assert list(client.run(os.access, str(out.parent), os.R_OK).values()) == [False]
+            assert list(client.run(os.access, str(out.parent), os.W_OK).values()) == [False]
+        res = pitl(
+            "sweep", "pitch_step", "--orders", "1-3", "--taus", "0.2,0.3", "--duration", "0.5",
+            "--scheduler", scheduler, "--out", out, timeout=120,
+        )  # fmt: skip
+    finally:
+        _stop(worker)
+    assert res.returncode == 0, res.stderr
+    rows = summary_rows(out)
+    assert len(rows) == 8 and len({r["run_id"] for r in rows}) == 8
+    assert sorted(p.name for p in (out / "runs").iterdir()) == sorted(f"{r['run_id']}.mcap" for r in rows)
+    by_id = {r["run_id"]: r for r in rows}
+    for r in rows:
+        assert r["status"] == "completed" and Path(r["log"]) == out / "runs" / f"{r['run_id']}.mcap"
+        log = load_run(r["log"])
+        assert log.metadata.get("run_id") == r["run_id"] and log.signals["time"].size > 0
+        if r["order"]:  # the deviation the worker computed is the one of the two logs on the client
+            truth = deviation(log, load_run(by_id[r["baseline_id"]]["log"]))
+            assert float(r["max_abs_dtheta_deg"]) == pytest.approx(truth["max_abs_dtheta_deg"], rel=1e-12)
+            assert truth["max_abs_dtheta_deg"] > 0
+
+
+@pytest.mark.jsbsim
+@pytest.mark.slow
+def test_worker_of_another_pitl_version_is_named(pitl, tmp_path, scheduler):
+    """A worker whose installed pitl says another version is refused by address and version."""
+    fake = tmp_path / "site"
+    dist = fake / "pitl-9.9.9.dist-info"
+    dist.mkdir(parents=True)
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: pitl\nVersion: 9.9.9\n")
+    env = {**os.environ, "PYTHONPATH": str(fake)}
+    worker = subprocess.Popen(
+        [str(DASK), "worker", scheduler, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
+        env=env,
+        **QUIET,
+    )
+    try:
+        _wait_workers(scheduler, 1)
+        res = pitl(
+            "sweep", "pitch_step", "--orders", "1", "--taus", "0.2", "--duration", "0.1",
+            "--scheduler", scheduler, "--out", tmp_path / "sw", timeout=60,
+        )  # fmt: skip
+    finally:
+        _stop(worker)
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "pitl 9.9.9" in lines[0] and "tcp://" in lines[0], res.stderr
+    assert not (tmp_path / "sw" / "summary.csv").exists()
+
+
+@pytest.mark.jsbsim
+def test_scheduler_without_workers_is_one_line(pitl, tmp_path, scheduler):
+    from sim.sweep.pool import probe_scheduler
+
+    deadline = time.monotonic() + 30
+    while True:
+        try:
+            probe_scheduler(scheduler, 1.0)
+            break
+        except SweepError:
+            assert time.monotonic() < deadline
+            time.sleep(0.2)
+    res = pitl(
+        "sweep", "pitch_step", "--orders", "1", "--taus", "0.2", "--duration", "0.1",
+        "--scheduler", scheduler, "--out", tmp_path / "sw", timeout=60,
+    )  # fmt: skip
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "has no Dask workers" in lines[0], res.stderr
