@@ -179,14 +179,21 @@ def handle(args: argparse.Namespace) -> int:
     settings = _settings(args, orders, taus, grid)
     with contextlib.ExitStack() as stack:
         usage_checked(stack.enter_context, locked_folder(out))  # refused at once if in use
-        usage_checked(check_folder, out, points, resume=args.resume, settings=settings)
+        finished = usage_checked(check_folder, out, points, resume=args.resume, settings=settings)
         pool = _pool(args)
         stack.callback(pool.close)
         report = _reporter(sys.stderr)
         try:
             with interrupts_as_keyboard_interrupt():
                 rows = usage_checked(
-                    run_sweep, points, out, pool, resume=args.resume, progress=report, settings=settings
+                    run_sweep,
+                    points,
+                    out,
+                    pool,
+                    resume=args.resume,
+                    progress=report,
+                    settings=settings,
+                    finished_rows=finished,
                 )
         finally:
             if sys.stderr.isatty():

@@ -6,6 +6,7 @@ run at each τ and grid combination is the baseline of the Padé runs sharing th
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Iterable, Mapping, Sequence
@@ -194,8 +195,9 @@ class SweepPoint:
     grid: Mapping[str, str] = field(default_factory=dict)
     baseline_id: str | None = None
 
-    @property
+    @functools.cached_property
     def run_id(self) -> str:
+        """The spec's run id (hashed once: a sweep asks for it often)."""
         return self.spec.run_id
 
     @property
@@ -239,10 +241,19 @@ def build_points(
         extra = list(overrides) + [f"{k}={v}" for k, v in values.items()]
         base = RunSpec.from_scenario(scenario, extra, duration=duration)
         dmethod = method or base.delay.method
+        config = base.to_dict()
         for tau in taus:
-            exact = base.with_delay(DelaySpec("exact", tau, None, dmethod))
+            exact = _with_delay(config, DelaySpec("exact", tau, None, dmethod))
             points.append(SweepPoint(exact, None, tau, values))
             for order in orders:
-                spec = base.with_delay(DelaySpec("pade", tau, order, dmethod))
+                spec = _with_delay(config, DelaySpec("pade", tau, order, dmethod))
                 points.append(SweepPoint(spec, order, tau, values, exact.run_id))
     return points
+
+
+def _with_delay(config: Mapping, delay: DelaySpec) -> RunSpec:
+    """``RunSpec(config).with_delay(delay)`` without its deep copy: the specs of one sweep
+    share every table but ``pilot`` and ``pilot.delay`` (nothing changes a spec's config)."""
+    pilot = config["pilot"]
+    fields = {"kind": delay.kind, "order": delay.order, "tau": delay.tau, "method": delay.method}
+    return RunSpec({**config, "pilot": {**pilot, "delay": {**pilot["delay"], **fields}}})

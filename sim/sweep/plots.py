@@ -10,14 +10,24 @@ import numpy as np
 
 from sim.sweep.summary import BASE_COLUMNS, TAIL_COLUMNS
 
+MAX_PANELS = 12
+"""Grid points drawn in ``heatmap.png`` and ``deviation.png`` (the first ones; the title says so)."""
+MAX_LEGEND = 10
+"""Up to this many τ get a legend entry in ``deviation.png``; more are coloured by τ with a colour bar."""
+MAX_TICKS = 20
+
 
 def _groups(rows: Sequence[dict]) -> dict[tuple, list[dict]]:
     """Padé rows by grid values (grid columns are the ones between base and tail)."""
     out: dict[tuple, list[dict]] = {}
+    if not rows:
+        return out
+    fixed = set(BASE_COLUMNS + TAIL_COLUMNS)
+    grid_keys = [k for k in rows[0] if k not in fixed]
     for r in rows:
         if str(r.get("order", "")) == "":
             continue
-        key = tuple((k, str(v)) for k, v in r.items() if k not in BASE_COLUMNS + TAIL_COLUMNS)
+        key = tuple((k, str(r.get(k))) for k in grid_keys)
         out.setdefault(key, []).append(r)
     return out
 
@@ -30,17 +40,24 @@ def _dev(row: dict) -> float:
         return float("nan")
 
 
+def _completed_by_tau(group: Sequence[dict]) -> dict[float, list[tuple[int, float]]]:
+    """(order, max|Δθ|) of the completed runs, by τ, each list sorted by order."""
+    by_tau: dict[float, list[tuple[int, float]]] = {}
+    for r in group:
+        pts = by_tau.setdefault(float(r["tau"]), [])
+        if r["status"] == "completed":
+            pts.append((int(r["order"]), _dev(r)))
+    return {tau: sorted(by_tau[tau]) for tau in sorted(by_tau)}
+
+
 def min_order_table(rows: Sequence[dict], tolerances: Sequence[float]) -> list[dict]:
     """Per grid values, τ and tolerance: smallest completed order with max|Δθ| < tolerance."""
     table = []
     for key, group in _groups(rows).items():
-        for tau in sorted({float(r["tau"]) for r in group}):
-            at_tau = [r for r in group if float(r["tau"]) == tau and r["status"] == "completed"]
+        for tau, pts in _completed_by_tau(group).items():
             for tol in tolerances:
-                ok = sorted(int(r["order"]) for r in at_tau if _dev(r) < tol)
-                table.append(
-                    {**dict(key), "tau": tau, "tolerance_deg": tol, "min_order": ok[0] if ok else ""}
-                )
+                ok = next((order for order, dev in pts if dev < tol), "")
+                table.append({**dict(key), "tau": tau, "tolerance_deg": tol, "min_order": ok})
     return table
 
 
@@ -56,9 +73,12 @@ def write_min_order(rows: Sequence[dict], path: Path, tolerances: Sequence[float
 
 
 def _figure(n: int, width: float = 7.0, height: float = 4.5):
+    import logging
+
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
+    logging.getLogger("matplotlib.font_manager").setLevel(logging.ERROR)  # the library never prints
     fig = Figure(figsize=(width, height * n), dpi=100)
     FigureCanvasAgg(fig)
     axes = fig.subplots(n, 1, squeeze=False)[:, 0]
@@ -69,19 +89,34 @@ def _title(key: tuple) -> str:
     return ", ".join(f"{k}={v}" for k, v in key) or "all runs"
 
 
+def _panels(rows: Sequence[dict]) -> tuple[list[tuple[tuple, list[dict]]], str]:
+    """The first :data:`MAX_PANELS` grid points and a note on the rest ("" if none left out)."""
+    groups = list((_groups(rows) or {(): []}).items())
+    note = f" (grid point {{i}} of {len(groups)})" if len(groups) > MAX_PANELS else ""
+    return groups[:MAX_PANELS], note
+
+
+def _ticks(values: Sequence[float]) -> tuple[list[int], list[str]]:
+    step = max(1, -(-len(values) // MAX_TICKS))
+    picked = list(range(0, len(values), step))
+    return picked, [f"{values[i]:g}" for i in picked]
+
+
 def plot_heatmap(rows: Sequence[dict], path: Path) -> None:
     """order × τ → max|Δθ| from exact (deg), log colour scale; one panel per grid point."""
     from matplotlib.colors import LogNorm
 
-    groups = _groups(rows) or {(): []}
-    fig, axes = _figure(len(groups))
-    for ax, (key, group) in zip(axes, groups.items(), strict=True):
+    panels, note = _panels(rows)
+    fig, axes = _figure(len(panels))
+    for i, (ax, (key, group)) in enumerate(zip(axes, panels, strict=True)):
         orders = sorted({int(r["order"]) for r in group})
         taus = sorted({float(r["tau"]) for r in group})
+        column = {t: j for j, t in enumerate(taus)}
+        line = {o: j for j, o in enumerate(orders)}
         grid = np.full((len(orders), len(taus)), np.nan)
         for r in group:
             if r["status"] == "completed":
-                grid[orders.index(int(r["order"])), taus.index(float(r["tau"]))] = _dev(r)
+                grid[line[int(r["order"])], column[float(r["tau"])]] = _dev(r)
         finite = grid[np.isfinite(grid) & (grid > 0)]
         if finite.size:
             norm = LogNorm(vmin=max(finite.min(), 1e-12), vmax=max(finite.max(), finite.min() * 10))
@@ -89,34 +124,45 @@ def plot_heatmap(rows: Sequence[dict], path: Path) -> None:
                 np.where(grid > 0, grid, np.nan), origin="lower", aspect="auto", norm=norm, cmap="viridis"
             )
             fig.colorbar(image, ax=ax, label="max |Δθ| from exact (deg)")
-        ax.set_xticks(range(len(taus)), [f"{t:g}" for t in taus])
-        ax.set_yticks(range(len(orders)), [str(o) for o in orders])
+        ax.set_xticks(*_ticks(taus))
+        ax.set_yticks(*_ticks([float(o) for o in orders]))
         ax.set_xlabel("pilot delay τ (s)")
         ax.set_ylabel("Padé order")
-        ax.set_title(_title(key))
+        ax.set_title(_title(key) + note.format(i=i + 1))
     fig.tight_layout()
     fig.savefig(path)
 
 
 def plot_deviation(rows: Sequence[dict], path: Path) -> None:
-    """max|Δθ| vs order, one line per τ (log y); one panel per grid point."""
-    groups = _groups(rows) or {(): []}
-    fig, axes = _figure(len(groups))
-    for ax, (key, group) in zip(axes, groups.items(), strict=True):
-        for tau in sorted({float(r["tau"]) for r in group}):
-            pts = sorted(
-                (int(r["order"]), _dev(r))
-                for r in group
-                if float(r["tau"]) == tau and r["status"] == "completed"
-            )
-            pts = [(o, d) for o, d in pts if d > 0]
-            if pts:
+    """max|Δθ| vs order, one line per τ (log y); one panel per grid point.
+
+    Up to :data:`MAX_LEGEND` delays are named in a legend; more are drawn as one line
+    collection coloured by τ, with a colour bar.
+    """
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import Normalize
+
+    panels, note = _panels(rows)
+    fig, axes = _figure(len(panels))
+    for i, (ax, (key, group)) in enumerate(zip(axes, panels, strict=True)):
+        lines = {tau: [(o, d) for o, d in pts if d > 0] for tau, pts in _completed_by_tau(group).items()}
+        lines = {tau: pts for tau, pts in lines.items() if pts}
+        if 0 < len(lines) <= MAX_LEGEND:
+            for tau, pts in lines.items():
                 ax.semilogy(*zip(*pts, strict=True), marker="o", label=f"τ = {tau:g} s")
+            ax.legend(fontsize=8)
+        elif lines:
+            taus = list(lines)
+            norm = Normalize(min(taus), max(taus))
+            segments = [np.array(pts, dtype=float) for pts in lines.values()]
+            collection = LineCollection(segments, array=np.array(taus), cmap="viridis", norm=norm, lw=0.8)
+            ax.add_collection(collection)
+            ax.set_yscale("log")
+            ax.autoscale()
+            fig.colorbar(collection, ax=ax, label="pilot delay τ (s)")
         ax.set_xlabel("Padé order")
         ax.set_ylabel("max |Δθ| from exact (deg)")
-        ax.set_title(_title(key))
+        ax.set_title(_title(key) + note.format(i=i + 1))
         ax.grid(alpha=0.3, which="both")
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path)

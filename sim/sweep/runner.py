@@ -158,6 +158,7 @@ def run_sweep(
     progress: Callable[[Progress], None] | None = None,
     progress_every_s: float = 0.5,
     settings: Mapping[str, Any] | None = None,
+    finished_rows: list[dict[str, str]] | None = None,
 ) -> list[dict]:
     """Run every point not yet in ``out/summary.csv`` on ``pool``; return all rows.
 
@@ -179,6 +180,9 @@ def run_sweep(
     settings : mapping, optional
         JSON-able description of the sweep (scenario, orders, taus, grid, ...) recorded
         in ``sweep.json`` and compared on resume.
+    finished_rows : list of dict, optional
+        What :func:`check_folder` returned for ``out`` while the caller has held its lock
+        since (:func:`locked_folder`): ``summary.csv`` is then not read and checked again.
 
     Raises
     ------
@@ -190,7 +194,9 @@ def run_sweep(
         Ctrl-C / SIGTERM, or a run that came back ``interrupted`` (never written as a row).
     """
     with locked_folder(out):
-        return _run_locked(points, Path(out), pool, resume, progress, progress_every_s, settings)
+        if finished_rows is None:
+            finished_rows = check_folder(out, points, resume=resume, settings=settings)
+        return _run_locked(points, Path(out), pool, finished_rows, progress, progress_every_s, settings)
 
 
 def check_folder(
@@ -290,8 +296,12 @@ class _Baselines:
         self._signals: dict[str, dict | None] = {}
         self._notes: dict[str, str] = {}
 
+    def wanted(self, run_id: str) -> bool:
+        """Some Padé run of ``run_id`` is still to fly."""
+        return bool(self._left.get(run_id))
+
     def keep(self, run_id: str, signals: dict | None, note: str) -> None:
-        if self._left.get(run_id):
+        if self.wanted(run_id):
             self._signals[run_id], self._notes[run_id] = signals, note
 
     def take(self, baseline_id: str) -> tuple[dict | None, str]:
@@ -314,14 +324,13 @@ def _run_locked(
     points: Sequence[SweepPoint],
     out: Path,
     pool: Pool,
-    resume: bool,
+    old_rows: list[dict[str, str]],
     progress: Callable[[Progress], None] | None,
     progress_every_s: float,
     settings: Mapping[str, Any] | None,
 ) -> list[dict]:
     from sim.sweep.worker import make_task
 
-    old_rows = check_folder(out, points, resume=resume, settings=settings)
     _write_manifest(out, manifest(points, settings))
     runs_dir = out / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
@@ -334,7 +343,7 @@ def _run_locked(
     writer = SummaryWriter(path, header)
     baselines = _Baselines(todo)
     for p in points:
-        if p.is_baseline and p.run_id in finished:
+        if p.is_baseline and p.run_id in finished and baselines.wanted(p.run_id):
             baselines.keep(p.run_id, *_stored_baseline(runs_dir, finished[p.run_id]))
     todo_ids = {p.run_id for p in todo}
     # baselines first: a Padé run is ready once its baseline's row is in

@@ -50,6 +50,10 @@ def read_rows(path: Path) -> tuple[list[str] | None, list[dict[str, str]]]:
     end = data.rfind(b"\n") + 1
     text = data[:end].decode("utf-8", errors="replace")
     lines = text.splitlines(keepends=True)
+    if end == len(data):
+        fast = _read_whole(lines)
+        if fast is not None:
+            return fast
     offsets = [0]
     for line in lines:
         offsets.append(offsets[-1] + len(line.encode("utf-8", errors="replace")))
@@ -76,6 +80,25 @@ def read_rows(path: Path) -> tuple[list[str] | None, list[dict[str, str]]]:
             )
         rows.append(dict(zip(header, values, strict=True)))
     return header, rows
+
+
+def _read_whole(lines: list[str]) -> tuple[list[str] | None, list[dict[str, str]]] | None:
+    """Header and rows of a file whose every row is well formed, else None (look closer)."""
+    try:
+        records = list(csv.reader(iter(lines), strict=True))
+    except csv.Error:
+        return None
+    if not records:
+        return None, []
+    header = records[0]
+    width = len(header)
+    try:
+        first, status = header.index("run_id"), header.index("status")
+    except ValueError:
+        return None
+    if any(len(v) != width or not v[first] or not v[status] for v in records[1:]):
+        return None
+    return header, [dict(zip(header, v, strict=True)) for v in records[1:]]
 
 
 def _records(lines: list[str]) -> list[tuple[int, list[str] | None]]:
