@@ -24,6 +24,7 @@ BENCHMARKS = [
     "bench.bench_reader",
     "bench.bench_loop",
     "bench.bench_sweep",
+    "bench.bench_sweep_scale",
     "bench.bench_hq",
 ]
 REPORT = ROOT / "docs" / "performance.md"

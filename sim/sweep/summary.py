@@ -6,6 +6,7 @@ import csv
 import io
 import json
 import os
+import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -125,21 +126,40 @@ def _well_formed(values: list[str] | None, header: Sequence[str]) -> bool:
     return bool(row.get("run_id")) and bool(row.get("status"))
 
 
-class SummaryWriter:
-    """Appends rows with one ``write`` of a complete line each, then flush and fsync."""
+SYNC_EVERY_S = 0.25
+"""Most seconds between fsyncs of ``summary.csv`` (each fsync costs milliseconds here)."""
 
-    def __init__(self, path: Path, header: Sequence[str]) -> None:
+
+class SummaryWriter:
+    """Appends rows with one ``write`` of a complete line each; fsync at most every ``sync_every_s``.
+
+    A row is in the file (the kernel's page cache) as soon as :meth:`append` returns, so a
+    killed process (SIGKILL included) never loses or tears one; only a crash of the whole
+    machine can lose the rows of the last ``sync_every_s`` (their runs fly again on
+    ``--resume``; a torn tail is cut off by :func:`read_rows`).
+    """
+
+    def __init__(self, path: Path, header: Sequence[str], sync_every_s: float = SYNC_EVERY_S) -> None:
         self.path = path
         self.header = list(header)
+        self.sync_every_s = sync_every_s
         self._fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        self._synced = 0.0
         if os.fstat(self._fd).st_size == 0:
             self._write_line(self.header)
+            self.sync()
 
     def _write_line(self, values: Sequence[Any]) -> None:
         buf = io.StringIO()
         csv.writer(buf, lineterminator="\n").writerow(values)
         os.write(self._fd, buf.getvalue().encode("utf-8"))
+        if time.monotonic() - self._synced >= self.sync_every_s:
+            self.sync()
+
+    def sync(self) -> None:
+        """fsync the file now."""
         os.fsync(self._fd)
+        self._synced = time.monotonic()
 
     def append(self, row: Mapping[str, Any]) -> None:
         """Write one row (missing columns empty, ``metrics`` as JSON)."""
@@ -152,4 +172,6 @@ class SummaryWriter:
         self._write_line(values)
 
     def close(self) -> None:
+        """fsync and close."""
+        self.sync()
         os.close(self._fd)
