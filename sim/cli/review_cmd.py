@@ -10,8 +10,12 @@ and ``rr.script_teardown`` keeps a ``--serve`` server up until Ctrl-C.
 from __future__ import annotations
 
 import argparse
+import csv
+import hashlib
 import os
 import sys
+import uuid
+from pathlib import Path
 
 from sim.cli.common import UsageError, writable_file
 
@@ -103,10 +107,13 @@ def handle(args: argparse.Namespace) -> int:
         run_names,
         select,
     )
+    from sim.review.sweep import is_sweep_folder
 
     choose_output(args)
     # with --stdout the recording is stdout: everything pitl says goes to stderr
     say = sys.stderr if args.stdout else sys.stdout
+    if len(args.paths) == 1 and is_sweep_folder(args.paths[0]):
+        return _review_sweep(args, say)
     selectors = parse_selectors(args.select)
     paths = find_logs(args.paths)
     logs, skipped, truncated = read_logs(paths)
@@ -137,6 +144,69 @@ def handle(args: argparse.Namespace) -> int:
         print(f"wrote {args.save} ({len(chosen)} runs); open with: rerun {args.save}", file=say)
     if args.serve:
         print(f"serving {len(chosen)} runs to the web viewer; Ctrl-C stops", file=say, flush=True)
+    rr.script_teardown(args)
+    rec.disconnect()
+    return 0
+
+
+def _sweep_logs(folder: Path, rows: list[dict[str, str]]) -> tuple[dict, list[str]]:
+    """Run id -> RunLog of every row whose log is readable (in ``folder/runs`` or at its path)."""
+    from sim.logs.run_log import read_logs
+
+    paths = []
+    for r in rows:
+        here = folder / "runs" / f"{r['run_id']}.mcap"
+        path = here if here.exists() else Path(r.get("log") or here)
+        if path.exists():
+            paths.append(path)
+    logs, skipped, _ = read_logs(paths)
+    return {log.metadata.get("run_id") or log.path.stem: log for log in logs}, skipped
+
+
+def _min_order_markdown(path: Path) -> str:
+    if not path.is_file():
+        return ""
+    with open(path, newline="") as f:
+        table = list(csv.reader(f))
+    if len(table) < 2:
+        return ""
+    lines = ["## min_order.csv", "", "| " + " | ".join(table[0]) + " |", "|" + "---|" * len(table[0])]
+    return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in table[1:]])
+
+
+def _review_sweep(args: argparse.Namespace, say) -> int:
+    """``pitl review SWEEPDIR``: overview, every run's key signals, full rate for the chosen runs."""
+    import rerun as rr
+
+    from sim.review.recording import APP_ID, parse_selectors
+    from sim.review.sweep import blueprint_for, chosen, log_sweep
+    from sim.sweep.summary import BASE_COLUMNS, TAIL_COLUMNS, read_rows
+
+    folder = Path(args.paths[0])
+    header, rows = read_rows(folder / "summary.csv")
+    if not rows or header is None:
+        raise UsageError(f"{folder / 'summary.csv'}: no finished runs to review")
+    grid_keys = header[len(BASE_COLUMNS) : len(header) - len(TAIL_COLUMNS)]
+    full_rows = chosen(rows, parse_selectors(args.select, aliases={}))
+    if args.select and not full_rows:
+        raise UsageError(f"no run matches --select {' '.join(args.select)} (among {len(rows)} runs)")
+    logs, skipped = _sweep_logs(folder, rows)
+    for why in skipped:
+        print(f"pitl review: warning: skipped {why}", file=sys.stderr)
+    full_ids = [r["run_id"] for r in full_rows]
+    if args.save is not None:
+        writable_file(args.save, args.save_flag)
+    blueprint = blueprint_for(rows, grid_keys, logs, full_ids)
+    rid = str(uuid.UUID(hashlib.sha256(str(folder.resolve()).encode()).hexdigest()[:32]))
+    rec = rr.script_setup(args, APP_ID, recording_id=rid, default_blueprint=blueprint)
+    log_sweep(rec, rows, grid_keys, logs, full_ids, _min_order_markdown(folder / "min_order.csv"))
+    _flush(rec, args)
+    full = sum(i in logs for i in full_ids)
+    print(f"sweep {folder}: {len(rows)} runs, {len(logs)} logs; full rate for {full}", file=say)
+    if args.save is not None:
+        print(f"wrote {args.save}; open with: rerun {args.save}", file=say)
+    if args.serve:
+        print("serving the sweep review to the web viewer; Ctrl-C stops", file=say, flush=True)
     rr.script_teardown(args)
     rec.disconnect()
     return 0

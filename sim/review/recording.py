@@ -24,7 +24,7 @@ import math
 import os
 import re
 import uuid
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -94,15 +94,18 @@ def group_of(signal: str) -> str | None:
 
 
 # -- selection ------------------------------------------------------------------------
-def parse_selectors(items: Iterable[str]) -> list[tuple[str, list[str]]]:
-    """``key=value[,value...]`` strings → (metadata key, accepted values)."""
+def parse_selectors(
+    items: Iterable[str], aliases: Mapping[str, str] = ALIASES
+) -> list[tuple[str, list[str]]]:
+    """``key=value[,value...]`` strings → (key, accepted values), short keys renamed by ``aliases``
+    (log metadata names by default; a sweep's ``summary.csv`` columns need none)."""
     out = []
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not key.strip() or not value.strip():
             raise ConfigError(f"--select {item!r}: expected key=value (e.g. order=4, delay=pade:4)")
         key = key.strip()
-        out.append((ALIASES.get(key, key), [v.strip() for v in value.split(",")]))
+        out.append((aliases.get(key, key), [v.strip() for v in value.split(",")]))
     return out
 
 
@@ -244,7 +247,15 @@ def _log_signals(rec, log: RunLog, name: str, colour) -> None:
             )
 
 
-def _log_spatial(rec, log: RunLog, name: str, colour, worlds: dict[str, int]) -> None:
+def _log_spatial(
+    rec,
+    log: RunLog,
+    name: str,
+    colour,
+    worlds: dict[str, int],
+    pose_rate_hz: float = POSE_RATE_HZ,
+    max_points: int = MAX_TRAJECTORY_POINTS,
+) -> None:
     import rerun as rr
 
     s = log.signals
@@ -252,12 +263,12 @@ def _log_spatial(rec, log: RunLog, name: str, colour, worlds: dict[str, int]) ->
         return
     frame, heading = local_frame(log.spec)
     xyz = local_positions(frame, s["lat"], s["lon"], s["altitude"])
-    step = max(1, math.ceil(len(xyz) / MAX_TRAJECTORY_POINTS))
+    step = max(1, math.ceil(len(xyz) / max_points))
     rec.log(
         f"/run/{name}/trajectory", rr.LineStrips3D([xyz[::step]], colors=[colour], radii=[0.5]), static=True
     )
     dt = float(np.median(np.diff(s["time"]))) if s["time"].size > 1 else 1.0
-    take = slice(None, None, max(1, round(1.0 / (dt * POSE_RATE_HZ))))
+    take = slice(None, None, max(1, round(1.0 / (dt * pose_rate_hz))))
     quat = attitude_quaternions(s["theta"][take], s["phi"][take], s["psi"][take], heading)
     rr.send_columns(
         f"/run/{name}/pose",

@@ -1,0 +1,369 @@
+"""Review of a sweep folder in one Rerun recording: overview first, then every run, then detail.
+
+* ``/overview/<point>/by_order/tau_<τ>``: log10 max|Δθ| (deg) from the exact delay on the
+  ``pade_order`` sequence timeline, one series per τ (and per grid point);
+  ``/overview/<point>/by_tau/order_<n>``: the same on the ``delay_tau`` timeline (s), one
+  series per order; ``/overview/summary``: counts and ``min_order.csv`` as markdown.
+* ``/runs/<point>/tau_<τ>/<delay>/<signal>``: every run's key signals
+  (:data:`KEY_SIGNALS`) on ``sim_time``, thinned to :data:`KEY_RATE_HZ`.
+* ``/run/<name>/<group>``: full-rate signal groups of the chosen runs, one multi-component
+  series per group (one time column per group, not per signal; values rounded to float32
+  precision, which the .rrd compresses), their 3D poses and specs.
+
+The blueprint opens on the overview tab with the ``pade_order`` timeline; the run tabs
+plot against ``sim_time`` (pick it in the time panel).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from pilots.errors import ConfigError
+from sim.logs.run_log import RunLog
+from sim.review.recording import (
+    NO_VIEW,
+    PALETTE,
+    TIMELINE,
+    _groups,
+    _log_spatial,
+    _matches,
+    _shade,
+    spec_markdown,
+)
+
+ORDER_TIMELINE = "pade_order"
+TAU_TIMELINE = "delay_tau"
+KEY_SIGNALS = ("theta", "elevator_cmd")
+"""Signals of every run in the recording (thinned); the rest only for the chosen runs."""
+KEY_RATE_HZ = 10.0
+FULL_RATE_RUNS = 20
+"""Up to this many runs, all get full-rate groups unless ``--select`` picks some."""
+DEVIATION = "max_abs_dtheta_deg"
+
+
+def _safe(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_\-]", "_", text)
+
+
+def _tau_name(tau: float) -> str:
+    return "tau_" + _safe(f"{tau:g}")
+
+
+def _delay_name(row: Mapping[str, str]) -> str:
+    return "exact" if not row.get("order") else f"pade_{row['order']}"
+
+
+def _points(rows: Sequence[Mapping[str, str]], grid_keys: Sequence[str]) -> dict[tuple, str]:
+    """Grid values -> entity name of the grid point (``all`` without grid keys, else ``p<i>``)."""
+    out: dict[tuple, str] = {}
+    for r in rows:
+        key = tuple(r.get(k, "") for k in grid_keys)
+        out.setdefault(key, "all" if not grid_keys else f"p{len(out)}")
+    return out
+
+
+def _label(key: tuple, grid_keys: Sequence[str]) -> str:
+    return ", ".join(f"{k}={v}" for k, v in zip(grid_keys, key, strict=True))
+
+
+def _dev(row: Mapping[str, str]) -> float:
+    try:
+        return float(row.get(DEVIATION) or "nan")
+    except ValueError:
+        return float("nan")
+
+
+def select_rows(
+    rows: Sequence[Mapping[str, str]], selectors: Sequence[tuple[str, list[str]]]
+) -> list[Mapping[str, str]]:
+    """Rows of ``summary.csv`` whose columns match every selector (``order=4``, ``tau=0.2``).
+
+    Raises
+    ------
+    ConfigError
+        A key that is not a column of ``summary.csv``.
+    """
+    known = set(rows[0]) if rows else set()
+    for key, _ in selectors:
+        if key not in known:
+            raise ConfigError(
+                f"--select: unknown key {key!r} for a sweep; summary.csv columns: {', '.join(sorted(known))}"
+            )
+    return [r for r in rows if all(_matches(r.get(k), v) for k, v in selectors)]
+
+
+def _colour(row: Mapping[str, str], orders: Sequence[int]) -> list[int]:
+    if not row.get("order"):
+        return [20, 20, 20]
+    k = orders.index(int(row["order"]))
+    return list(PALETTE[k % len(PALETTE)])
+
+
+def log_overview(rec, rows: Sequence[Mapping[str, str]], grid_keys: Sequence[str], notes: str = "") -> None:
+    """The summary on non-time axes: log10 max|Δθ| against order (per τ) and against τ (per order)."""
+    import rerun as rr
+
+    points = _points(rows, grid_keys)
+    pade = [r for r in rows if r.get("order") and r.get("status") == "completed" and _dev(r) > 0]
+    orders = sorted({int(r["order"]) for r in pade})
+    taus = sorted({float(r["tau"]) for r in pade})
+    by_order: dict[tuple[str, float], list[tuple[int, float]]] = {}
+    by_tau: dict[tuple[str, int], list[tuple[float, float]]] = {}
+    for r in pade:
+        point = points[tuple(r.get(k, "") for k in grid_keys)]
+        tau, order, value = float(r["tau"]), int(r["order"]), math.log10(_dev(r))
+        by_order.setdefault((point, tau), []).append((order, value))
+        by_tau.setdefault((point, order), []).append((tau, value))
+
+    def send(path: str, name: str, colour: list[int], index, values: list[float]) -> None:
+        rec.log(path, rr.SeriesLines(colors=[colour], names=[name]), static=True)
+        rec.log(path, rr.SeriesPoints(colors=[colour], marker_sizes=[3.0]), static=True)
+        rr.send_columns(path, indexes=[index], columns=rr.Scalars.columns(scalars=values), recording=rec)
+
+    for (point, tau), pts in by_order.items():
+        pts.sort()
+        send(
+            f"/overview/{point}/by_order/{_tau_name(tau)}",
+            f"{point}: τ={tau:g} s",
+            _shade((31, 119, 180), taus.index(tau), len(taus)),
+            rr.TimeColumn(ORDER_TIMELINE, sequence=[o for o, _ in pts]),
+            [v for _, v in pts],
+        )
+    for (point, order), pts in by_tau.items():
+        pts.sort()
+        send(
+            f"/overview/{point}/by_tau/order_{order}",
+            f"{point}: Padé {order}",
+            list(PALETTE[orders.index(order) % len(PALETTE)]),
+            rr.TimeColumn(TAU_TIMELINE, duration=[t for t, _ in pts]),
+            [v for _, v in pts],
+        )
+    rec.log(
+        "/overview/summary",
+        rr.TextDocument(summary_markdown(rows, grid_keys, points, notes), media_type=rr.MediaType.MARKDOWN),
+        static=True,
+    )
+
+
+def summary_markdown(
+    rows: Sequence[Mapping[str, str]], grid_keys: Sequence[str], points: Mapping[tuple, str], notes: str
+) -> str:
+    """Counts by status, the grid points and ``notes`` (e.g. ``min_order.csv`` as a table)."""
+    statuses: dict[str, int] = {}
+    for r in rows:
+        statuses[r.get("status", "")] = statuses.get(r.get("status", ""), 0) + 1
+    counts = ", ".join(f"{n} {s}" for s, n in sorted(statuses.items()))
+    lines = [f"# Sweep: {len(rows)} runs", "", counts, "", "y: log10 max |Δθ| from the exact delay (deg)."]
+    if grid_keys:
+        lines += ["", "| point | " + " | ".join(grid_keys) + " |", "|---|" + "---|" * len(grid_keys)]
+        lines += [f"| {name} | " + " | ".join(key) + " |" for key, name in points.items()]
+    return "\n".join(lines) + ("\n\n" + notes if notes else "") + "\n"
+
+
+def run_entity(row: Mapping[str, str], grid_keys: Sequence[str], points: Mapping[tuple, str]) -> str:
+    """``/runs/<point>/tau_<τ>/<delay>`` of a summary row."""
+    point = points[tuple(row.get(k, "") for k in grid_keys)]
+    return f"/runs/{point}/{_tau_name(float(row['tau']))}/{_delay_name(row)}"
+
+
+def thin(time: np.ndarray, rate_hz: float) -> slice:
+    """Every k-th sample so that ``time`` is sampled at about ``rate_hz`` (all if slower)."""
+    dt = float(np.median(np.diff(time))) if time.size > 1 else 1.0
+    return slice(None, None, max(1, round(1.0 / (dt * rate_hz))))
+
+
+def log_key_signals(rec, row: Mapping[str, str], log: RunLog, entity: str, colour: Sequence[int]) -> None:
+    """One run's :data:`KEY_SIGNALS`, thinned to :data:`KEY_RATE_HZ`."""
+    import rerun as rr
+
+    t = log.signals["time"]
+    if not t.size:
+        return
+    take = thin(t, KEY_RATE_HZ)
+    index = [rr.TimeColumn(TIMELINE, duration=t[take])]
+    label = f"{row.get('delay', '')} τ={float(row['tau']):g}"
+    for signal in KEY_SIGNALS:
+        if signal not in log.signals:
+            continue
+        path = f"{entity}/{signal}"
+        rec.log(path, rr.SeriesLines(colors=[colour], names=[label], widths=[1.0]), static=True)
+        rr.send_columns(
+            path, indexes=index, columns=rr.Scalars.columns(scalars=log.signals[signal][take]), recording=rec
+        )
+
+
+def log_full_rate(rec, log: RunLog, name: str, colour) -> list[str]:
+    """A chosen run at full rate: each signal group as one multi-component series, pose, spec.
+
+    Returns
+    -------
+    list of str
+        The groups logged.
+    """
+    import rerun as rr
+
+    t = log.signals["time"]
+    groups = {g: signals for g, signals in _groups(log).items() if g not in NO_VIEW}  # lat/lon: the pose
+    if t.size:
+        index = [rr.TimeColumn(TIMELINE, duration=t)]
+        for group, signals in groups.items():
+            path = f"/run/{name}/{group}"
+            colours = [_shade(colour, j, len(signals)) for j in range(len(signals))]
+            names = [f"{name}: {s}" + (f" [{log.units[s]}]" if log.units.get(s) else "") for s in signals]
+            rec.log(
+                path, rr.SeriesLines(colors=colours, names=names, widths=[1.5] * len(signals)), static=True
+            )
+            # float32 precision (7 digits) is plenty to look at, and compresses: the MCAP is the record
+            values = np.column_stack([log.signals[s] for s in signals]).astype(np.float32).astype(np.float64)
+            rr.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=values), recording=rec)
+    _log_spatial(rec, log, name, colour, {}, pose_rate_hz=KEY_RATE_HZ, max_points=1000)
+    rec.log(
+        f"/run/{name}/spec",
+        rr.TextDocument(spec_markdown(log, name), media_type=rr.MediaType.MARKDOWN),
+        static=True,
+    )
+    return list(groups)
+
+
+def sweep_blueprint(points: Mapping[tuple, str], full: Sequence[str], groups: Sequence[str]):
+    """Overview tab (opened first, on ``pade_order``), every-run tab, full-rate tab if any."""
+    import rerun.blueprint as rrb
+
+    from sim.review.recording import GROUPS
+
+    legend = rrb.PlotLegend(corner=rrb.Corner2D.RightBottom, visible=True)
+    names = list(points.values())
+    overview = rrb.Grid(
+        rrb.TimeSeriesView(
+            origin="/overview",
+            name="log10 max|Δθ| (deg) vs Padé order, per τ (timeline pade_order)",
+            contents=[f"/overview/{p}/by_order/**" for p in names],
+            plot_legend=legend,
+        ),
+        rrb.TimeSeriesView(
+            origin="/overview",
+            name="log10 max|Δθ| (deg) vs τ, per order (timeline delay_tau)",
+            contents=[f"/overview/{p}/by_tau/**" for p in names],
+            plot_legend=legend,
+        ),
+        rrb.TextDocumentView(origin="/overview/summary", name="summary"),
+        name="overview",
+    )
+    every = rrb.Grid(
+        *[
+            rrb.TimeSeriesView(
+                origin="/runs", name=f"{s}, every run ({KEY_RATE_HZ:g} Hz; timeline sim_time)",
+                contents=[f"/runs/**/{s}"], plot_legend=rrb.PlotLegend(visible=False),
+            )
+            for s in KEY_SIGNALS
+        ],
+        name="every run",
+    )  # fmt: skip
+    tabs = [overview, every]
+    if full:
+        order = [g for g in [*GROUPS, "pilot_state", "other"] if g in groups and g not in NO_VIEW]
+        views = [
+            rrb.TimeSeriesView(
+                origin="/run", name=g.replace("_", " "), contents=[f"/run/{n}/{g}" for n in full],
+                plot_legend=legend,
+            )
+            for g in order
+        ]  # fmt: skip
+        spatial = rrb.Spatial3DView(
+            origin="/", name="3D (local frame, m)",
+            contents=[f"/run/{n}/trajectory" for n in full] + [f"/run/{n}/pose/**" for n in full],
+        )  # fmt: skip
+        specs = rrb.Tabs(*[rrb.TextDocumentView(origin=f"/run/{n}/spec", name=n) for n in full])
+        tabs.append(
+            rrb.Horizontal(
+                rrb.Grid(*views),
+                rrb.Vertical(spatial, specs),
+                column_shares=[3, 2],
+                name="chosen runs, full rate",
+            )
+        )
+    return rrb.Blueprint(
+        rrb.Tabs(*tabs, active_tab=0),
+        rrb.TimePanel(timeline=ORDER_TIMELINE, play_state="paused"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.BlueprintPanel(state="collapsed"),
+        collapse_panels=False,
+    )
+
+
+def chosen(
+    rows: Sequence[Mapping[str, str]], selectors: Sequence[tuple[str, list[str]]]
+) -> list[Mapping[str, str]]:
+    """Runs that get full-rate groups: the selected ones, or all of up to :data:`FULL_RATE_RUNS`."""
+    if selectors:
+        return select_rows(rows, selectors)
+    return list(rows) if len(rows) <= FULL_RATE_RUNS else []
+
+
+def full_name(row: Mapping[str, str], grid_keys: Sequence[str], points: Mapping[tuple, str]) -> str:
+    """Entity name of a chosen run under ``/run``: ``<point>_tau_<τ>_<delay>``."""
+    return run_entity(row, grid_keys, points).removeprefix("/runs/").replace("/", "_")
+
+
+def log_sweep(
+    rec,
+    rows: Sequence[Mapping[str, str]],
+    grid_keys: Sequence[str],
+    logs: Mapping[str, RunLog],
+    full_ids: Sequence[str],
+    notes: str = "",
+) -> None:
+    """Log the overview, every run's key signals and the full-rate runs into ``rec``.
+
+    Parameters
+    ----------
+    rec : rerun.RecordingStream
+    rows : sequence of mapping
+        ``summary.csv`` rows.
+    grid_keys : sequence of str
+    logs : mapping of run id to RunLog
+        The readable logs (a row without one is in the overview only).
+    full_ids : sequence of str
+        Run ids that get full-rate groups.
+    notes : str
+        Markdown added to the overview's summary.
+    """
+    points = _points(rows, grid_keys)
+    log_overview(rec, rows, grid_keys, notes)
+    orders = sorted({int(r["order"]) for r in rows if r.get("order")})
+    wanted = set(full_ids)
+    for r in rows:
+        log = logs.get(r["run_id"])
+        if log is None:
+            continue
+        colour = _colour(r, orders)
+        log_key_signals(rec, r, log, run_entity(r, grid_keys, points), colour)
+        if r["run_id"] in wanted:
+            log_full_rate(rec, log, full_name(r, grid_keys, points), colour)
+
+
+def blueprint_for(
+    rows: Sequence[Mapping[str, str]],
+    grid_keys: Sequence[str],
+    logs: Mapping[str, RunLog],
+    full_ids: Sequence[str],
+):
+    """The blueprint of :func:`log_sweep`'s recording."""
+    points = _points(rows, grid_keys)
+    by_id = {r["run_id"]: r for r in rows}
+    full = [full_name(by_id[i], grid_keys, points) for i in full_ids if i in logs]
+    groups: dict[str, None] = {}
+    for i in full_ids:
+        if i in logs:
+            groups.update(dict.fromkeys(_groups(logs[i])))
+    return sweep_blueprint(points, full, list(groups))
+
+
+def is_sweep_folder(path: str | Path) -> bool:
+    """A folder with a ``summary.csv`` (a ``pitl sweep`` output)."""
+    return Path(path).is_dir() and (Path(path) / "summary.csv").is_file()
