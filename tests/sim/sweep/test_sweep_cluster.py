@@ -168,3 +168,52 @@ def test_scheduler_without_workers_is_one_line(pitl, tmp_path, scheduler):
     assert res.returncode == 2, res.stderr
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "has no Dask workers" in lines[0], res.stderr
+
+
+CRASH_PILOT = """
+import os
+class Pilot:
+    def __init__(self, dt, Kp=0.04, die=0):
+        self.Kp, self.die = Kp, die
+    def reset(self):
+        if self.die:
+            os._exit(3)
+    def step(self, error):
+        return self.Kp * error
+"""
+
+
+@pytest.mark.jsbsim
+@pytest.mark.slow
+def test_dask_batch_with_a_killer_run_loses_only_that_run(user_module, monkeypatch):
+    from sim.sweep.grid import build_points
+    from sim.sweep.pool import DaskPool
+    from sim.sweep.worker import make_task
+
+    env = user_module("crashmod", CRASH_PILOT)
+    monkeypatch.setenv("PYTHONPATH", env["PYTHONPATH"])  # the LocalCluster's workers import it
+    points = build_points(
+        "pitch_step",
+        [1],
+        [0.2],
+        {"pilot.params.die": ["0", "1", "0.0"]},
+        overrides=['pilot.kind="crashmod:Pilot"'],
+        duration=0.1,
+    )
+    baselines = [p for p in points if p.is_baseline]  # die=0, die=1, die=0.0
+    tasks = [make_task(p.spec.to_dict(), p.run_id, None, is_baseline=True) for p in baselines]
+    pool = DaskPool(local_workers=1)
+    try:
+        pool.submit(tasks)  # one batch of three; the second run kills its worker
+        rows = []
+        deadline = time.monotonic() + 120
+        while len(rows) < 3:
+            assert time.monotonic() < deadline, rows
+            rows += pool.poll(1.0)
+    finally:
+        pool.close()
+    by_id = {r["run_id"]: r for r in rows}
+    assert len(rows) == 3 and set(by_id) == {p.run_id for p in baselines}
+    assert by_id[baselines[1].run_id]["status"] == "worker_died"
+    for p in (baselines[0], baselines[2]):
+        assert by_id[p.run_id]["status"] == "completed" and by_id[p.run_id]["log_bytes"]
