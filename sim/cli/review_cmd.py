@@ -1,4 +1,4 @@
-"""``pitl review``: MCAP run logs → one Rerun recording with an embedded layout.
+"""``pitl review``: MCAP run logs, or a sweep folder, → one Rerun recording with an embedded layout.
 
 Where the recording goes are Rerun's own script options (``rr.script_add_args``:
 ``--save PATH``, ``--connect`` / ``--url URL``, ``--serve``, ``--stdout``, ``--headless``)
@@ -39,7 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "and write one Rerun recording where the runs overlay: one "
         "plot per signal group, a 3D view, the specs. The recording is saved to "
         f"{DEFAULT_SAVE} unless another output is chosen: give at most one of "
-        f"{', '.join(_OUTPUTS)}.",
+        f"{', '.join(_OUTPUTS)}. A sweep folder (with summary.csv) opens on an overview of "
+        "the sweep, then every run's θ and δe at 10 Hz, then full-rate groups of the runs "
+        "--select picks (all of them for up to 20 runs).",
     )
     p.add_argument("paths", nargs="+", metavar="PATH", help=".mcap file or directory")
     p.add_argument(
@@ -48,7 +50,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=[],
         metavar="KEY=VALUE",
         help="keep runs whose metadata match (repeatable; VALUE may be a,b): "
-        "e.g. order=4, delay=pade:4, aircraft=c172p, status=completed",
+        "e.g. order=4, delay=pade:4, aircraft=c172p, status=completed; for a sweep "
+        "folder, summary.csv columns choose the full-rate runs",
     )
     p.defer_arguments(add_output_arguments)  # imports rerun: only when `pitl review` runs
     p.set_defaults(handler=handle, save_flag="--save")

@@ -160,7 +160,10 @@ def run_sweep(
     settings: Mapping[str, Any] | None = None,
     finished_rows: list[dict[str, str]] | None = None,
 ) -> list[dict]:
-    """Run every point not yet in ``out/summary.csv`` on ``pool``; return all rows.
+    """Run every point not yet in ``out/summary.csv`` on ``pool``; return all its rows.
+
+    The rows are read back from ``summary.csv`` at the end (values as text, in the order
+    written): the client keeps no row in memory while the sweep runs.
 
     Parameters
     ----------
@@ -339,7 +342,7 @@ def _run_locked(
     by_id = {p.run_id: p for p in points}
     finished = {r["run_id"]: r for r in old_rows}
     todo = [p for p in points if p.run_id not in finished]
-    rows = [finished[p.run_id] for p in points if p.run_id in finished]
+    written = 0
     writer = SummaryWriter(path, header)
     baselines = _Baselines(todo)
     for p in points:
@@ -374,7 +377,7 @@ def _run_locked(
 
     def report() -> None:
         if progress:
-            progress(Progress(len(rows) - len(finished), len(todo), failures, time.perf_counter() - t0))
+            progress(Progress(written, len(todo), failures, time.perf_counter() - t0))
 
     try:
         while ready or waiting or in_flight:
@@ -396,7 +399,7 @@ def _run_locked(
                 signals = result.pop("baseline_signals", None)
                 row = _row(point, result)
                 writer.append(row)
-                rows.append(row)
+                written += 1
                 batcher.observe(result.get("elapsed_s"))
                 failures += row["status"] in FAILED
                 if point.is_baseline:
@@ -409,4 +412,4 @@ def _run_locked(
     finally:
         writer.close()
     report()
-    return rows
+    return read_rows(path)[1]

@@ -76,15 +76,15 @@ def test_sweep_review_opens_on_overview_and_stays_small(pitl, sweep, tmp_path):
     for tau in (0.2, 0.3):
         (batch,) = _series(chunks, f"/overview/all/by_order/tau_{str(tau).replace('.', '_')}")
         want = sorted(
-            (int(r["order"]), math.log10(r["max_abs_dtheta_deg"]))
+            (int(r["order"]), math.log10(float(r["max_abs_dtheta_deg"])))
             for r in rows
-            if r["order"] != "" and r["tau"] == tau
+            if r["order"] != "" and float(r["tau"]) == tau
         )
         assert list(batch["pade_order"]) == [o for o, _ in want]
         assert np.allclose([v[0] for v in batch["Scalars:scalars"]], [v for _, v in want], rtol=0, atol=1e-12)
     assert {"/overview/all/by_tau/order_1", "/overview/all/by_tau/order_2", "/overview/summary"} <= entities
     # every run's key signals at about 10 Hz
-    base = next(r for r in rows if r["order"] == "" and r["tau"] == 0.2)
+    base = next(r for r in rows if r["order"] == "" and float(r["tau"]) == 0.2)
     log = load_run(base["log"])
     (theta,) = _series(chunks, "/runs/all/tau_0_2/exact/theta")
     assert len(theta["sim_time"]) == math.ceil(log.signals["time"].size / 12)  # 120 Hz / 12
