@@ -149,6 +149,45 @@ def test_worker_of_another_pitl_version_is_named(pitl, tmp_path, scheduler):
     assert not (tmp_path / "sw" / "summary.csv").exists()
 
 
+def _site_without_pitl(folder: Path) -> Path:
+    """A folder linking every entry of this venv's site-packages except pitl's (and the .pth files)."""
+    import sysconfig
+
+    folder.mkdir()
+    for entry in Path(sysconfig.get_paths()["purelib"]).iterdir():
+        if "pitl" not in entry.name and entry.suffix != ".pth":
+            (folder / entry.name).symlink_to(entry)
+    return folder
+
+
+@pytest.mark.jsbsim
+@pytest.mark.slow
+def test_worker_without_pitl_is_named(pitl, tmp_path, scheduler):
+    """A real worker process whose Python has Dask but no pitl (no site-packages of its own)."""
+    site = _site_without_pitl(tmp_path / "site")
+    env = {**os.environ, "PYTHONPATH": str(site)}
+    probe = subprocess.run(
+        [sys.executable, "-S", "-c", "import distributed, importlib.util as u; print(u.find_spec('sim'))"],
+        env=env, cwd=tmp_path, capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    assert probe.stdout.strip() == "None"
+    worker = subprocess.Popen(
+        [sys.executable, "-S", "-m", "distributed.cli.dask_worker", scheduler, "--nthreads", "1", "--no-dashboard"],
+        env=env, cwd=tmp_path, **QUIET,
+    )  # fmt: skip
+    try:
+        _wait_workers(scheduler, 1)
+        res = pitl(
+            "sweep", "pitch_step", "--orders", "1", "--taus", "0.2", "--duration", "0.1",
+            "--scheduler", scheduler, "--out", tmp_path / "sw", timeout=60,
+        )  # fmt: skip
+    finally:
+        _stop(worker)
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "pitl is not installed" in lines[0] and "tcp://" in lines[0], res.stderr
+
+
 @pytest.mark.jsbsim
 def test_scheduler_without_workers_is_one_line(pitl, tmp_path, scheduler):
     from sim.sweep.pool import probe_scheduler
