@@ -52,6 +52,8 @@ class Pool(Protocol):
 SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
 """Address schemes ``--scheduler`` accepts (``SCHEME://HOST:PORT``)."""
 PARENT_POLL_S = 0.5
+BATCHES_PER_WORKER = 2
+"""Batches a local worker holds at once: the one it flies and the next."""
 _PR_SET_PDEATHSIG = 1
 
 
@@ -117,15 +119,17 @@ class _Worker:
         self.process = ctx.Process(target=_worker_main, args=(child, os.getpid()), daemon=True)
         self.process.start()
         child.close()
-        self.tasks: list[SweepTask] = []  # the batch's runs not reported yet, in order
-        self.busy = False
+        self.tasks: list[SweepTask] = []  # runs of its batches not reported yet, in order
+        self.queued = 0  # batches sent and not finished
 
 
 class LocalPool:
     """``workers`` long-lived processes; a dead one is replaced, its run reported failed.
 
-    A worker reports each run of its batch as it ends. When it dies, the run it was flying
-    is recorded as ``worker_died`` and the rest of its batch goes to its replacement.
+    A worker reports each run of its batch as it ends, and holds the next batch already
+    (:data:`BATCHES_PER_WORKER`), so it never waits for the client between batches. When
+    it dies, the run it was flying is recorded as ``worker_died`` and the rest of its
+    batches go to its replacement.
 
     Parameters
     ----------
@@ -138,30 +142,31 @@ class LocalPool:
 
     def __init__(self, workers: int, start_method: str = "spawn") -> None:
         self._ctx = _context(start_method)
-        self.capacity = workers
+        self.capacity = workers * BATCHES_PER_WORKER
         self._workers = [_Worker(self._ctx) for _ in range(workers)]
         self.restarts = 0
         self.batches = 0
 
     @property
     def busy(self) -> int:
-        """Workers flying a batch."""
-        return sum(w.busy for w in self._workers)
+        """Batches sent to workers and not finished."""
+        return sum(w.queued for w in self._workers)
 
     def submit(self, tasks: list[SweepTask]) -> None:
-        """Send a batch to an idle worker (the caller keeps at most ``capacity`` in flight)."""
-        worker = next(w for w in self._workers if not w.busy)
+        """Send a batch to the least busy worker (the caller keeps at most ``capacity`` in flight)."""
+        worker = min(self._workers, key=lambda w: w.queued)
         self.batches += 1
         self._send(worker, list(tasks))
 
     @staticmethod
     def _send(worker: _Worker, tasks: list[SweepTask]) -> None:
-        worker.tasks, worker.busy = tasks, True
+        worker.tasks += tasks
+        worker.queued += 1
         worker.conn.send(tasks)
 
     def poll(self, timeout: float | None) -> list[Row]:
         """Rows of finished runs (waiting at most ``timeout`` s for the first)."""
-        busy = [w for w in self._workers if w.busy]
+        busy = [w for w in self._workers if w.queued]
         if not busy:
             return []
         ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout))
@@ -174,7 +179,7 @@ class LocalPool:
     def _drain(self, w: _Worker) -> list[Row]:
         rows: list[Row] = []
         alive = True
-        while w.busy:
+        while w.queued:
             try:
                 if not w.conn.poll():
                     break
@@ -183,13 +188,13 @@ class LocalPool:
                 alive = False
                 break
             if row is None:
-                w.busy = False
+                w.queued -= 1
             else:
                 w.tasks.pop(0)
                 rows.append(row)
-        if w.busy and (not alive or not w.process.is_alive()):
+        if w.queued and (not alive or not w.process.is_alive()):
             w.process.join(1.0)
-            if w.tasks:  # the run it was flying; the rest of the batch goes to its replacement
+            if w.tasks:  # the run it was flying; the rest of its batches go to its replacement
                 rows.append(died_row(w.tasks[0], f"worker process died (exit code {w.process.exitcode})"))
             rest = w.tasks[1:]
             new = self._replace(w)
@@ -207,7 +212,7 @@ class LocalPool:
         """Stop every worker (busy ones are terminated)."""
         for w in self._workers:
             try:
-                if not w.busy:
+                if not w.queued:
                     w.conn.send(None)
                 else:
                     w.process.terminate()
