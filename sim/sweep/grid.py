@@ -243,11 +243,13 @@ def build_points(
         dmethod = method or base.delay.method
         config = base.to_dict()
         for tau in taus:
-            exact = _with_delay(config, DelaySpec("exact", tau, None, dmethod))
-            points.append(SweepPoint(exact, None, tau, values))
+            baseline = SweepPoint(
+                _with_delay(config, DelaySpec("exact", tau, None, dmethod)), None, tau, values
+            )
+            points.append(baseline)
             for order in orders:
                 spec = _with_delay(config, DelaySpec("pade", tau, order, dmethod))
-                points.append(SweepPoint(spec, order, tau, values, exact.run_id))
+                points.append(SweepPoint(spec, order, tau, values, baseline.run_id))
     return points
 
 

@@ -412,4 +412,4 @@ def _run_locked(
     finally:
         writer.close()
     report()
-    return read_rows(path)[1]
+    return read_rows(path)[1] if written else list(old_rows)
