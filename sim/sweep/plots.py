@@ -14,7 +14,7 @@ MAX_PANELS = 12
 """Grid points drawn in ``heatmap.png`` and ``deviation.png`` (the first ones; the title says so)."""
 MAX_LEGEND = 10
 """Up to this many τ get a legend entry in ``deviation.png``; more are coloured by τ with a colour bar."""
-MAX_TICKS = 20
+MAX_TICKS = 8
 
 
 def _groups(rows: Sequence[dict]) -> dict[tuple, list[dict]]:
@@ -85,6 +85,14 @@ def _figure(n: int, width: float = 7.0, height: float = 4.5):
     return fig, axes
 
 
+def _layout(fig) -> None:
+    """Tight layout for a few panels; fixed margins past that (tight layout costs seconds there)."""
+    if len(fig.axes) <= 4:
+        fig.tight_layout()
+    else:
+        fig.subplots_adjust(left=0.12, right=0.97, top=0.98, bottom=0.03, hspace=0.35)
+
+
 def _title(key: tuple) -> str:
     return ", ".join(f"{k}={v}" for k, v in key) or "all runs"
 
@@ -129,7 +137,7 @@ def plot_heatmap(rows: Sequence[dict], path: Path) -> None:
         ax.set_xlabel("pilot delay τ (s)")
         ax.set_ylabel("Padé order")
         ax.set_title(_title(key) + note.format(i=i + 1))
-    fig.tight_layout()
+    _layout(fig)
     fig.savefig(path)
 
 
@@ -164,5 +172,5 @@ def plot_deviation(rows: Sequence[dict], path: Path) -> None:
         ax.set_ylabel("max |Δθ| from exact (deg)")
         ax.set_title(_title(key) + note.format(i=i + 1))
         ax.grid(alpha=0.3, which="both")
-    fig.tight_layout()
+    _layout(fig)
     fig.savefig(path)
