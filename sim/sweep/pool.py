@@ -355,8 +355,13 @@ class DaskPool:
         import dask
         from distributed import Client, LocalCluster
 
-        # one retry: an innocent task sharing a worker with one that kills it is rerun
-        dask.config.set({"distributed.scheduler.allowed-failures": 1})
+        # one retry: an innocent task sharing a worker with one that kills it is rerun; and a
+        # worker holds only the tasks it runs (saturation 1.0), so a death blames those alone.
+        # Both are scheduler settings: they apply to a LocalCluster, and an external
+        # scheduler needs them in its own config (docs/sweeps.md)
+        dask.config.set(
+            {"distributed.scheduler.allowed-failures": 1, "distributed.scheduler.worker-saturation": 1.0}
+        )
         self._cluster = None
         self._address = scheduler or "LocalCluster"
         if local_workers:
