@@ -364,6 +364,7 @@ class DaskPool:
         )
         self._cluster = None
         self._address = scheduler or "LocalCluster"
+        self._flag = "--dask-local" if local_workers else "--scheduler"
         if local_workers:
             self._cluster = LocalCluster(
                 n_workers=local_workers,
@@ -402,14 +403,14 @@ class DaskPool:
             self._client.wait_for_workers(1, timeout=max(timeout, 1.0))
         except TimeoutError:
             raise SweepError(
-                f"--scheduler: {self._address!r} has no Dask workers (none joined within "
+                f"{self._flag}: {self._address!r} has no Dask workers (none joined within "
                 f"{max(timeout, 1.0):g} s); start some with: dask worker {self._address}"
             ) from None
         versions = self._client.run(importlib.metadata.version, "pitl", on_error="return")
         problems = _version_problems(versions, __version__)
         if problems:
             raise SweepError(
-                f"--scheduler: {len(problems)} of {len(versions)} Dask workers cannot run this "
+                f"{self._flag}: {len(problems)} of {len(versions)} Dask workers cannot run this "
                 f"sweep (pitl {__version__} needed): {'; '.join(problems[:3])}"
                 + (" ..." if len(problems) > 3 else "")
             )
@@ -472,7 +473,7 @@ class DaskPool:
         elif now - self._orphaned_since > self._orphan_timeout_s:
             pending = sum(len(t) for t in self._futures.values())
             raise SweepError(
-                f"--scheduler: {self._address!r} has had no Dask worker for "
+                f"{self._flag}: {self._address!r} has had no Dask worker for "
                 f"{self._orphan_timeout_s:g} s with {pending} runs pending; start workers "
                 "and add --resume to fly the missing runs"
             )

@@ -114,3 +114,21 @@ def test_sweep_review_select_picks_the_full_rate_runs(pitl, sweep, tmp_path):
     assert sum(e.startswith("/runs/") and e.endswith("/theta") for e in entities) == 6  # still every run
     bad = pitl("review", out, "--select", "nosuch=1", "-o", tmp_path / "x.rrd")
     assert bad.returncode == 2 and "unknown key 'nosuch'" in bad.stderr, bad.stderr
+
+
+def test_full_rate_for_all_of_a_small_sweep_only_and_select_on_summary_columns():
+    from pilots.errors import ConfigError
+    from sim.review.sweep import FULL_RATE_RUNS, chosen
+
+    def rows(n):
+        return [
+            {"run_id": f"r{i}", "order": str(i % 4 or ""), "tau": "0.2", "status": "completed"}
+            for i in range(n)
+        ]
+
+    assert chosen(rows(FULL_RATE_RUNS), []) == rows(FULL_RATE_RUNS)
+    assert chosen(rows(FULL_RATE_RUNS + 1), []) == []
+    picked = chosen(rows(40), [("order", ["2", "3"])])
+    assert [r["run_id"] for r in picked] == [f"r{i}" for i in range(40) if i % 4 in (2, 3)]
+    with pytest.raises(ConfigError, match="unknown key 'delay_order'"):
+        chosen(rows(3), [("delay_order", ["2"])])
