@@ -55,6 +55,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--tolerances", help="max|Δθ| tolerances in deg for min_order.csv (default 0.1,0.01,0.001)"
     )
+    p.add_argument(
+        "--no-predict",
+        action="store_true",
+        help="leave out min_order.csv's predicted order and limiting regime (one linearisation "
+        "and a prediction from each baseline log; see docs/convergence.md)",
+    )
     g = p.add_mutually_exclusive_group()
     g.add_argument("--workers", type=int, help="local worker processes (default: CPU count)")
     g.add_argument("--scheduler", metavar="ADDRESS", help="existing dask.distributed scheduler")
@@ -198,7 +204,12 @@ def handle(args: argparse.Namespace) -> int:
         finally:
             if sys.stderr.isatty():
                 sys.stderr.write("\n")
-    write_min_order(rows, out / "min_order.csv", tolerances)
+    predict = None
+    if not args.no_predict:
+        from sim.studies.sweep_prediction import SweepPredictor
+
+        predict = SweepPredictor(out / "runs")
+    write_min_order(rows, out / "min_order.csv", tolerances, predict)
     plot_heatmap(rows, out / "heatmap.png")
     plot_deviation(rows, out / "deviation.png")
     failed = [r for r in rows if r["status"] != "completed"]

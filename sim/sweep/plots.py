@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import csv
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -50,20 +51,53 @@ def _completed_by_tau(group: Sequence[dict]) -> dict[float, list[tuple[int, floa
     return {tau: sorted(by_tau[tau]) for tau in sorted(by_tau)}
 
 
-def min_order_table(rows: Sequence[dict], tolerances: Sequence[float]) -> list[dict]:
-    """Per grid values, τ and tolerance: smallest completed order with max|Δθ| < tolerance."""
+Predict = Callable[[Sequence[Mapping[str, Any]], float], Mapping[str, Any]]
+"""Extra columns of one ``min_order.csv`` cell: (the cell's Padé rows, tolerance) -> columns."""
+
+
+def min_order_table(
+    rows: Sequence[dict], tolerances: Sequence[float], predict: Predict | None = None
+) -> list[dict]:
+    """Per grid values, τ and tolerance: smallest completed order with max|Δθ| < tolerance.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Summary rows.
+    tolerances : sequence of float
+        max|Δθ| tolerances in deg.
+    predict : callable, optional
+        Adds columns to each cell from its Padé rows (e.g.
+        :class:`sim.studies.sweep_prediction.SweepPredictor`: the predicted order).
+    """
     table = []
     for key, group in _groups(rows).items():
         for tau, pts in _completed_by_tau(group).items():
+            cell = [r for r in group if float(r["tau"]) == tau] if predict is not None else []
             for tol in tolerances:
                 ok = next((order for order, dev in pts if dev < tol), "")
-                table.append({**dict(key), "tau": tau, "tolerance_deg": tol, "min_order": ok})
+                extra = dict(predict(cell, tol)) if predict is not None else {}
+                table.append({**dict(key), "tau": tau, "tolerance_deg": tol, "min_order": ok, **extra})
     return table
 
 
-def write_min_order(rows: Sequence[dict], path: Path, tolerances: Sequence[float]) -> list[dict]:
-    """Write ``min_order.csv``; returns its rows."""
-    table = min_order_table(rows, tolerances)
+def write_min_order(
+    rows: Sequence[dict], path: Path, tolerances: Sequence[float], predict: Predict | None = None
+) -> list[dict]:
+    """Write ``min_order.csv``; returns its rows.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Summary rows.
+    path : Path
+        The file written.
+    tolerances : sequence of float
+        max|Δθ| tolerances in deg.
+    predict : callable, optional
+        Extra columns per cell (see :func:`min_order_table`).
+    """
+    table = min_order_table(rows, tolerances, predict)
     header = list(table[0]) if table else ["tau", "tolerance_deg", "min_order"]
     with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, header)
