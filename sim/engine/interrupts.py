@@ -20,6 +20,7 @@ and only on handlers that are Python functions: an ignored (``SIG_IGN``) or defa
 
 from __future__ import annotations
 
+import _signal  # the C functions behind ``signal``: no enum conversions (~10x faster per call)
 import signal
 import threading
 from collections.abc import Iterator
@@ -83,12 +84,12 @@ def _in_main_thread() -> bool:
 
 def _install(handlers: dict) -> None:
     """Set several handlers with the signals blocked, so none lands half-way through."""
-    signal.pthread_sigmask(signal.SIG_BLOCK, INTERRUPTS)
+    _signal.pthread_sigmask(signal.SIG_BLOCK, INTERRUPTS)
     try:
         for sig, handler in handlers.items():
-            signal.signal(sig, handler)
+            _signal.signal(sig, int(handler) if isinstance(handler, int) else handler)  # SIG_DFL/SIG_IGN
     finally:
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, INTERRUPTS)
+        _signal.pthread_sigmask(signal.SIG_UNBLOCK, INTERRUPTS)
 
 
 @contextmanager
@@ -175,7 +176,8 @@ def interrupts_held() -> Iterator[HeldInterrupts]:
     if not _in_main_thread():
         yield held
         return
-    if all(signal.getsignal(sig) is _raise_interrupt for sig in INTERRUPTS):
+    getsignal = _signal.getsignal
+    if getsignal(signal.SIGINT) is _raise_interrupt and getsignal(signal.SIGTERM) is _raise_interrupt:
         # our own handler: it records into the innermost block, no handler swap (~1 µs)
         _outcome.holds.append(held)
         try:
@@ -185,8 +187,7 @@ def interrupts_held() -> Iterator[HeldInterrupts]:
         for signum in held.signals:
             _raise_interrupt(signum, None)
         return
-    previous = {sig: signal.getsignal(sig) for sig in INTERRUPTS}
-    previous = {sig: handler for sig, handler in previous.items() if callable(handler)}
+    previous = {sig: handler for sig in INTERRUPTS if callable(handler := getsignal(sig))}
     _install(dict.fromkeys(previous, held._hold))
     try:
         yield held

@@ -155,6 +155,7 @@ class RunState:
     """Raw rows from step ``start`` on, as an array."""
     log_error: OSError | None = None
     """The recorder could not write (the log is closed)."""
+    _layouts: dict[int, tuple[int, np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False)
 
     @property
     def log_states(self) -> bool:
@@ -172,24 +173,38 @@ class RunState:
         return self.plan.n_states if self.log_states else 0
 
     def rows_to_signals(self, block: np.ndarray, start: int) -> np.ndarray:
-        """Raw rows (raw columns + states) from step ``start`` -> signal columns (+ states)."""
-        raw_columns, signal_names = self.plan.raw_columns, self.signal_names
-        n, n_states = block.shape[0], block.shape[1] - len(raw_columns)
-        out = np.empty((n, len(signal_names) + n_states))
+        """Raw rows (raw columns + states) from step ``start`` -> signal columns (+ states).
+
+        A dozen numpy calls per block (the recorder calls this once per chunk: the cost is
+        the number of calls, not their size).
+        """
+        n, width = block.shape
+        n_out, src, dst = self._layout(width)
+        out = np.empty((n, n_out))
         if n == 0:
             return out
-        trim, sign = self.plan.trim.elevator, self.plan.elevator_sign
-        src, dst = _copies(raw_columns, signal_names, n_states)
-        out[:, dst] = block[:, src]
-        theta, command = block[:, _RAW["theta"]], block[:, _RAW["command"]]
-        out[:, _SIG["time"]] = np.arange(start, start + n) * self.plan.dt
-        out[:, _SIG["tracked"]] = theta
-        np.subtract(command, theta, out=out[:, _SIG["error"]])
+        trim = self.plan.trim.elevator
+        out[:, dst] = block[:, src]  # theta goes to "theta" and "tracked"
+        np.multiply(np.arange(start, start + n), self.plan.dt, out=out[:, _SIG["time"]])
+        np.subtract(out[:, _SIG["command"]], out[:, _SIG["theta"]], out=out[:, _SIG["error"]])
         np.add(block[:, _RAW["elevator_change"]], trim, out=out[:, _SIG["elevator_cmd"]])
         np.multiply(block[:, _RAW["q_rad"]], RAD2DEG, out=out[:, _SIG["q"]])
-        total = block[:, _RAW["pilot_output"]] * sign + trim
-        out[:, _SIG["saturated"]] = np.abs(total) > 1.0
+        total = block[:, _RAW["pilot_output"]] * self.plan.elevator_sign
+        total += trim
+        np.greater(np.abs(total, out=total), 1.0, out=out[:, _SIG["saturated"]], casting="unsafe")
         return out
+
+    def _layout(self, width: int) -> tuple[int, np.ndarray, np.ndarray]:
+        """(signal columns, raw columns copied, their signal columns) of a raw block ``width`` wide."""
+        layout = self._layouts.get(width)
+        if layout is None:
+            raw_columns, names = self.plan.raw_columns, self.signal_names
+            n_states = width - len(raw_columns)
+            src, dst = _copies(raw_columns, names, n_states)
+            src = np.append(src, raw_columns.index("theta"))
+            dst = np.append(dst, names.index("tracked"))
+            layout = self._layouts[width] = (len(names) + n_states, src, dst)
+        return layout
 
     def log(self, block: np.ndarray, start: int) -> None:
         """Pass a block of raw rows (steps ``start``...) to the recorder; keep it as signals.

@@ -238,42 +238,56 @@ def local_frame(config: Mapping[str, Any]) -> tuple[LocalFrame, float]:
 
 
 def local_positions(frame: LocalFrame, lat: np.ndarray, lon: np.ndarray, alt_ft: np.ndarray) -> np.ndarray:
-    """(n, 3) positions in metres: x along the frame heading, y to the left, z up."""
-    la, lo = np.radians(lat), np.radians(lon)
-    n = _A_FT / np.sqrt(1 - _E2 * np.sin(la) ** 2)
-    ecef = np.stack(
-        [
-            (n + alt_ft) * np.cos(la) * np.cos(lo),
-            (n + alt_ft) * np.cos(la) * np.sin(lo),
-            (n * (1 - _E2) + alt_ft) * np.sin(la),
-        ],
-        axis=1,
-    )
-    local = (ecef - frame.origin) @ frame.rotation.T  # along, right, up (ft)
-    return np.stack([local[:, 0], -local[:, 1], local[:, 2]], axis=1) * FT
+    """(n, 3) positions in metres: x along the frame heading, y to the left, z up.
+
+    Few numpy calls on (2, n) and (3, n) arrays: the recorder calls this once per chunk
+    on a dozen poses, where the cost is the number of calls, not their size.
+    """
+    rad = np.radians(np.array((lat, lon), dtype=float))
+    s, c = np.sin(rad), np.cos(rad)
+    n = _A_FT / np.sqrt(1.0 - _E2 * s[0] ** 2)
+    nc = (n + alt_ft) * c[0]
+    ecef = np.array((nc * c[1], nc * s[1], (n * (1.0 - _E2) + alt_ft) * s[0]))
+    local = (frame.rotation @ (ecef - frame.origin[:, None])).T  # along, right, up (ft)
+    return (local * _LEFT) * FT
+
+
+_LEFT = np.array([1.0, -1.0, 1.0])
+"""(along, right, up) -> (x, y, z) with y to the left."""
+
+
+def _quaternion_terms() -> np.ndarray:
+    """(8, 4): xyzw as sums of the products (cos|sin)(roll/2)·(cos|sin)(pitch/2)·(cos|sin)(yaw/2).
+
+    ``qx = sr cp cy - cr sp sy``, ``qy = cr sp cy + sr cp sy``, ``qz = cr cp sy - sr sp cy``,
+    ``qw = cr cp cy + sr sp sy`` (index 0 = cos, 1 = sin; roll, pitch, yaw in that order).
+    """
+    terms = np.zeros((2, 2, 2, 4))
+    for component, first, second, sign in (
+        (0, (1, 0, 0), (0, 1, 1), -1.0),
+        (1, (0, 1, 0), (1, 0, 1), 1.0),
+        (2, (0, 0, 1), (1, 1, 0), -1.0),
+        (3, (0, 0, 0), (1, 1, 1), 1.0),
+    ):
+        terms[(*first, component)] = 1.0
+        terms[(*second, component)] = sign
+    return terms.reshape(8, 4)
+
+
+_QUATERNION_TERMS = _quaternion_terms()
 
 
 def attitude_quaternions(theta: np.ndarray, phi: np.ndarray, psi: np.ndarray, heading: float) -> np.ndarray:
-    """(n, 4) xyzw quaternions of the body (x forward, y left, z up) in the local frame."""
-    yaw = -np.radians((psi - heading + 180.0) % 360.0 - 180.0) / 2
-    pitch, roll = -np.radians(theta) / 2, np.radians(phi) / 2
-    cy, sy, cp, sp, cr, sr = (
-        np.cos(yaw),
-        np.sin(yaw),
-        np.cos(pitch),
-        np.sin(pitch),
-        np.cos(roll),
-        np.sin(roll),
-    )
-    return np.stack(
-        [
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-            cr * cp * cy + sr * sp * sy,
-        ],
-        axis=1,
-    )
+    """(n, 4) xyzw quaternions of the body (x forward, y left, z up) in the local frame.
+
+    Roll ``phi``, pitch ``-theta`` and yaw ``-(psi - heading)`` (wrapped to ±180°), halved;
+    the products of their cosines and sines summed by :func:`_quaternion_terms`.
+    """
+    yaw = (np.asarray(psi, dtype=float) - heading + 180.0) % 360.0 - 180.0
+    half = np.array((phi, -np.asarray(theta, dtype=float), -yaw), dtype=float) * (np.pi / 360.0)
+    cs = np.array((np.cos(half), np.sin(half)))  # (cos|sin, roll|pitch|yaw, n)
+    products = cs[:, None, None, 0] * cs[None, :, None, 1] * cs[None, None, :, 2]  # (2, 2, 2, n)
+    return products.reshape(8, -1).T @ _QUATERNION_TERMS
 
 
 _POSE_TAIL = struct.Struct("<2s" + "B d" * 3 + "2s" + "B d" * 4)

@@ -104,7 +104,7 @@ class McapFile:
         )
         self.schemas: list[Schema] = []
         self.channels: list[Channel] = []
-        self.chunk_indexes: list[ChunkIndex] = []
+        self._chunks: list[tuple[int, int, int, int, dict[int, int], int, int, int]] = []
         self.attachment_indexes: list[AttachmentIndex] = []
         self.metadata_indexes: list[MetadataIndex] = []
         self._zstd = zstandard.ZstdCompressor(level=zstd_level)
@@ -193,24 +193,33 @@ class McapFile:
             counts[ch] += len(table)
             self.stats.message_count += len(table)
         self.stream.write(b"".join(parts))
-        self.chunk_indexes.append(
-            ChunkIndex(
-                message_start_time=start,
-                message_end_time=end,
-                chunk_start_offset=offset,
-                chunk_length=length,
-                message_index_offsets=offsets,
-                message_index_length=pos - offset - length,
-                compression="zstd",
-                compressed_size=len(compressed),
-                uncompressed_size=len(data),
-            )
+        # the ChunkIndex records are built at finish (a dataclass per chunk costs ~10 µs)
+        self._chunks.append(
+            (start, end, offset, length, offsets, pos - offset - length, len(compressed), len(data))
         )
         st = self.stats
         st.message_start_time = start if st.chunk_count == 0 else min(start, st.message_start_time)
         st.message_end_time = max(end, st.message_end_time)
         st.chunk_count += 1
         self.stream.flush()
+
+    @property
+    def chunk_indexes(self) -> list[ChunkIndex]:
+        """The chunk index records of the chunks written so far."""
+        return [
+            ChunkIndex(
+                message_start_time=start,
+                message_end_time=end,
+                chunk_start_offset=offset,
+                chunk_length=length,
+                message_index_offsets=offsets,
+                message_index_length=index_length,
+                compression="zstd",
+                compressed_size=compressed,
+                uncompressed_size=uncompressed,
+            )
+            for start, end, offset, length, offsets, index_length, compressed, uncompressed in self._chunks
+        ]
 
     def finish(self) -> None:
         """Data end, summary (schemas, channels, statistics, indexes), footer, magic."""

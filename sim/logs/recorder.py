@@ -254,10 +254,10 @@ class McapRecorder:
     def _poses(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(rows that get a pose record, their (m, 7) x, y, z, qx, qy, qz, qw): numpy, once per chunk."""
         picked = np.arange(-self.rows % self._pose_stride, rows.shape[0], self._pose_stride)
-        lat, lon, alt, theta, phi, psi = (rows[picked, c] for c in self._pose_columns)
+        lat, lon, alt, theta, phi, psi = rows[picked[:, None], self._pose_columns].T
         xyz = local_positions(self._frame, lat, lon, alt)
         quat = attitude_quaternions(theta, phi, psi, self._heading)
-        return picked, np.ascontiguousarray(np.hstack([xyz, quat]).reshape(picked.size, 7))
+        return picked, np.concatenate((xyz, quat), axis=1)
 
     def _encode_numpy(
         self, rows: np.ndarray, picked: np.ndarray, pose_values: np.ndarray
