@@ -23,7 +23,7 @@ cdef class Chain:
     """The executor-owned state of a chain of plan stages (linear blocks and exact delays)."""
 
     cdef Py_ssize_t n_stages
-    cdef long[::1] kind, size, mat_off, x_off, samples, head
+    cdef long[::1] kind, size, mat_off, x_off, samples, head, lo_off, lo
     cdef double[::1] fraction, mats, xs, scratch
 
     def __init__(self, stages):
@@ -34,33 +34,39 @@ cdef class Chain:
         n = len(stages)
         self.n_stages = n
         kind, size, mat_off, x_off, samples, fraction = [], [], [], [], [], []
-        mats, xs = [], []
-        m_at = x_at = 0
+        mats, xs, lows, lo_off = [], [], [], []
+        m_at = x_at = lo_at = 0
         widest = 1
         for s in stages:
             if isinstance(s, LinearStage):
                 order = s.order
                 kind.append(LINEAR); size.append(order); samples.append(0); fraction.append(0.0)
                 mat_off.append(m_at); x_off.append(x_at)
-                mats.append(np.ascontiguousarray(np.asarray(s.matrix, dtype=float).T).ravel())
+                matrix = np.asarray(s.matrix, dtype=float)
+                mats.append(np.ascontiguousarray(matrix.T).ravel())
                 xs.append(np.concatenate([np.asarray(s.x0, dtype=float), [0.0]]))
-                m_at += (order + 1) * (order + 1); x_at += order + 1
+                lows.append(_first_rows(matrix)); lo_off.append(lo_at)
+                m_at += (order + 1) * (order + 1); x_at += order + 1; lo_at += order + 1
                 widest = max(widest, order + 1)
             else:
                 kind.append(RING); size.append(s.size); samples.append(s.samples)
                 fraction.append(float(s.fraction)); mat_off.append(m_at); x_off.append(x_at)
+                lo_off.append(lo_at)
                 xs.append(np.zeros(s.size)); x_at += s.size
         as_long = lambda v: np.array(v, dtype=np.int_)
         self.kind, self.size, self.mat_off = as_long(kind), as_long(size), as_long(mat_off)
         self.x_off, self.samples, self.head = as_long(x_off), as_long(samples), as_long([0] * n)
+        self.lo_off = as_long(lo_off)
+        self.lo = np.concatenate(lows).astype(np.int_) if lows else np.zeros(1, dtype=np.int_)
         self.fraction = np.array(fraction, dtype=float)
         self.mats = np.concatenate(mats) if mats else np.zeros(1)
         self.xs = np.concatenate(xs) if xs else np.zeros(1)
         self.scratch = np.zeros(widest)
 
     cdef double step(self, double u):
-        cdef Py_ssize_t s, i, j, n, w, sz, h, at
+        cdef Py_ssize_t s, i, j, n, w, sz, h, at, i0
         cdef double acc, f, y, a0, a1, a2, a3
+        cdef const long* lo
         cdef const double* c0
         cdef const double* c1
         cdef const double* c2
@@ -74,9 +80,12 @@ cdef class Chain:
                 w = n + 1
                 M = &self.mats[self.mat_off[s]]
                 x = &self.xs[self.x_off[s]]
+                lo = &self.lo[self.lo_off[s]]
                 x[n] = u
                 # M [x; u] as a sum of M's columns (stored as rows of M.T), j = 0, 1, ...: every
-                # entry is summed in the Python executor's order, and the i loops vectorise
+                # entry is summed in the Python executor's order, and the i loops vectorise;
+                # columns j .. j+3 are zero above row lo[j] (a cascade's matrix is block lower
+                # triangular): those zero products are not added
                 acc = x[0]
                 for i in range(w):
                     tmp[i] = M[i] * acc
@@ -84,12 +93,13 @@ cdef class Chain:
                 while j + 3 < w:  # four columns per pass over tmp, each entry still summed in j order
                     a0, a1, a2, a3 = x[j], x[j + 1], x[j + 2], x[j + 3]
                     c0, c1, c2, c3 = &M[j * w], &M[(j + 1) * w], &M[(j + 2) * w], &M[(j + 3) * w]
-                    for i in range(w):
+                    i0 = lo[j]
+                    for i in range(i0, w):
                         tmp[i] = (((tmp[i] + c0[i] * a0) + c1[i] * a1) + c2[i] * a2) + c3[i] * a3
                     j += 4
                 while j < w:
                     acc = x[j]
-                    for i in range(w):
+                    for i in range(lo[j], w):
                         tmp[i] = tmp[i] + M[j * w + i] * acc
                     j += 1
                 for i in range(w):
@@ -138,6 +148,32 @@ cdef class Chain:
                         at = at + sz
                     out[k, c] = x[at]
                     c += 1
+
+
+def _first_rows(matrix):
+    """Per column j: the first row at which one of columns j .. j+3 has a nonzero entry
+    (the compiled step adds four columns per pass)."""
+    import numpy as np
+
+    nonzero = np.asarray(matrix) != 0.0
+    w = nonzero.shape[1]
+    first = np.where(nonzero.any(axis=0), nonzero.argmax(axis=0), w)
+    padded = np.concatenate([first, np.full(3, w)])
+    return np.min(np.stack([padded[i : i + w] for i in range(4)]), axis=0).astype(np.int_)
+
+
+def chain_step_seconds(stages, long steps):
+    """Wall time (s) per step of the compiled chain ``stages`` alone, warm (``steps`` steps)."""
+    import time
+
+    cdef Chain chain = Chain(stages)
+    cdef long k
+    cdef double u = 0.0
+    chain.step(1.0)
+    start = time.perf_counter()
+    for k in range(steps):
+        u = chain.step(1e-3 * (k % 7) + 1e-9 * u)
+    return (time.perf_counter() - start) / steps
 
 
 cdef class CompiledRun:
