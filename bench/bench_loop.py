@@ -49,8 +49,11 @@ CASES: tuple[tuple[str, str, str, str | None, tuple[str, ...]], ...] = (
 )
 
 
-def bare_loop(spec: RunSpec, out: str, steps: int) -> int:
-    """Load, trim, then ``steps`` steps with exactly the plan's property reads and writes."""
+def bare_loop(spec: RunSpec, out: str, steps: int) -> float:
+    """Load, trim, then ``steps`` steps with exactly the plan's property reads and writes.
+
+    Returns the time of the steps alone (s), without the set-up.
+    """
     cfg = spec.config
     task = make_task(cfg["task"], spec.trim_point, cfg["duration_s"], spec.dt)
     ac = JSBSimAircraft(spec.aircraft.model, out, spec.dt)
@@ -67,6 +70,7 @@ def bare_loop(spec: RunSpec, out: str, steps: int) -> int:
     )
     divisor = cfg["pilot_divisor"]
     step = ac.step
+    start = time.perf_counter()
     for k in range(steps):
         r0()
         r1()
@@ -90,7 +94,7 @@ def bare_loop(spec: RunSpec, out: str, steps: int) -> int:
         if k % LEVELLER_DIVISOR == 0:
             aileron(0.0)
         step()
-    return steps
+    return time.perf_counter() - start
 
 
 def _interval(values: list[float]) -> tuple[float, float]:
@@ -111,13 +115,112 @@ def measure(scenario: str, aircraft: str, delay: str | None) -> tuple[int, dict[
         for _ in range(REPEAT):
             t0 = time.perf_counter()
             bare_loop(spec, out, steps)
-            bare = time.perf_counter() - t0
+            bare = time.perf_counter() - t0  # set-up included, as in the runs
             for engine, name in (("auto", "compiled"), ("python", "python")):
                 t0 = time.perf_counter()
                 result = run(spec, out, engine=engine)
                 ratios[name].append(bare / (time.perf_counter() - t0))
                 assert result.engine == name and result.status == "completed", result.reason
     return steps, ratios
+
+
+PADE_ORDER = 200
+TARGET = 0.92
+
+
+def pade_ceiling(rounds: int = REPEAT) -> dict[str, float]:
+    """Why Padé-200 stays below the target: per-step times (µs) of the bare loop, the closed
+    loop, the compiled Padé-200 block alone, a BLAS matrix-vector product of the same size
+    alone, and the block's multiply-adds at the rate of a matrix-matrix product.
+
+    A matrix-vector product reads every entry of the matrix once per step (201×201 doubles,
+    320 kB, half of them nonzero here), so its floor is memory traffic, not arithmetic: the
+    BLAS ``dgemv`` timed alone (minus the call overhead of a 2×2 one) is that floor; the
+    matrix-matrix rate (201×201 times 201×2048, each entry reused 2048 times) is what the
+    arithmetic alone would take.
+    """
+    import numpy as np
+    from scipy.linalg.blas import dgemv
+
+    from pilots.delays import PadeDelay
+    from sim.engine._fastloop import chain_step_seconds
+    from sim.engine.blas_threads import one_blas_thread
+    from sim.engine.plan import chain_of
+
+    spec = RunSpec.from_scenario("pitch_step", delay=f"pade:{PADE_ORDER}", duration=DURATION)
+    chain = chain_of(PadeDelay(spec.delay.tau, PADE_ORDER, spec.pilot_dt, spec.delay.method))
+    assert chain is not None
+    matrix = np.asfortranarray(chain[0].matrix)
+    vector = np.random.default_rng(0).standard_normal(matrix.shape[1])
+    columns = np.random.default_rng(1).standard_normal((matrix.shape[1], 2048))
+    small, pair = np.asfortranarray(np.eye(2)), np.ones(2)
+    samples: dict[str, list[float]] = {k: [] for k in ("bare", "closed", "block", "dgemv", "gemm")}
+
+    def per_call(func, number: int = 2000) -> float:
+        start = time.perf_counter()
+        for _ in range(number):
+            func()
+        return (time.perf_counter() - start) / number
+
+    with tempfile.TemporaryDirectory() as out, one_blas_thread():
+        steps = run(spec, out).signals["time"].size - 1
+        for _ in range(rounds):
+            samples["bare"].append(bare_loop(spec, out, steps) / steps)
+            t0 = time.perf_counter()
+            run(spec, out)
+            samples["closed"].append((time.perf_counter() - t0) / steps)
+            samples["block"].append(chain_step_seconds(chain, 20_000))
+            full = per_call(lambda: dgemv(1.0, matrix, vector))
+            samples["dgemv"].append(full - per_call(lambda: dgemv(1.0, small, pair)))
+            t0 = time.perf_counter()
+            matrix @ columns
+            samples["gemm"].append((time.perf_counter() - t0) / columns.shape[1])
+    m = {k: statistics.median(v) * 1e6 for k, v in samples.items()}
+    m["nonzero_share"] = np.count_nonzero(matrix) / matrix.size
+    m["gemm"] *= m["nonzero_share"]  # only the nonzero multiply-adds
+    m["budget"] = m["bare"] * (1 / TARGET - 1)
+    m["best_ratio"] = m["bare"] / (m["bare"] + min(m["block"], m["dgemv"]))
+    return m
+
+
+def ceiling_table() -> str:
+    """The Padé-200 ceiling as a table (see :func:`pade_ceiling`)."""
+    if not COMPILED_AVAILABLE:
+        return ""
+    m = pade_ceiling()
+    verdict = "blocked" if m["best_ratio"] < TARGET else "reachable"
+    return (
+        f"\n\n### Padé-{PADE_ORDER}, pitch c172p: the ceiling ({verdict} at {TARGET:.2f}x bare)\n\n"
+        "Per step, µs (medians of paired rounds): the bare JSBSim loop (steps only); what a run may "
+        f"add to it at {TARGET:.2f}x; the compiled closed loop (set-up included); the compiled "
+        f"Padé-{PADE_ORDER} block alone, warm (its matrix is block lower triangular, "
+        f"{m['nonzero_share']:.0%} nonzero, and only those entries are used); a BLAS dgemv of the "
+        "same 201×201 matrix alone (the memory-traffic floor of one matrix-vector product); the "
+        "nonzero multiply-adds at this CPU's matrix-matrix rate (arithmetic only); and the best "
+        "ratio bare/(bare + the faster of block and dgemv).\n\n"
+        + table(
+            [
+                "bare step",
+                f"budget at {TARGET:.2f}",
+                "closed step",
+                "block alone",
+                "dgemv alone",
+                "arithmetic only",
+                "best ratio",
+            ],
+            [
+                [
+                    f"{m['bare']:.2f}",
+                    f"{m['budget']:.2f}",
+                    f"{m['closed']:.2f}",
+                    f"{m['block']:.2f}",
+                    f"{m['dgemv']:.2f}",
+                    f"{m['gemm']:.2f}",
+                    f"{m['best_ratio']:.2f}",
+                ]
+            ],
+        )
+    )
 
 
 def main() -> str:
@@ -141,6 +244,7 @@ def main() -> str:
         f"### Closed loop vs bare JSBSim loop (no logging, 120 Hz, set-up included; "
         f"sim.engine._fastloop {built}; median of {REPEAT} paired rounds)\n\n"
         + table(["run", "aircraft", "executor", "steps", "ratio bare/closed", "~90 % interval"], rows)
+        + ceiling_table()
     )
 
 
