@@ -50,6 +50,8 @@ def resolved_remnant_rms(spec: RunSpec) -> float | None:
         return None
     if remnant.get("rms") is not None:
         return float(remnant["rms"])
+    if float(remnant["ratio"]) == 0.0:
+        return 0.0
     return _from_ratio(spec.to_json())
 
 

@@ -92,6 +92,13 @@ def test_a_ratio_is_resolved_by_a_run_without_remnant(tmp_path):
     np.testing.assert_array_equal(again.signals["pilot_output"], result.signals["pilot_output"])
 
 
+def test_a_zero_ratio_is_no_remnant(tmp_path):
+    zero = run(spec_with("{ratio=0.0}", duration=1), tmp_path)
+    plain = run(RunSpec.from_scenario("pitch_step", duration=1), tmp_path)
+    assert not np.any(zero.signals["remnant"])
+    np.testing.assert_array_equal(zero.signals["pilot_output"], plain.signals["pilot_output"])
+
+
 def test_the_seed_picks_the_remnant(tmp_path):
     one = run(spec_with("{rms=0.01}", "seed=1", duration=1), tmp_path)
     two = run(spec_with("{rms=0.01}", "seed=2", duration=1), tmp_path)
