@@ -29,7 +29,15 @@ from pilots.errors import ConfigError, ConfigTypeError
 
 
 def remnant_pole(dt: float, Tn: float) -> float:
-    """The AR(1) coefficient ``a = exp(-dt/Tn)`` of the sampled filter."""
+    """The AR(1) coefficient ``a = exp(-dt/Tn)`` of the sampled filter.
+
+    Parameters
+    ----------
+    dt : float
+        Sample time, s.
+    Tn : float
+        Time constant of ``1/(Tn s + 1)``, s.
+    """
     return math.exp(-dt / Tn)
 
 
