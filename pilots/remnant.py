@@ -25,6 +25,7 @@ import numbers
 import numpy as np
 from scipy.signal import lfilter
 
+from pilots._checks import check_nonnegative, check_positive
 from pilots.errors import ConfigError, ConfigTypeError
 
 
@@ -39,6 +40,16 @@ def remnant_pole(dt: float, Tn: float) -> float:
         Time constant of ``1/(Tn s + 1)``, s.
     """
     return math.exp(-dt / Tn)
+
+
+def _count(value: object, name: str) -> int:
+    """``value`` as an int >= 0, or a ConfigTypeError / ConfigError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ConfigTypeError(f"{name} must be an integer, got {value!r}")
+    count = int(value)
+    if count < 0:
+        raise ConfigError(f"{name} must be >= 0, got {value!r}")
+    return count
 
 
 def remnant_sequence(n: int, dt: float, Tn: float, rms: float, seed: int) -> np.ndarray:
@@ -67,24 +78,15 @@ def remnant_sequence(n: int, dt: float, Tn: float, rms: float, seed: int) -> np.
     pilots.errors.ConfigError
         A value outside its range (ConfigTypeError for a non-number).
     """
-    for name, value in (("n", n), ("seed", seed)):
-        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-            raise ConfigTypeError(f"remnant {name} must be an integer, got {value!r}")
-        if value < 0:
-            raise ConfigError(f"remnant {name} must be >= 0, got {value!r}")
-    for name, value, low_open in (("dt", dt, True), ("Tn", Tn, True), ("rms", rms, False)):
-        if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            raise ConfigTypeError(f"remnant {name} must be a number, got {value!r}")
-        if not math.isfinite(value) or value < 0 or (low_open and value == 0):
-            raise ConfigError(
-                f"remnant {name} must be a finite number {'>' if low_open else '>='} 0, got {value!r}"
-            )
-    w = np.random.Generator(np.random.PCG64(int(seed))).standard_normal(int(n))
-    if n == 0:
+    count, seed_value = _count(n, "remnant n"), _count(seed, "remnant seed")
+    dt, Tn = check_positive(dt, "remnant dt"), check_positive(Tn, "remnant Tn")
+    rms = check_nonnegative(rms, "remnant rms")
+    w = np.random.Generator(np.random.PCG64(seed_value)).standard_normal(count)
+    if count == 0:
         return w
-    a = remnant_pole(float(dt), float(Tn))
-    gain = float(rms) * math.sqrt(-math.expm1(-2.0 * float(dt) / float(Tn)))  # σ √(1 - a²)
-    first = float(rms) * w[0]
+    a = remnant_pole(dt, Tn)
+    gain = rms * math.sqrt(-math.expm1(-2.0 * dt / Tn))  # σ √(1 - a²)
+    first = rms * w[0]
     rest = lfilter([gain], [1.0, -a], w[1:], zi=[a * first])[0]
     return np.concatenate([[first], rest])
 
