@@ -236,3 +236,21 @@ def user_module(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Callable[[st
         return {**os.environ, "PYTHONPATH": path}
 
     return write
+
+
+GAIN_PILOT_SOURCE = (
+    "class Gain:\n"
+    "    def __init__(self, dt, k):\n        self.k = k\n"
+    "    def reset(self):\n        pass\n"
+    "    def step(self, e):\n        return self.k * e\n"
+)
+
+
+@pytest.fixture
+def gain_pilot(user_module: Callable[[str, str], dict]) -> list[str]:
+    """A user pilot class u = k·e (module ``gain_pilot``): the overrides that fly it with k = 0.04.
+
+    The same output as the built-in P-TD with Kp = 0.04 and no delay, on the Python executor.
+    """
+    user_module("gain_pilot", GAIN_PILOT_SOURCE)
+    return ['pilot.kind="gain_pilot:Gain"', "pilot.params={k=0.04}"]

@@ -40,7 +40,41 @@ def _library(parse: Callable[[str], T], text: str) -> T:
         raise argparse.ArgumentTypeError(_FLAG_PREFIX.sub("", str(exc), count=1)) from None
 
 
-# -- polynomials -------------------------------------------------------------------------
+# -- lists of numbers ----------------------------------------------------------------------
+def number_list(text: str, noun: str, example: str, positive: bool = False) -> list[float]:
+    """One command-line word of numbers separated by commas or spaces -> floats.
+
+    Parameters
+    ----------
+    text : str
+        The word.
+    noun : str
+        What one number is, for the messages (``"coefficient"``, ``"frequency"``).
+    example : str
+        A hint that ends every message (``"e.g. --den 0.4 1 or --den 0.4,1"``).
+    positive : bool
+        Only numbers > 0 are allowed.
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        A part that is not a finite number (> 0 if ``positive``), or a word without numbers.
+    """
+    values = []
+    for part in (p for p in text.replace(",", " ").split() if p):
+        try:
+            value = float(part)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and (value > 0 or not positive)):
+            kind = f"a {noun} > 0" if positive else "a finite number"
+            raise argparse.ArgumentTypeError(f"{part!r} is not {kind}; {example}")
+        values.append(value)
+    if not values:
+        raise argparse.ArgumentTypeError(f"no {noun} in {text!r}; {example}")
+    return values
+
+
 def coefficients(text: str) -> list[float]:
     """One ``--num``/``--den`` word -> its numbers: ``"0.4,1"`` -> [0.4, 1.0], ``"1"`` -> [1.0].
 
@@ -58,21 +92,9 @@ def coefficients(text: str) -> list[float]:
     argparse.ArgumentTypeError
         A part that is not a finite number, or a word without numbers.
     """
-    values = []
-    for part in (p for p in text.replace(",", " ").split() if p):
-        try:
-            value = float(part)
-        except ValueError:
-            value = math.nan
-        if not math.isfinite(value):
-            raise argparse.ArgumentTypeError(
-                f"{part!r} is not a finite number; give coefficients highest power first, "
-                "e.g. --den 0.4 1 or --den 0.4,1"
-            )
-        values.append(value)
-    if not values:
-        raise argparse.ArgumentTypeError(f"no coefficient in {text!r}; e.g. --den 0.4 1 or --den 0.4,1")
-    return values
+    return number_list(
+        text, "coefficient", "give coefficients highest power first, e.g. --den 0.4 1 or --den 0.4,1"
+    )
 
 
 class _Concatenate(argparse.Action):

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 import aircraft as catalogue
 from sim.cli.arguments import add_override_argument
@@ -94,9 +95,7 @@ def open_live(mode: str):
 
 
 def handle(args: argparse.Namespace) -> int:
-    from sim.cli.run_cmd import report_run
     from sim.realtime.devices import parse_device
-    from sim.realtime.session import fly
 
     kind, _ = usage_checked(parse_device, args.input)
     if args.no_realtime and kind != "replay":
@@ -114,20 +113,44 @@ def handle(args: argparse.Namespace) -> int:
             duration=args.duration,
         )
         out = writable_dir(args.out)
-        live = open_live(args.live)
-        try:
-            result = usage_checked(
-                fly,
-                spec,
-                out,
-                realtime=not args.no_realtime,
-                stream=live.stream,
-                viewer=live.viewer,
-                output_dir=out / "jsbsim",
-            )
-        except InterruptedAfterRun as late:  # the run and its log were complete already
-            result = late.result
-        finally:
-            if live.stream is not None:
-                live.stream.flush()
-        return report_run(args, spec, result)
+        return fly_and_report(args, spec, out, out, realtime=not args.no_realtime)
+
+
+def fly_and_report(
+    args: argparse.Namespace, spec: RunSpec, log_dir: Path | None, out: Path, realtime: bool
+) -> int:
+    """Fly ``spec`` paced (``realtime``) and streamed to ``args.live``; report it as ``pitl run`` does.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The command line (``live`` and what :func:`sim.cli.run_cmd.report_run` reads).
+    spec : RunSpec
+        The run.
+    log_dir : Path or None
+        Where its log goes (None: not logged).
+    out : Path
+        The output folder (JSBSim writes into ``out/jsbsim``).
+    realtime : bool
+        Pace the run to the wall clock.
+    """
+    from sim.cli.run_cmd import report_run
+    from sim.realtime.session import fly
+
+    live = open_live(args.live)
+    try:
+        result = usage_checked(
+            fly,
+            spec,
+            log_dir,
+            realtime=realtime,
+            stream=live.stream,
+            viewer=live.viewer,
+            output_dir=out / "jsbsim",
+        )
+    except InterruptedAfterRun as late:  # the run and its log were complete already
+        result = late.result
+    finally:
+        if live.stream is not None:
+            live.stream.flush()
+    return report_run(args, spec, result)

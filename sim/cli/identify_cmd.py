@@ -9,25 +9,15 @@ from pathlib import Path
 import numpy as np
 
 from pilots import KINDS
+from sim.cli.arguments import number_list
 from sim.cli.common import UsageError, format_table, print_json, usage_checked, writable_dir
 
 
 def _frequencies(text: str) -> list[float]:
     """``w1,w2,...`` (rad/s) -> floats."""
-    values = []
-    for part in (p for p in text.replace(",", " ").split() if p):
-        try:
-            value = float(part)
-        except ValueError:
-            value = math.nan
-        if not (math.isfinite(value) and value > 0):
-            raise argparse.ArgumentTypeError(
-                f"{part!r} is not a frequency > 0 rad/s; give w1,w2,... e.g. --frequencies 0.2,0.5,1.1"
-            )
-        values.append(value)
-    if not values:
-        raise argparse.ArgumentTypeError(f"no frequency in {text!r}; e.g. --frequencies 0.2,0.5,1.1")
-    return values
+    return number_list(
+        text, "frequency", "give w1,w2,... rad/s, e.g. --frequencies 0.2,0.5,1.1", positive=True
+    )
 
 
 def _window(text: str) -> tuple[float, float]:

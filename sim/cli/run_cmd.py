@@ -25,7 +25,7 @@ import aircraft as catalogue
 from pilots.errors import PitlError
 from sim.cli.arguments import add_override_argument, delay, delay_list
 from sim.cli.common import UsageError, format_table, print_json, tty_progress, usage_checked, writable_dir
-from sim.cli.fly_cmd import add_live_argument, open_live
+from sim.cli.fly_cmd import add_live_argument, fly_and_report
 from sim.engine.interrupts import interrupts_as_keyboard_interrupt
 from sim.engine.run import INTERRUPTED, InterruptedAfterRun, RunResult, run
 from sim.engine.spec import RunSpec
@@ -103,7 +103,7 @@ def handle(args: argparse.Namespace) -> int:
                 raise UsageError("--compare flies its runs as fast as possible: drop --realtime and --live")
             return _compare(args, spec, out)
         if args.realtime or args.live != "none":
-            return _paced(args, spec, out)
+            return fly_and_report(args, spec, None if args.no_log else out, out, realtime=args.realtime)
         try:
             if args.no_log:
                 result = usage_checked(run, spec, out / "jsbsim")
@@ -112,29 +112,6 @@ def handle(args: argparse.Namespace) -> int:
         except InterruptedAfterRun as late:  # the run and its log were complete already
             result = late.result
         return report_run(args, spec, result)
-
-
-def _paced(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
-    """One run paced (``--realtime``) and/or streamed (``--live``), logged unless ``--no-log``."""
-    from sim.realtime.session import fly
-
-    live = open_live(args.live)
-    try:
-        result = usage_checked(
-            fly,
-            spec,
-            None if args.no_log else out,
-            realtime=args.realtime,
-            stream=live.stream,
-            viewer=live.viewer,
-            output_dir=out / "jsbsim",
-        )
-    except InterruptedAfterRun as late:  # the run and its log were complete already
-        result = late.result
-    finally:
-        if live.stream is not None:
-            live.stream.flush()
-    return report_run(args, spec, result)
 
 
 def _exit_code(results: list[RunResult]) -> int:

@@ -130,17 +130,8 @@ def test_the_compiled_exact_delay_is_the_closed_form(tmp_path, tau):
     np.testing.assert_array_equal(result.signals["pilot_state_0"], gain * result.signals["error"])
 
 
-def test_a_user_pilot_class_runs_on_the_python_executor(tmp_path, monkeypatch):
-    (tmp_path / "gain_pilot.py").write_text(
-        "class Gain:\n"
-        "    def __init__(self, dt, k):\n        self.k = k\n"
-        "    def reset(self):\n        pass\n"
-        "    def step(self, e):\n        return self.k * e\n"
-    )
-    monkeypatch.syspath_prepend(str(tmp_path))
-    spec = RunSpec.from_scenario(
-        "pitch_step", ['pilot.kind="gain_pilot:Gain"', "pilot.params={k=0.04}"], duration=2
-    )
+def test_a_user_pilot_class_runs_on_the_python_executor(tmp_path, gain_pilot):
+    spec = RunSpec.from_scenario("pitch_step", gain_pilot, duration=2)
     user = run(spec, tmp_path)
     builtin = run(RunSpec.from_scenario("pitch_step", delay="none", duration=2), tmp_path)
     assert (user.engine, builtin.engine) == ("python", "compiled")

@@ -105,16 +105,8 @@ def test_the_seed_picks_the_remnant(tmp_path):
     assert not np.array_equal(one.signals["remnant"], two.signals["remnant"])
 
 
-def test_a_user_pilot_class_gets_the_remnant_too(tmp_path, monkeypatch):
-    (tmp_path / "gain_pilot.py").write_text(
-        "class Gain:\n"
-        "    def __init__(self, dt, k):\n        self.k = k\n"
-        "    def reset(self):\n        pass\n"
-        "    def step(self, e):\n        return self.k * e\n"
-    )
-    monkeypatch.syspath_prepend(str(tmp_path))
-    kind = ['pilot.kind="gain_pilot:Gain"', "pilot.params={k=0.04}"]
-    user = run(spec_with("{rms=0.01}", *kind, duration=2), tmp_path)
+def test_a_user_pilot_class_gets_the_remnant_too(tmp_path, gain_pilot):
+    user = run(spec_with("{rms=0.01}", *gain_pilot, duration=2), tmp_path)
     builtin = run(spec_with("{rms=0.01}", delay="none", duration=2), tmp_path)
     assert (user.engine, builtin.engine) == ("python", "compiled")
     np.testing.assert_array_equal(user.signals["pilot_output"], builtin.signals["pilot_output"])
