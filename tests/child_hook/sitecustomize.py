@@ -34,8 +34,11 @@ class _CountFDMs:
             real = module.FGFDMExec
 
             def counted(*args, **kwargs):
-                with open(_LOG, "a") as log:
-                    log.write(f"{os.getpid()}\n")
+                try:
+                    with open(_LOG, "a") as log:
+                        log.write(f"{os.getpid()}\n")
+                except OSError:  # a process that may not write there (a worker run as another user)
+                    pass
                 return real(*args, **kwargs)
 
             module.FGFDMExec = counted
