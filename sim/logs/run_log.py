@@ -74,10 +74,7 @@ class RunLog:
     @property
     def name(self) -> str:
         """File name without ``.mcap`` / ``.mcap.partial``."""
-        name = self.path.name
-        for suffix in (PARTIAL_SUFFIX, ".mcap"):
-            name = name.removesuffix(suffix)
-        return name
+        return log_stem(self.path)
 
     @property
     def t_end(self) -> float:
@@ -331,3 +328,33 @@ def read_logs(paths: list[str | os.PathLike]) -> tuple[list[RunLog], list[str], 
                 skipped.append(str(exc))
         truncated += [str(w.message) for w in caught if issubclass(w.category, TruncatedLogWarning)]
     return logs, skipped, truncated
+
+
+IDENTIFICATION_SUFFIX = ".identify.json"
+"""Suffix of the identification result stored beside a log (``pitl identify``)."""
+
+
+def identification_path(log_path: str | os.PathLike[str]) -> Path:
+    """``<log stem>.identify.json`` beside a log: where ``pitl identify`` stores its result.
+
+    Parameters
+    ----------
+    log_path : path-like
+        The ``.mcap`` (or ``.mcap.partial``) log.
+    """
+    p = Path(log_path)
+    return p.with_name(log_stem(p) + IDENTIFICATION_SUFFIX)
+
+
+def log_stem(log_path: str | os.PathLike[str]) -> str:
+    """A log's file name without ``.mcap`` / ``.mcap.partial``.
+
+    Parameters
+    ----------
+    log_path : path-like
+        The log.
+    """
+    name = Path(log_path).name
+    for suffix in (PARTIAL_SUFFIX, ".mcap"):
+        name = name.removesuffix(suffix)
+    return name

@@ -31,7 +31,7 @@ import numpy as np
 
 from pilots.errors import ConfigError
 from sim.logs.encoding import FT, attitude_quaternions, local_frame, local_positions
-from sim.logs.run_log import RunLog
+from sim.logs.run_log import RunLog, identification_path
 
 APP_ID = "pitl_review"
 TIMELINE = "sim_time"
@@ -214,6 +214,69 @@ def log_runs(rec, logs: Sequence[RunLog]) -> None:
             rr.TextDocument(spec_markdown(log, name), media_type=rr.MediaType.MARKDOWN),
             static=True,
         )
+        _log_identification(rec, log, name, colour)
+
+
+FREQUENCY_TIMELINE = "frequency_mrad_s"
+"""Sequence timeline of an identification's forcing lines (ω in mrad/s): pick it in the
+time panel to see the describing function against frequency."""
+
+
+def identification(log: RunLog) -> dict | None:
+    """The ``pitl identify`` result stored beside ``log`` (None: none, or not readable as one)."""
+    path = identification_path(log.path)
+    try:
+        result = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    keys = ("model", "params", "frequencies_rad_s", "describing_function")
+    return result if isinstance(result, dict) and all(k in result for k in keys) else None
+
+
+def identification_markdown(result: Mapping, name: str) -> str:
+    """The fitted model, its parameters with standard errors, VAF and cost as markdown."""
+    stderr = result.get("stderr") or {}
+    rows = "\n".join(
+        f"| {k} | {v:.6g} | {stderr[k]:.3g} |"
+        if isinstance(stderr.get(k), (int, float))
+        else f"| {k} | {v} | – |"
+        for k, v in result["params"].items()
+    )
+    vaf = result.get("vaf_pct")
+    return (
+        f"# {name}: identified pilot\n\n**model**: {result['model']}"
+        + (f", **VAF** {vaf:.2f} %" if isinstance(vaf, (int, float)) else "")
+        + f", {len(result['frequencies_rad_s'])} forcing lines\n\n"
+        f"| parameter | value | standard error |\n|---|---|---|\n{rows}\n"
+    )
+
+
+def _log_identification(rec, log: RunLog, name: str, colour) -> None:
+    """The identification stored beside the log: a text document and |H|, ∠H at the lines."""
+    import rerun as rr
+
+    result = identification(log)
+    if result is None:
+        return
+    base = f"/run/{name}/identification"
+    rec.log(
+        base,
+        rr.TextDocument(identification_markdown(result, name), media_type=rr.MediaType.MARKDOWN),
+        static=True,
+    )
+    h = np.array([complex(re, im) for re, im in result["describing_function"]])
+    w = np.asarray(result["frequencies_rad_s"], dtype=float)
+    index = [rr.TimeColumn(FREQUENCY_TIMELINE, sequence=np.round(w * 1000).astype(np.int64))]
+    for signal, values in (
+        ("gain_db", 20 * np.log10(np.abs(h))),
+        ("phase_deg", np.degrees(np.unwrap(np.angle(h)))),
+    ):
+        rec.log(
+            f"{base}/{signal}", rr.SeriesPoints(colors=[colour], names=[f"{name}: {signal}"]), static=True
+        )
+        rr.send_columns(
+            f"{base}/{signal}", indexes=index, columns=rr.Scalars.columns(scalars=values), recording=rec
+        )
 
 
 def _groups(log: RunLog) -> dict[str, list[str]]:
@@ -366,7 +429,14 @@ def make_blueprint(logs: Sequence[RunLog], names: Sequence[str]):
         + [f"/run/{n}/trajectory" for n in names]
         + [f"/run/{n}/pose/**" for n in names],
     )
-    specs = rrb.Tabs(*[rrb.TextDocumentView(origin=f"/run/{n}/spec", name=n) for n in names])
+    identified = [n for log, n in zip(logs, names, strict=True) if identification(log) is not None]
+    specs = rrb.Tabs(
+        *[rrb.TextDocumentView(origin=f"/run/{n}/spec", name=n) for n in names],
+        *[
+            rrb.TextDocumentView(origin=f"/run/{n}/identification", name=f"{n}: identified")
+            for n in identified
+        ],
+    )
     plots = rrb.Tabs(rrb.Grid(*key_views, name="runs compared"), rrb.Grid(*views, name="all signals"))
     layout = rrb.Horizontal(plots, rrb.Vertical(spatial, specs, row_shares=[3, 2]), column_shares=[3, 2])
     return rrb.Blueprint(

@@ -34,10 +34,10 @@ from pilots.identification import (
 )
 from pilots.identification.fitting import DEFAULT_STARTS
 from sim.logs.encoding import PARTIAL_SUFFIX
+from sim.logs.run_log import identification_path
 
 ERROR_COLUMN, OUTPUT_COLUMN, FORCING_COLUMN = "error", "pilot_output", "command"
 """Signals of a pitl log used as e, u and the (target) forcing."""
-RESULT_SUFFIX = ".identify.json"
 
 
 @dataclass
@@ -429,21 +429,6 @@ def result_dict(ident: Identification) -> dict[str, Any]:
     }
 
 
-def result_path(log_path: str | os.PathLike[str]) -> Path:
-    """``<log stem>.identify.json`` beside a log.
-
-    Parameters
-    ----------
-    log_path : path-like
-        The ``.mcap`` (or ``.mcap.partial``) log.
-    """
-    p = Path(log_path)
-    name = p.name
-    for suffix in (PARTIAL_SUFFIX, ".mcap"):
-        name = name.removesuffix(suffix)
-    return p.with_name(name + RESULT_SUFFIX)
-
-
 def store_beside_logs(ident: Identification) -> list[Path]:
     """Write the JSON result beside every log input (``<log stem>.identify.json``).
 
@@ -455,7 +440,7 @@ def store_beside_logs(ident: Identification) -> list[Path]:
     written = []
     for s in ident.sources:
         if s.is_log:
-            path = result_path(s.path)
+            path = identification_path(s.path)
             path.write_text(json.dumps(ident.result, indent=2) + "\n")
             written.append(path)
     return written
@@ -637,6 +622,5 @@ __all__ = [
     "pade_bias_table",
     "plot_identification",
     "result_dict",
-    "result_path",
     "store_beside_logs",
 ]

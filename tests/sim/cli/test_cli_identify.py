@@ -140,3 +140,18 @@ def test_pitl_run_then_identify_gives_back_the_pilot(tmp_path):
     assert r["params"]["tau"] == pytest.approx(flown["delay"]["tau"], abs=0.005)
     stored = log.with_name(log.name.removesuffix(".mcap") + ".identify.json")
     assert r["stored"] == [str(stored)] and json.loads(stored.read_text())["params"] == r["params"]
+    # pitl review shows the stored result beside the run: its table and |H|, ∠H at the lines
+    rrd = tmp_path / "review.rrd"
+    review = run_pitl("review", log, "-o", rrd)
+    assert review.returncode == 0, review.stderr
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(str(rrd))
+    chunks = [c for rec in reader.recordings() for c in reader.stream(store=rec).to_chunks()]
+    base = f"/run/{log.name.removesuffix('.mcap')}/identification"
+    by_entity = {c.entity_path: c for c in chunks}
+    assert {base, f"{base}/gain_db", f"{base}/phase_deg"} <= set(by_entity)
+    gain = [c for c in chunks if c.entity_path == f"{base}/gain_db" and not c.is_static]
+    assert sum(c.num_rows for c in gain) == len(r["frequencies_rad_s"])
+    text = str(by_entity[base].to_record_batch().to_pydict())
+    assert f"{r['params']['tau']:.6g}" in text and r["model"] in text

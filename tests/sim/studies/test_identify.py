@@ -23,12 +23,12 @@ from pilots.errors import ConfigError
 from pilots.identification import DescribingFunction, PilotModel, Window, fit
 from sim.engine.spec import RunSpec
 from sim.logs.recorder import run_logged
+from sim.logs.run_log import identification_path
 from sim.studies.identify import (
     csv_source,
     identify_inputs,
     load_inputs,
     pade_bias,
-    result_path,
     store_beside_logs,
 )
 
@@ -74,7 +74,7 @@ def test_a_flown_pd_1o_td_pilot_is_given_back(pd_log):
     assert len(r["frequencies_rad_s"]) == 8 and r["vaf_pct"] > 99.0
     assert r["truth"]["kind"] == "PD-1O-TD"
     written = store_beside_logs(ident)
-    assert written == [result_path(pd_log)] and written[0].name == "pd.identify.json"
+    assert written == [identification_path(pd_log)] and written[0].name == "pd.identify.json"
     assert json.loads(written[0].read_text()) == json.loads(json.dumps(r))
 
 
