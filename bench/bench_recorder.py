@@ -164,7 +164,7 @@ def main() -> str:
             for name, m in best.items()
         ]
     return (
-        "### MCAP logging cost (full rate; goal: logged/unlogged ≤ 1.15)\n\n"
+        "### MCAP logging cost (full rate; goal: logged/unlogged ≤ 1.10)\n\n"
         "'best ratio' divides best run times; 'median ratio' is the median over rounds of "
         "each run against the unlogged run of its round, with its 95 % confidence interval. 'in recorder' is the time spent "
         "inside begin/write/end; the rest of the difference is the run loop's own logging "

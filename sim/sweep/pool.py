@@ -10,6 +10,7 @@ import asyncio
 import logging
 import multiprocessing as mp
 import os
+import queue
 import signal
 import sys
 import threading
@@ -87,11 +88,24 @@ def _worker_main(conn: Connection, parent_pid: int | None = None) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if parent_pid is not None:
         _die_with_parent(parent_pid)
+    batches: queue.SimpleQueue[list[SweepTask] | None] = queue.SimpleQueue()
+
+    def read() -> None:
+        """Take batches off the pipe as they come, so the client never blocks sending one
+        while this worker is sending rows (a batch of long runs carries their baselines'
+        signals: more than a pipe holds)."""
+        while True:
+            try:
+                tasks = conn.recv()
+            except (EOFError, OSError):
+                tasks = None
+            batches.put(tasks)
+            if tasks is None:
+                return
+
+    threading.Thread(target=read, name="pitl-batches", daemon=True).start()
     while True:
-        try:
-            tasks = conn.recv()
-        except (EOFError, KeyboardInterrupt):
-            return
+        tasks = batches.get()
         if tasks is None:
             return
         for task in tasks:  # each row as its run ends, then None: the batch is done
