@@ -11,7 +11,6 @@ import json
 import control
 import numpy as np
 import pytest
-from conftest import run_pitl
 
 PILOT = control.tf([0.02 * 0.5, 0.02], [0.1, 1.0])  # PD-1O-TD: Kp 0.02, Tp 0.5, T1 0.1
 TAU = 0.3
@@ -37,10 +36,10 @@ def write_csv(path, duration=80.0, nan_at=None, forcing_scale=1.0):
 CSV_FLAGS = ["--time", "t", "--error", "e", "--output", "u"]
 
 
-def test_a_csv_is_identified_with_lines_from_its_forcing_column(tmp_path):
+def test_a_csv_is_identified_with_lines_from_its_forcing_column(pitl_main, tmp_path):
     path = tmp_path / "run.csv"
     w = write_csv(path)
-    proc = run_pitl(
+    proc = pitl_main(
         "identify",
         path,
         *CSV_FLAGS,
@@ -65,11 +64,11 @@ def test_a_csv_is_identified_with_lines_from_its_forcing_column(tmp_path):
     assert r["stored"] == []  # nothing is written beside a CSV file
 
 
-def test_a_csv_with_given_frequencies_and_a_fixed_parameter(tmp_path):
+def test_a_csv_with_given_frequencies_and_a_fixed_parameter(pitl_main, tmp_path):
     path = tmp_path / "run.csv"
     w = write_csv(path)
     freqs = ",".join(f"{x:.12g}" for x in w)
-    proc = run_pitl(
+    proc = pitl_main(
         "identify",
         path,
         *CSV_FLAGS,
@@ -104,34 +103,34 @@ def test_a_csv_with_given_frequencies_and_a_fixed_parameter(tmp_path):
         ("unknown model", ["--forcing", "f", "--model", "PID"], "--model must be a pilot kind"),
     ],
 )
-def test_bad_input_is_one_line_and_exit_2(tmp_path, case, extra, expected):
+def test_bad_input_is_one_line_and_exit_2(pitl_main, tmp_path, case, extra, expected):
     path = tmp_path / "run.csv"
     write_csv(path)
     if case == "no forcing lines":
         text = path.read_text().splitlines()
         rows = [text[0] + ",zero"] + [line + ",0" for line in text[1:]]
         path.write_text("\n".join(rows) + "\n")
-    proc = run_pitl("identify", path, *CSV_FLAGS, *extra, "--no-plots")
+    proc = pitl_main("identify", path, *CSV_FLAGS, *extra, "--no-plots")
     assert proc.returncode == 2, (proc.returncode, proc.stderr)
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("pitl: error:"), proc.stderr
     assert expected in lines[0]
 
 
-def test_nan_in_a_column_is_refused(tmp_path):
+def test_nan_in_a_column_is_refused(pitl_main, tmp_path):
     path = tmp_path / "run.csv"
     write_csv(path, nan_at=123)
-    proc = run_pitl("identify", path, *CSV_FLAGS, "--forcing", "f", "--model", "P-TD", "--no-plots")
+    proc = pitl_main("identify", path, *CSV_FLAGS, "--forcing", "f", "--model", "P-TD", "--no-plots")
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "NaN" in proc.stderr and "row 123" in proc.stderr
 
 
 @pytest.mark.jsbsim
-def test_pitl_run_then_identify_gives_back_the_pilot(tmp_path):
-    run = run_pitl("run", "pitch_sum_of_sines", "--out", tmp_path)
+def test_pitl_run_then_identify_gives_back_the_pilot(pitl_main, tmp_path):
+    run = pitl_main("run", "pitch_sum_of_sines", "--out", tmp_path)
     assert run.returncode == 0, run.stderr
     (log,) = tmp_path.glob("*.mcap")
-    proc = run_pitl("identify", log, "--json", "--no-plots")
+    proc = pitl_main("identify", log, "--json", "--no-plots")
     assert proc.returncode == 0, proc.stderr
     r = json.loads(proc.stdout)
     flown = r["truth"]
@@ -142,7 +141,7 @@ def test_pitl_run_then_identify_gives_back_the_pilot(tmp_path):
     assert r["stored"] == [str(stored)] and json.loads(stored.read_text())["params"] == r["params"]
     # pitl review shows the stored result beside the run: its table and |H|, ∠H at the lines
     rrd = tmp_path / "review.rrd"
-    review = run_pitl("review", log, "-o", rrd)
+    review = pitl_main("review", log, "-o", rrd)
     assert review.returncode == 0, review.stderr
     from rerun.chunk import RrdReader
 
