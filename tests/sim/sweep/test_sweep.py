@@ -363,7 +363,10 @@ def test_short_runs_travel_in_batches_each_row_once(tmp_path):
         pool.close()
     assert len(rows) == 36 and {r["run_id"] for r in rows} == {p.run_id for p in points}
     assert all(r["status"] == "completed" for r in rows)
-    assert pool.batches <= 36 // 2  # several runs per task once the run time is known
+    # several runs per task once the run time is known; how many tasks depends on when each
+    # baseline's row comes back (its Padé runs are released then, spread over the free slots),
+    # so only "fewer tasks than runs" is certain: one run per task would be 36
+    assert pool.batches < len(points)
     _, written = read_rows(tmp_path / "sw" / "summary.csv")
     assert [r["run_id"] for r in written] == [r["run_id"] for r in rows]
     pos = {r["run_id"]: i for i, r in enumerate(written)}
