@@ -199,10 +199,11 @@ def _review_sweep(args: argparse.Namespace, say) -> int:
     full_ids = [r["run_id"] for r in full_rows]
     if args.save is not None:
         writable_file(args.save, args.save_flag)
-    blueprint = blueprint_for(rows, grid_keys, logs, full_ids)
+    states = bool(args.select)  # the pilot states only for runs picked by name
+    blueprint = blueprint_for(rows, grid_keys, logs, full_ids, states)
     rid = str(uuid.UUID(hashlib.sha256(str(folder.resolve()).encode()).hexdigest()[:32]))
     rec = rr.script_setup(args, APP_ID, recording_id=rid, default_blueprint=blueprint)
-    log_sweep(rec, rows, grid_keys, logs, full_ids, _min_order_markdown(folder / "min_order.csv"))
+    log_sweep(rec, rows, grid_keys, logs, full_ids, _min_order_markdown(folder / "min_order.csv"), states)
     _flush(rec, args)
     full = sum(i in logs for i in full_ids)
     print(f"sweep {folder}: {len(rows)} runs, {len(logs)} logs; full rate for {full}", file=say)

@@ -197,18 +197,36 @@ def log_key_signals(rec, row: Mapping[str, str], log: RunLog, entity: str, colou
         )
 
 
-def log_full_rate(rec, log: RunLog, name: str, colour) -> list[str]:
+def full_rate_groups(log: RunLog, with_states: bool = True) -> dict[str, list[str]]:
+    """The signal groups a chosen run gets at full rate (lat/lon travel as the pose).
+
+    Parameters
+    ----------
+    log : RunLog
+    with_states : bool
+        Include the pilot's internal states (a Padé-n delay has n + 1 of them: the largest
+        group). Runs picked with ``--select`` get them; the automatic "all of up to 20
+        runs" does not, so that a sweep's .rrd stays smaller than its logs.
+    """
+    return {
+        g: signals
+        for g, signals in _groups(log).items()
+        if g not in NO_VIEW and (with_states or g != "pilot_state")
+    }
+
+
+def log_full_rate(rec, log: RunLog, name: str, colour, with_states: bool = True) -> list[str]:
     """A chosen run at full rate: each signal group as one multi-component series, pose, spec.
 
     Returns
     -------
     list of str
-        The groups logged.
+        The groups logged (:func:`full_rate_groups`).
     """
     import rerun as rr
 
     t = log.signals["time"]
-    groups = {g: signals for g, signals in _groups(log).items() if g not in NO_VIEW}  # lat/lon: the pose
+    groups = full_rate_groups(log, with_states)
     if t.size:
         index = [rr.TimeColumn(TIMELINE, duration=t)]
         for group, signals in groups.items():
@@ -317,6 +335,7 @@ def log_sweep(
     logs: Mapping[str, RunLog],
     full_ids: Sequence[str],
     notes: str = "",
+    with_states: bool = True,
 ) -> None:
     """Log the overview, every run's key signals and the full-rate runs into ``rec``.
 
@@ -332,6 +351,8 @@ def log_sweep(
         Run ids that get full-rate groups.
     notes : str
         Markdown added to the overview's summary.
+    with_states : bool
+        Full-rate runs include the pilot states (:func:`full_rate_groups`).
     """
     points = _points(rows, grid_keys)
     log_overview(rec, rows, grid_keys, notes)
@@ -344,7 +365,7 @@ def log_sweep(
         colour = _colour(r, orders)
         log_key_signals(rec, r, log, run_entity(r, grid_keys, points), colour)
         if r["run_id"] in wanted:
-            log_full_rate(rec, log, full_name(r, grid_keys, points), colour)
+            log_full_rate(rec, log, full_name(r, grid_keys, points), colour, with_states)
 
 
 def blueprint_for(
@@ -352,15 +373,16 @@ def blueprint_for(
     grid_keys: Sequence[str],
     logs: Mapping[str, RunLog],
     full_ids: Sequence[str],
+    with_states: bool = True,
 ):
-    """The blueprint of :func:`log_sweep`'s recording."""
+    """The blueprint of :func:`log_sweep`'s recording (``with_states`` as given to it)."""
     points = _points(rows, grid_keys)
     by_id = {r["run_id"]: r for r in rows}
     full = [full_name(by_id[i], grid_keys, points) for i in full_ids if i in logs]
     groups: dict[str, None] = {}
     for i in full_ids:
         if i in logs:
-            groups.update(dict.fromkeys(_groups(logs[i])))
+            groups.update(dict.fromkeys(full_rate_groups(logs[i], with_states)))
     return sweep_blueprint(points, full, list(groups))
 
 

@@ -112,8 +112,32 @@ def test_sweep_review_select_picks_the_full_rate_runs(pitl, sweep, tmp_path):
         "/run/all_tau_0_3_pade_2/attitude",
     }
     assert sum(e.startswith("/runs/") and e.endswith("/theta") for e in entities) == 6  # still every run
+    # runs picked by name get everything, their pilot states included
+    assert "/run/all_tau_0_2_pade_2/pilot_state" in entities
     bad = pitl("review", out, "--select", "nosuch=1", "-o", tmp_path / "x.rrd")
     assert bad.returncode == 2 and "unknown key 'nosuch'" in bad.stderr, bad.stderr
+
+
+@pytest.mark.slow
+def test_a_sweep_of_short_runs_reviews_smaller_than_its_logs(pitl, tmp_path):
+    """16 runs of 10 s (all at full rate): the fixed cost per run weighs more than for long
+    runs, and the pilot states (Padé-7 has 8) were the largest group: 1.10x the logs with
+    them. The automatic full-rate set leaves them out; the .rrd is smaller than the logs."""
+    out = tmp_path / "sw"
+    pool = LocalPool(2)
+    try:
+        rows = run_sweep(build_points("pitch_step", range(1, 8), [0.2, 0.3], duration=10.0), out, pool)
+    finally:
+        pool.close()
+    assert len(rows) == 16 and all(r["status"] == "completed" for r in rows)
+    rrd = tmp_path / "short.rrd"
+    res = pitl("review", out, "-o", rrd)
+    assert res.returncode == 0, res.stderr
+    entities = {c.entity_path for c in _chunks(rrd)}
+    assert sum(e.startswith("/run/") and e.endswith("/attitude") for e in entities) == 16
+    assert not any(e.endswith("/pilot_state") for e in entities)
+    mcap = sum(os.path.getsize(r["log"]) for r in rows)
+    assert rrd.stat().st_size <= mcap, (rrd.stat().st_size, mcap)
 
 
 def test_full_rate_for_all_of_a_small_sweep_only_and_select_on_summary_columns():
