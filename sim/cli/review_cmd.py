@@ -17,7 +17,7 @@ import sys
 import uuid
 from pathlib import Path
 
-from sim.cli.common import UsageError, writable_file
+from sim.cli.common import UsageError, usage_checked, writable_file
 
 DEFAULT_SAVE = "review.rrd"
 _OUTPUTS = ("--save", "--spawn", "--connect/--url", "--serve", "--stdout")
@@ -85,6 +85,9 @@ def choose_output(args: argparse.Namespace) -> None:
         More than one output given.
     """
     if args.url is not None:
+        from sim.review.recording import check_viewer_url
+
+        usage_checked(check_viewer_url, args.url, "--url")
         args.connect = True
     given = (args.save is not None, args.spawn, args.connect, args.serve, args.stdout)
     names = (args.save_flag, *_OUTPUTS[1:])

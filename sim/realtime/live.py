@@ -40,7 +40,7 @@ import numpy as np
 from pilots.errors import ConfigError
 from sim.engine.run import RunStopped
 from sim.logs.encoding import local_frame, local_positions
-from sim.review.recording import PALETTE, TIMELINE, _log_spatial, group_of
+from sim.review.recording import PALETTE, TIMELINE, _log_spatial, check_viewer_url, group_of
 
 if TYPE_CHECKING:
     from sim.engine.run import Recorder
@@ -92,6 +92,8 @@ def parse_live(text: str) -> tuple[str, str | None]:
         raise ConfigError(f"--live {mode} takes no argument, got {text!r}")
     if mode == "serve" and sep and not (arg.isdigit() and 1 <= int(arg) <= 65534):
         raise ConfigError(f"--live serve:PORT needs a gRPC port 1-65534, got {text!r}")
+    if mode == "connect" and sep:
+        check_viewer_url(arg, "--live connect:URL")
     return mode, (arg or None)
 
 

@@ -81,6 +81,28 @@ POSE_RATE_HZ = 30.0
 MAX_TRAJECTORY_POINTS = 5000
 
 
+VIEWER_URL = re.compile(r"rerun(\+https?)?://[^/\s]+/proxy")
+"""What Rerun 0.41's gRPC sink accepts: ``rerun[+http|+https]://HOST[:PORT]/proxy``."""
+
+
+def check_viewer_url(url: str, flag: str) -> str:
+    """``url`` if Rerun can connect to it (by its scheme), else :class:`~pilots.errors.ConfigError`.
+
+    Parameters
+    ----------
+    url : str
+        A viewer's gRPC address.
+    flag : str
+        The flag that gave it, named in the message.
+    """
+    if not VIEWER_URL.fullmatch(str(url)):
+        raise ConfigError(
+            f"{flag} needs a viewer address rerun[+http|+https]://HOST[:PORT]/proxy "
+            f"(e.g. rerun+http://127.0.0.1:9876/proxy), got {url!r}"
+        )
+    return str(url)
+
+
 def group_of(signal: str) -> str | None:
     """The group of a signal (None for ``time``)."""
     if signal == "time":
