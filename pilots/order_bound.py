@@ -7,6 +7,7 @@ plants demand) cost nothing; everything is evaluated in log space.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -124,6 +125,33 @@ def log_bound_error(plant: Plant, tau: float, order: int, omega_x: float) -> flo
     return polished_max(func, grid, func(grid), 8)[0]
 
 
+def smallest_passing_order(passes: Callable[[int], bool], max_order: int) -> int | None:
+    """Smallest n in 1..max_order with ``passes(n)``: doubling, then bisection (None: none passes).
+
+    ``passes`` is taken to be monotone (false, then true); the bisection runs between the
+    last order seen failing and the first seen passing.
+
+    Parameters
+    ----------
+    passes : callable
+        Whether order n is enough.
+    max_order : int
+        The largest order tried.
+    """
+    lo, hi = 0, 1
+    while not passes(hi):
+        if hi >= max_order:
+            return None
+        lo, hi = hi, min(2 * hi, max_order)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if passes(mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
 def bound_search(
     plant: Plant, tau: float, delta: float, max_order: int
 ) -> tuple[float, int | None, dict[int, float]]:
@@ -150,20 +178,4 @@ def bound_search(
         tried[n] = log_bound_error(plant, tau, n, omega_x)
         return tried[n] <= log_delta
 
-    hi = 1
-    while not passes(hi):
-        if hi >= max_order:
-            hi = 0
-            break
-        hi = min(2 * hi, max_order)
-    found = None
-    if hi:
-        lo = hi // 2  # fails (or 0)
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            if passes(mid):
-                hi = mid
-            else:
-                lo = mid
-        found = hi
-    return omega_x, found, tried
+    return omega_x, smallest_passing_order(passes, max_order), tried

@@ -55,6 +55,7 @@ from pilots.blocks import DISCRETISATION_METHODS
 from pilots.delays import ExactDelay, PadeDelay
 from pilots.errors import ConfigError
 from pilots.models import equaliser_block
+from pilots.order_bound import smallest_passing_order
 from sim.engine.plan import ELEVATOR_CMD, READS
 from sim.engine.run import INTERRUPTED, RunResult, run
 from sim.engine.spec import RunSpec
@@ -332,19 +333,7 @@ class Prediction:
             The largest order tried.
         """
         limit = tolerance / factor
-        passes = lambda n: self.deviation(n).max_dtheta_deg < limit  # noqa: E731
-        lo, hi = 0, 1
-        while not passes(hi):
-            if hi >= max_order:
-                return None
-            lo, hi = hi, min(2 * hi, max_order)
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            if passes(mid):
-                hi = mid
-            else:
-                lo = mid
-        return hi
+        return smallest_passing_order(lambda n: self.deviation(n).max_dtheta_deg < limit, max_order)
 
     def bracket(self, tolerance: float) -> tuple[int | None, int | None]:
         """(lo, hi): the orders where the predicted deviation crosses tolerance·2 and tolerance/2.
