@@ -23,7 +23,6 @@ import math
 import numbers
 
 import numpy as np
-from scipy.signal import lfilter
 
 from pilots._checks import check_nonnegative, check_positive
 from pilots.errors import ConfigError, ConfigTypeError
@@ -86,6 +85,8 @@ def remnant_sequence(n: int, dt: float, Tn: float, rms: float, seed: int) -> np.
         return w
     a = remnant_pole(dt, Tn)
     gain = rms * math.sqrt(-math.expm1(-2.0 * dt / Tn))  # σ √(1 - a²)
+    from scipy.signal import lfilter  # here: scipy.signal costs ~0.8 s to import, most runs have no remnant
+
     first = rms * w[0]
     rest = lfilter([gain], [1.0, -a], w[1:], zi=[a * first])[0]
     return np.concatenate([[first], rest])
