@@ -26,6 +26,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+import scipy.linalg
 
 from ._checks import check_order
 from .pade_coefficients import exact_coefficients
@@ -33,6 +34,8 @@ from .pade_coefficients import exact_coefficients
 _SMALL_ORDERS = 8
 _GROWTH = 2.5
 _MAX_NEWTON = 60
+_CHORD_CONTRACTION = 0.05
+_ROUNDING_STEP = 1e-15
 
 
 def scaled_poles(order: int) -> np.ndarray:
@@ -66,7 +69,8 @@ def _poles(order: int) -> np.ndarray:
         z = _newton(_small_order_seed(order), order)
     else:
         lower = max(_SMALL_ORDERS, int(order / _GROWTH))
-        z = _newton(_seed_from(_poles(lower), order), order)
+        lowest = max(_SMALL_ORDERS, int(lower / _GROWTH))
+        z = _newton(_seed_from(_poles(lower), _poles(lowest), order), order)
     z = _canonical(z, order)
     z.setflags(write=False)
     return z
@@ -89,26 +93,22 @@ def _upper_half(z: np.ndarray) -> np.ndarray:
     return half
 
 
-def _seed_from(lower_poles: np.ndarray, order: int) -> np.ndarray:
-    """Map the poles of a lower order onto initial guesses for ``order``.
+def _seed_from(lower_poles: np.ndarray, lowest_poles: np.ndarray, order: int) -> np.ndarray:
+    """Map the poles of two lower orders onto initial guesses for ``order``.
 
     The scaled zeros ``z/(n+1)`` lie close to a fixed curve, and the k-th zero of the
     upper half plane sits near the parameter ``u = (2k + (n+1) mod 2) / n`` along it.
-    We interpolate the lower order's curve in ``u`` (cubic, extrapolating at the ends)
-    and read off the new order's zeros.
+    We interpolate each lower order's curve in ``u`` (cubic, extrapolating at the ends),
+    read it at the new order's parameters, and extrapolate the two readings in ``1/(n+1)``
+    (the curve's leading correction): the median seed error at n = 500 falls from 2e-3 to
+    1e-6. With one lower order (``lowest_poles`` of the same order) there is no extrapolation.
     """
-    m = lower_poles.size
-    half_m = _upper_half(lower_poles)
-    u_m = (2 * np.arange(half_m.size) + (m + 1) % 2) / m
-    w_m = half_m / (m + 1)
-    n_half = (order + 1) // 2
-    u_n = (2 * np.arange(n_half) + (order + 1) % 2) / order
-    if half_m.size >= 4:
-        deg = 3
-    else:
-        deg = max(half_m.size - 1, 0)
-    w_n = _local_poly_interp(u_m, w_m, u_n, deg)
-    upper = w_n * (order + 1)
+    upper = _curve_at(lower_poles, order)
+    m, k = lower_poles.size, lowest_poles.size
+    if k < m:
+        slope = (upper - _curve_at(lowest_poles, order)) / (1 / (m + 1) - 1 / (k + 1))
+        upper = upper + slope * (1 / (order + 1) - 1 / (m + 1))
+    upper = upper * (order + 1)
     if order % 2:
         upper[0] = upper[0].real + 0.0j
         seeds = np.concatenate([upper, np.conj(upper[1:])])
@@ -116,6 +116,16 @@ def _seed_from(lower_poles: np.ndarray, order: int) -> np.ndarray:
         upper = np.where(upper.imag <= 0, upper.real + 1e-3j * abs(upper), upper)
         seeds = np.concatenate([upper, np.conj(upper)])
     return seeds
+
+
+def _curve_at(lower_poles: np.ndarray, order: int) -> np.ndarray:
+    """The scaled upper-half zeros ``z/(m+1)`` of a lower order m, read at ``order``'s ``u``."""
+    m = lower_poles.size
+    half_m = _upper_half(lower_poles)
+    u_m = (2 * np.arange(half_m.size) + (m + 1) % 2) / m
+    u_n = (2 * np.arange((order + 1) // 2) + (order + 1) % 2) / order
+    deg = 3 if half_m.size >= 4 else max(half_m.size - 1, 0)
+    return _local_poly_interp(u_m, half_m / (m + 1), u_n, deg)
 
 
 def _local_poly_interp(x: np.ndarray, y: np.ndarray, x_new: np.ndarray, deg: int) -> np.ndarray:
@@ -150,27 +160,23 @@ def _symmetric_layout(z: np.ndarray, order: int) -> np.ndarray:
     return np.concatenate([upper, np.conj(upper), np.array(real, dtype=complex)])
 
 
-def _residual_and_jacobian(z: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
-    """Residuals and complex Jacobian rows of the upper poles and the real one (if any).
+def _residual(z: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Residuals of the upper poles and the real one (if any), and the ``1/(z_k - z_j)`` behind them.
 
     The other equations are the conjugates of these (``z`` in :func:`_symmetric_layout`).
     """
-    m = order // 2
-    rows = np.r_[0:m, 2 * m : order]
+    rows = np.r_[0 : order // 2, 2 * (order // 2) : order]
     own = (np.arange(rows.size), rows)
     diff = z[rows, None] - z[None, :]
     diff[own] = 1.0
     inv = 1.0 / diff
     inv[own] = 0.0
-    zr = z[rows]
-    residual = inv.sum(axis=1) - order / zr - 0.5
-    jac = inv * inv
-    jac[own] = -jac.sum(axis=1) + order / (zr * zr)
-    return residual, jac
+    return inv.sum(axis=1) - order / z[rows] - 0.5, inv
 
 
-def _symmetric_step(res: np.ndarray, jac: np.ndarray, order: int) -> np.ndarray:
-    """The Newton step of the full complex system, solved as the real n x n system it is.
+def _real_jacobian(inv: np.ndarray, z: np.ndarray, order: int) -> np.ndarray:
+    """The complex Newton system at ``z`` (``inv`` from :func:`_residual`), as the real n x n
+    system it is.
 
     With the lower poles tied to the upper ones (``dz = [du, conj(du), dr]``, ``dr`` real),
     each upper row reads ``(A + B) x + i (A - B) y + C dr = F`` for ``du = x + i y``
@@ -179,12 +185,21 @@ def _symmetric_step(res: np.ndarray, jac: np.ndarray, order: int) -> np.ndarray:
     solve costs a quarter of the complex one and gives the same step.
     """
     m = order // 2
+    rows = np.r_[0:m, 2 * m : order]
+    own = (np.arange(rows.size), rows)
+    jac = inv * inv
+    jac[own] = -jac.sum(axis=1) + order / (z[rows] * z[rows])
     a, b, c = jac[:, :m], jac[:, m : 2 * m], jac[:, 2 * m :]
     block = np.hstack([a + b, 1j * (a - b), c])
     upper, real = block[:m], block[m:]
-    matrix = np.vstack([upper.real, upper.imag, real.real])
+    return np.vstack([upper.real, upper.imag, real.real])
+
+
+def _symmetric_step(res: np.ndarray, factors: tuple[np.ndarray, np.ndarray], order: int) -> np.ndarray:
+    """The step ``dz = [du, conj(du), dr]`` from the LU factors of :func:`_real_jacobian`."""
+    m = order // 2
     rhs = np.concatenate([res[:m].real, res[:m].imag, res[m:].real])
-    sol = np.linalg.solve(matrix, rhs)
+    sol = scipy.linalg.lu_solve(factors, rhs, check_finite=False)
     du = sol[:m] + 1j * sol[m : 2 * m]
     return np.concatenate([du, np.conj(du), sol[2 * m :].astype(complex)])
 
@@ -196,29 +211,44 @@ def _norm(res: np.ndarray, order: int) -> float:
 
 
 def _newton(z: np.ndarray, order: int) -> np.ndarray:
-    """Damped Newton iteration on the electrostatic equations (conjugate-symmetric)."""
+    """Damped Newton-chord iteration on the electrostatic equations (conjugate-symmetric).
+
+    The Jacobian is factored, and its factors are reused while each step still cuts the
+    residual by ``_CHORD_CONTRACTION`` (near the solution a reused Jacobian contracts by
+    about the error it was factored at); a damped step or a slow one refactors. A solve
+    with reused factors costs O(n^2) instead of O(n^3).
+    """
     z = _symmetric_layout(z, order)
     rows = np.r_[0 : order // 2, 2 * (order // 2) : order]
-    res, jac = _residual_and_jacobian(z, order)
+    res, inv = _residual(z, order)
     norm = _norm(res, order)
-    final = False
+    factors = None
+    fresh = False
+    previous_size = np.inf
     for _ in range(_MAX_NEWTON):
-        step = _symmetric_step(res, jac, order)
+        if factors is None:
+            factors = scipy.linalg.lu_factor(_real_jacobian(inv, z, order), check_finite=False)
+            fresh = True
+        step = _symmetric_step(res, factors, order)
         lam = 1.0
         while True:
             trial = z - lam * step
             if np.all(np.isfinite(trial)) and np.unique(trial).size == trial.size:
-                t_res, t_jac = _residual_and_jacobian(trial, order)
+                t_res, t_inv = _residual(trial, order)
                 t_norm = _norm(t_res, order)
                 if t_norm < norm or lam < 1e-3 or norm < 1e-10:
                     break
             lam *= 0.5
-        z, res, jac, norm = trial, t_res, t_jac, t_norm
-        if final:
-            return z
-        # quadratic convergence: once a full step is below 1e-7 relative, one more
-        # step brings the error to rounding level
-        final = lam == 1.0 and bool(np.max(np.abs(step) / np.abs(z)) < 1e-7)
+        contraction = t_norm / norm if norm > 0 else 0.0
+        z, res, inv, norm = trial, t_res, t_inv, t_norm
+        size = lam * float(np.max(np.abs(step) / np.abs(z)))
+        # converged: the step is at rounding level, or no longer shrinks once tiny
+        if size < _ROUNDING_STEP or (size < 1e-10 and size > 0.5 * previous_size):
+            break
+        previous_size = size
+        if lam < 1.0 or (not fresh and contraction > _CHORD_CONTRACTION):
+            factors = None
+        fresh = False
     if not np.max(np.abs(res) * np.abs(z[rows])) < 1e-9 * order:
         raise ArithmeticError(f"Padé pole iteration did not converge for order {order}")
     return z

@@ -7,13 +7,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from ._checks import check_positive
 from .errors import ConfigError
 
 _RTOL = 1e-9
 MAX_GRID = 2**18 + 1
+_POLISH_POINTS = 17
 """Largest uniform grid :func:`supremum` refines to (points on [0, w_max])."""
 
 
@@ -127,7 +127,7 @@ def supremum(
     size : int
         Initial number of uniform grid points; doubled until converged.
     candidates : int
-        Number of largest local maxima polished by a bounded Brent search.
+        Number of largest local maxima polished (:func:`polished_max`).
 
     Returns
     -------
@@ -151,6 +151,12 @@ def polished_max(
 ) -> tuple[float, float]:
     """``(max, argmax)`` of ``func`` from its samples, its largest local maxima polished.
 
+    Each of the ``candidates`` largest local maxima of ``y`` is bracketed by its neighbouring
+    samples; all brackets are then narrowed together: ``func`` is sampled at
+    ``_POLISH_POINTS`` points across every bracket in one call, and each bracket shrinks to
+    the neighbours of its best sample (a unimodal peak stays inside), until the brackets are
+    ``1e-12 * w[-1]`` wide. About ten vectorised calls replace a scalar search per peak.
+
     Parameters
     ----------
     func : callable
@@ -160,8 +166,7 @@ def polished_max(
     y : ndarray
         ``func(w)``.
     candidates : int
-        Number of largest local maxima of ``y`` polished by a bounded Brent search
-        between their neighbouring samples.
+        Number of largest local maxima of ``y`` polished between their neighbouring samples.
 
     Returns
     -------
@@ -172,14 +177,18 @@ def polished_max(
     peaks = np.flatnonzero((padded[1:-1] >= padded[:-2]) & (padded[1:-1] >= padded[2:]))
     peaks = peaks[np.argsort(y[peaks])[::-1][:candidates]]
     best, arg = float(y[peaks[0]]), float(w[peaks[0]])
-    for i in map(int, peaks):
-        lo, hi = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
-        res = minimize_scalar(
-            lambda v: -float(func(np.array([v]))[0]),
-            bounds=(lo, hi),
-            method="bounded",
-            options={"xatol": 1e-12 * w[-1]},
-        )
-        if -res.fun > best:
-            best, arg = float(-res.fun), float(res.x)
+    lo = w[np.maximum(peaks - 1, 0)]
+    hi = w[np.minimum(peaks + 1, w.size - 1)]
+    fractions = np.linspace(0.0, 1.0, _POLISH_POINTS)
+    rows = np.arange(peaks.size)
+    tolerance = 1e-12 * abs(float(w[-1]))
+    while np.max(hi - lo) > tolerance:
+        x = lo[:, None] + (hi - lo)[:, None] * fractions
+        v = np.asarray(func(x.ravel()), dtype=float).reshape(x.shape)
+        j = np.argmax(v, axis=1)
+        top = int(np.argmax(v[rows, j]))
+        if v[top, j[top]] > best:
+            best, arg = float(v[top, j[top]]), float(x[top, j[top]])
+        lo = x[rows, np.maximum(j - 1, 0)]
+        hi = x[rows, np.minimum(j + 1, _POLISH_POINTS - 1)]
     return best, arg

@@ -2,8 +2,9 @@
 
 Two wheels, because compiling the two Cython extensions is most of the cost (~15 of ~20 s):
 
-* a pure one (``PITL_NO_EXT=1``, ~3 s, in the fast subset): every module, the scenario and
-  aircraft data files and the ``pitl`` entry point, used from the unpacked wheel;
+* a pure one (``PITL_NO_EXT=1``, built with this environment's setuptools, ~1 s, in the fast
+  subset): every module, the scenario and aircraft data files and the ``pitl`` entry point,
+  used from the unpacked wheel;
 * the full one (``slow``, ``jsbsim``: it flies): the compiled extensions are in it; installed
   by pip, they import from the install and its ``pitl`` console script flies a run with them.
 
@@ -44,11 +45,17 @@ def _copy_sources(repo_root: Path, dest: Path) -> Path:
     return dest
 
 
-def _wheel(tmp: Path, repo_root: Path, **env: str) -> tuple[Path, Path]:
-    """Build a wheel of a clean copy of the sources with ``pip wheel``: (wheel, sources)."""
+def _wheel(tmp: Path, repo_root: Path, isolated: bool = True, **env: str) -> tuple[Path, Path]:
+    """Build a wheel of a clean copy of the sources with ``pip wheel``: (wheel, sources).
+
+    ``isolated=False`` builds with this environment's setuptools (``--no-build-isolation``)
+    instead of installing ``[build-system] requires`` into a fresh build environment.
+    """
     sources = _copy_sources(repo_root, tmp / "src")
+    isolation = [] if isolated else ["--no-build-isolation"]
+    pip_wheel = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", *isolation]
     build = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w", str(tmp / "dist"), str(sources)],
+        [*pip_wheel, "-w", str(tmp / "dist"), str(sources)],
         capture_output=True,
         text=True,
         env={**os.environ, **env},
@@ -88,7 +95,7 @@ def _python(code: str, env: dict, cwd: Path) -> str:
 
 @pytest.fixture(scope="module")
 def pure_wheel(tmp_path_factory, repo_root) -> tuple[Path, Path]:
-    return _wheel(tmp_path_factory.mktemp("pure"), repo_root, PITL_NO_EXT="1")
+    return _wheel(tmp_path_factory.mktemp("pure"), repo_root, isolated=False, PITL_NO_EXT="1")
 
 
 def test_the_wheel_carries_every_module_and_data_file(pure_wheel, repo_root):

@@ -55,27 +55,43 @@ def test_pade_converges_to_exact():
     assert errors[-1] < 1e-9
 
 
-def test_short_period_against_a_dense_grid():
-    """A delayed short-period response: the crossings match a brute-force grid of scipy's freqs."""
+def test_short_period_against_a_grid_and_brentq():
+    """A delayed short-period response: the crossings match scipy's freqs, bracketed on a grid
+    and solved by brentq (the phase unwrapped along the grid)."""
+    from scipy.optimize import brentq
     from scipy.signal import freqs
 
     num, den = [3.0 * 0.8, 3.0], np.polymul([1.0, 0.0], [1.0, 2 * 0.5 * 3.0, 9.0])
     tau = 0.08
     r = bandwidth(delayed_response((num, den), tau))
-    w = np.geomspace(0.1, 100, 2_000_001)
+    w = np.geomspace(0.1, 100, 20_001)
     _, h = freqs(num, den, w)
     phase = np.unwrap(np.angle(h)) - w * tau
     phase -= 2 * np.pi * np.round((phase[0] + np.pi / 2) / (2 * np.pi))
-    i180 = np.argmax(phase <= -np.pi)
-    assert r["w_180_rad_s"] == pytest.approx(w[i180], rel=1e-5)
-    i135 = np.nonzero(phase[:i180] >= -0.75 * np.pi)[0][-1]
-    assert r["w_bw_phase_rad_s"] == pytest.approx(w[i135], rel=1e-5)
-    mag = np.abs(h)
-    target = 2 * mag[i180]
-    igain = np.nonzero(mag[:i180] >= target)[0][-1]
-    assert r["w_bw_gain_rad_s"] == pytest.approx(w[igain], rel=1e-5)
-    tau_p = -(np.interp(2 * w[i180], w, phase) + np.pi) / (2 * w[i180])
-    assert r["tau_p_s"] == pytest.approx(tau_p, rel=1e-4)
+
+    def response(x: float) -> complex:
+        return complex(freqs(num, den, [x])[1][0])
+
+    def continuous_phase(x: float) -> float:
+        """The phase at x on the branch of the unwrapped grid phase next to it."""
+        p = np.angle(response(x)) - x * tau
+        return float(p + 2 * np.pi * np.round((np.interp(x, w, phase) - p) / (2 * np.pi)))
+
+    def solve(f, i: int) -> float:
+        return brentq(f, w[i], w[i + 1], xtol=1e-15, rtol=1e-14)
+
+    i180 = int(np.argmax(phase <= -np.pi)) - 1
+    w180 = solve(lambda x: continuous_phase(x) + np.pi, i180)
+    assert r["w_180_rad_s"] == pytest.approx(w180, rel=1e-10)
+    i135 = np.nonzero(phase[: i180 + 1] >= -0.75 * np.pi)[0][-1]
+    assert r["w_bw_phase_rad_s"] == pytest.approx(
+        solve(lambda x: continuous_phase(x) + 0.75 * np.pi, i135), rel=1e-10
+    )
+    target = 2 * abs(response(w180))
+    igain = np.nonzero(np.abs(h[: i180 + 1]) >= target)[0][-1]
+    assert r["w_bw_gain_rad_s"] == pytest.approx(solve(lambda x: abs(response(x)) - target, igain), rel=1e-10)
+    tau_p = -(continuous_phase(2 * w180) + np.pi) / (2 * w180)
+    assert r["tau_p_s"] == pytest.approx(tau_p, rel=1e-10)
 
 
 def test_no_delay_no_phase_delay():

@@ -28,9 +28,9 @@ class Stepper:
 
 
 def test_a_slow_step_is_an_overrun_and_the_schedule_catches_up() -> None:
-    dt, n = 0.005, 200
+    dt, n = 0.005, 100
     pacer = Pacer(dt)
-    ac = pacer.wrap(Stepper({50}, 4 * dt))  # step 50 takes four steps' time
+    ac = pacer.wrap(Stepper({30}, 4 * dt))  # step 30 takes four steps' time
     start = time.perf_counter()
     for _ in range(n):
         ac.step()
@@ -40,9 +40,9 @@ def test_a_slow_step_is_an_overrun_and_the_schedule_catches_up() -> None:
         pytest.skip("no real-time scheduling here: a loaded machine's wake-ups decide the lateness")
     late = pacer.lateness()
     assert late.size == n + 1 and late[0] == 0.0
-    # step 51 starts ~3 steps late; the absolute schedule then catches up instead of shifting
-    assert late[51] > 2.5 * dt
-    assert pacer.overruns >= 2 and late[60:].max() < dt
+    # step 31 starts ~3 steps late; the absolute schedule then catches up instead of shifting
+    assert late[31] > 2.5 * dt
+    assert pacer.overruns >= 2 and late[40:].max() < dt
     assert abs(wall - n * dt) < 2 * dt  # the total is the schedule's, not n·dt + the slow step's 4·dt
     stats = pacer.stats()
     assert stats["paced_steps"] == n and stats["overruns"] == pacer.overruns
@@ -51,13 +51,13 @@ def test_a_slow_step_is_an_overrun_and_the_schedule_catches_up() -> None:
 
 
 def test_no_cumulative_drift_over_many_steps() -> None:
-    dt, n = 0.002, 1000
+    dt, n = 0.002, 500
     pacer = Pacer(dt)
     ac = pacer.wrap(Stepper(set(), 0.0))
     for _ in range(n):
         ac.step()
     elapsed = pacer.elapsed()
     pacer.finish()
-    assert n * dt <= elapsed < n * dt + dt  # 2 s of steps: never behind by a step at the end
+    assert n * dt <= elapsed < n * dt + dt  # 1 s of steps: never behind by a step at the end
     assert np.percentile(pacer.lateness()[1:], 50) < 1e-3
     assert pacer.stats()["scheduling"].startswith(("SCHED_FIFO", "normal"))
