@@ -8,7 +8,7 @@ from ._checks import MAX_DELAY_S, MAX_PADE_ORDER, MIN_DELAY_S, check_range, desc
 from .blocks import DISCRETISATION_METHODS, DiscreteBlock, LinearBlock, Series, discretise
 from .delays import DelaySpec, ExactDelay, PadeDelay, delay_samples
 from .models import CROSSOVER_ELEMENTS, KINDS, PilotBlock, PilotSpec
-from .pade import PadeApproximant, error_bound
+from .pade import PadeApproximant, clear_caches, error_bound
 from .pade_coefficients import exact_coefficients, pade_polynomials
 from .pade_poles import scaled_poles
 
@@ -29,6 +29,7 @@ __all__ = [
     "PilotSpec",
     "Series",
     "check_range",
+    "clear_caches",
     "delay_samples",
     "describe_huge",
     "discretise",

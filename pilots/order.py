@@ -53,7 +53,7 @@ from ._checks import DELTA_RANGE, MAX_PADE_ORDER, W_MAX_RANGE, check_delay, chec
 from .errors import ConfigError
 from .order_bound import bound_search
 from .pade import pade_phase
-from .plant import MAX_GRID, Plant, supremum
+from .plant import MAX_GRID, StablePlant, supremum
 
 CRITERIA = ("signed", "abs", "mme", "bound")
 """Order-selection criteria, see the module docstring."""
@@ -89,12 +89,12 @@ def delay_error(omega: np.ndarray | float, tau: float, order: int) -> np.ndarray
     return -2j * np.sin(0.5 * dphi) * np.exp(0.5j * (phi - w * tau))
 
 
-def model_error(plant: Plant, omega: np.ndarray | float, tau: float, order: int) -> np.ndarray:
+def model_error(plant: StablePlant, omega: np.ndarray | float, tau: float, order: int) -> np.ndarray:
     r""":math:`G(j\omega) - \hat G(j\omega) = \Delta P + j\Delta Q` (complex array).
 
     Parameters
     ----------
-    plant : Plant
+    plant : StablePlant
         The delay-free plant G0.
     omega : float or array_like
         Frequency ω in rad/s (≥ 0).
@@ -106,7 +106,7 @@ def model_error(plant: Plant, omega: np.ndarray | float, tau: float, order: int)
     return plant.response(omega) * delay_error(omega, tau, order)
 
 
-def _grid_size(plant: Plant, tau: float, w_max: float) -> int:
+def _grid_size(plant: StablePlant, tau: float, w_max: float) -> int:
     """Uniform-grid size resolving the delay's ripple and the plant's resonances."""
     size = max(1025, int(RIPPLE_POINTS * w_max * tau / (2 * np.pi)) + 1)
     near = plant.poles[np.abs(plant.poles.imag) <= 2 * w_max]
@@ -116,13 +116,13 @@ def _grid_size(plant: Plant, tau: float, w_max: float) -> int:
 
 
 def signed_maxima(
-    plant: Plant, tau: float, order: int, w_max: float = DEFAULT_W_MAX, omega: np.ndarray | None = None
+    plant: StablePlant, tau: float, order: int, w_max: float = DEFAULT_W_MAX, omega: np.ndarray | None = None
 ) -> tuple[float, float]:
     """Signed maxima ``(max ΔP, max ΔQ)``: on ``omega`` if given, else converged on [0, W].
 
     Parameters
     ----------
-    plant : Plant
+    plant : StablePlant
         The delay-free plant G0.
     tau : float
         Delay τ in s.
@@ -137,13 +137,13 @@ def signed_maxima(
 
 
 def abs_maxima(
-    plant: Plant, tau: float, order: int, w_max: float = DEFAULT_W_MAX, omega: np.ndarray | None = None
+    plant: StablePlant, tau: float, order: int, w_max: float = DEFAULT_W_MAX, omega: np.ndarray | None = None
 ) -> tuple[float, float]:
     """``(max |ΔP|, max |ΔQ|)``: on ``omega`` if given, else converged on [0, W].
 
     Parameters
     ----------
-    plant : Plant
+    plant : StablePlant
         The delay-free plant G0.
     tau : float
         Delay τ in s.
@@ -160,7 +160,7 @@ def abs_maxima(
 
 
 def _component_maxima(
-    plant: Plant,
+    plant: StablePlant,
     tau: float,
     order: int,
     w_max: float,
@@ -180,13 +180,13 @@ def _component_maxima(
 
 
 def model_matching_error(
-    plant: Plant, tau: float, order: int, w_max: float = DEFAULT_W_MAX, omega: np.ndarray | None = None
+    plant: StablePlant, tau: float, order: int, w_max: float = DEFAULT_W_MAX, omega: np.ndarray | None = None
 ) -> float:
     r"""MME (2.6) on the band: :math:`\sup_{0\le\omega\le W}|G(j\omega) - \hat G(j\omega)|`.
 
     Parameters
     ----------
-    plant : Plant
+    plant : StablePlant
         The delay-free plant G0.
     tau : float
         Delay τ in s.
@@ -329,7 +329,7 @@ def minimum_order(
     tau = check_delay(tau, "tau")
     delta = check_range(delta, "delta", *DELTA_RANGE)
     w_max = check_range(w_max, "w_max", *W_MAX_RANGE, " rad/s")
-    plant = Plant(tuple(num), tuple(den))
+    plant = StablePlant(tuple(num), tuple(den))
     limit = MAX_BOUND_ORDER if criterion == "bound" else MAX_PADE_ORDER
     if max_order is None:
         max_order = limit
@@ -384,7 +384,7 @@ def max_ripple_span() -> float:
     return 2 * np.pi * (MAX_GRID - 1) / RIPPLE_POINTS
 
 
-def _check_reachable(plant: Plant, delta: float, w_max: float) -> None:
+def _check_reachable(plant: StablePlant, delta: float, w_max: float) -> None:
     """Refuse a δ that rounding alone exceeds (the computed error cannot go below it)."""
     peak = supremum(lambda w: np.abs(plant.response(w)), w_max)[0]
     floor = ROUNDING_FLOOR * peak
@@ -396,13 +396,13 @@ def _check_reachable(plant: Plant, delta: float, w_max: float) -> None:
         )
 
 
-def _min_magnitude(plant: Plant, omega: float) -> float:
+def _min_magnitude(plant: StablePlant, omega: float) -> float:
     r""":math:`\min_{[0,\Omega]}|G_0(j\omega)|` (converged, polished)."""
     return -supremum(lambda w: -np.abs(plant.response(w)), omega)[0]
 
 
 def _first_possible_order(
-    plant: Plant, tau: float, delta: float, w_max: float, criterion: str, max_order: int
+    plant: StablePlant, tau: float, delta: float, w_max: float, criterion: str, max_order: int
 ) -> tuple[int, str | None]:
     """Smallest order not ruled out by the phase argument (module docstring), and why the
     ones below it are (None if none is)."""
@@ -434,7 +434,7 @@ def _first_possible_order(
     return hi, why
 
 
-def _bound_order(plant: Plant, tau: float, delta: float, w_max: float, max_order: int) -> OrderResult:
+def _bound_order(plant: StablePlant, tau: float, delta: float, w_max: float, max_order: int) -> OrderResult:
     omega_x, found, tried = bound_search(plant, tau, delta, max_order)
     orders = tuple(sorted(tried))
     errors = tuple(float(math.exp(tried[n])) for n in orders)

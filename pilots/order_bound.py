@@ -13,7 +13,7 @@ import numpy as np
 
 from ._checks import check_delay, check_positive
 from .errors import ConfigError
-from .plant import Plant, polished_max
+from .plant import StablePlant, polished_max
 
 
 def log_error_bound(omega: np.ndarray | float, tau: float, order: int) -> np.ndarray:
@@ -45,7 +45,7 @@ def _check_big_order(order: object) -> int:
     return int(order)
 
 
-def crossover_frequency(plant: Plant, delta: float) -> float:
+def crossover_frequency(plant: StablePlant, delta: float) -> float:
     r"""Step 1 (2.10): the smallest :math:`\omega_x` with :math:`|G_0(j\omega)| \le \delta/2`
     for every :math:`\omega \ge \omega_x` (0 if that holds everywhere).
 
@@ -56,7 +56,7 @@ def crossover_frequency(plant: Plant, delta: float) -> float:
 
     Parameters
     ----------
-    plant : Plant
+    plant : StablePlant
         The delay-free plant G0.
     delta : float
         Tolerance δ (> 0).
@@ -90,7 +90,7 @@ def crossover_frequency(plant: Plant, delta: float) -> float:
     return float(b)
 
 
-def log_bound_error(plant: Plant, tau: float, order: int, omega_x: float) -> float:
+def log_bound_error(plant: StablePlant, tau: float, order: int, omega_x: float) -> float:
     r"""Step 2-3: :math:`\ln\max_{[0,\omega_x]}\varepsilon(\omega)` of (2.12), any order n ≥ 1.
 
     ε is :math:`2|G_0|(e\omega\tau/4n)^{2n+1}` below :math:`4n/(e\tau)` and :math:`2|G_0|`
@@ -99,7 +99,7 @@ def log_bound_error(plant: Plant, tau: float, order: int, omega_x: float) -> flo
 
     Parameters
     ----------
-    plant : Plant
+    plant : StablePlant
         The delay-free plant G0.
     tau : float
         Delay τ in s.
@@ -153,7 +153,7 @@ def smallest_passing_order(passes: Callable[[int], bool], max_order: int) -> int
 
 
 def bound_search(
-    plant: Plant, tau: float, delta: float, max_order: int
+    plant: StablePlant, tau: float, delta: float, max_order: int
 ) -> tuple[float, int | None, dict[int, float]]:
     """Smallest n with E(n) ≤ 1 (2.13): doubling then bisection (E is non-increasing in n).
 
@@ -161,7 +161,7 @@ def bound_search(
 
     Parameters
     ----------
-    plant : Plant
+    plant : StablePlant
         The delay-free plant G0.
     tau : float
         Delay τ in s.

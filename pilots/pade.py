@@ -27,7 +27,7 @@ import numpy as np
 
 from ._checks import check_delay, check_order, check_positive
 from .errors import ConfigError
-from .pade_poles import scaled_poles
+from .pade_poles import clear_pole_cache, scaled_poles
 
 if TYPE_CHECKING:
     import control
@@ -92,6 +92,16 @@ def error_bound(omega: np.ndarray | float, tau: float, order: int) -> np.ndarray
     with np.errstate(divide="ignore"):
         log_bound = np.log(2.0) + (2 * n + 1) * np.log(ratio)
     return np.where(ratio <= 1.0, np.exp(np.minimum(log_bound, np.log(2.0))), 2.0)
+
+
+def clear_caches() -> None:
+    """Forget the cached poles and scaled cascade realisations of every order.
+
+    The next build of each order then starts cold, as in a fresh process (for timing it;
+    results do not depend on the caches).
+    """
+    clear_pole_cache()
+    _scaled_cascade.cache_clear()
 
 
 @functools.cache

@@ -61,6 +61,14 @@ def scaled_poles(order: int) -> np.ndarray:
     return _poles(check_order(order))
 
 
+def clear_pole_cache() -> None:
+    """Forget every computed pole set: the next :func:`scaled_poles` of each order solves afresh.
+
+    For timing a cold build (``bench/bench_pade.py``); results do not depend on the cache.
+    """
+    _poles.cache_clear()
+
+
 @functools.cache
 def _poles(order: int) -> np.ndarray:
     if order == 1:

@@ -18,7 +18,7 @@ _POLISH_POINTS = 17
 
 
 @dataclass(frozen=True)
-class Plant:
+class StablePlant:
     r"""A strictly proper, stable rational :math:`G_0(s) = \mathrm{num}(s)/\mathrm{den}(s)`.
 
     Parameters
@@ -34,7 +34,7 @@ class Plant:
 
     Examples
     --------
-    >>> g = Plant([10.0], [0.4, 1.0])
+    >>> g = StablePlant([10.0], [0.4, 1.0])
     >>> round(float(abs(g.response(0.0))), 12)
     10.0
     """

@@ -116,7 +116,7 @@ def delay_input(spec: RunSpec, signals: Mapping[str, np.ndarray]) -> np.ndarray:
 
 # -- the open-loop delay error and its decomposition ------------------------------------------
 @dataclass
-class OpenLoop:
+class DelayReplay:
     """The exact run's delay input and what each delay block makes of it.
 
     Parameters
@@ -286,7 +286,7 @@ class Prediction:
         self.spec = spec
         self.method = spec.delay.method
         self.divisor = int(spec.config["pilot_divisor"])
-        self.open_loop = OpenLoop(delay_input(spec, signals), spec.delay.tau, spec.pilot_dt)
+        self.replay = DelayReplay(delay_input(spec, signals), spec.delay.tau, spec.pilot_dt)
         self.impulse = closed_loop_impulse(spec, model, signals["time"].size)
         self._cache: dict[int, PredictedDeviation] = {}
 
@@ -299,7 +299,7 @@ class Prediction:
             Padé order n.
         """
         if order not in self._cache:
-            ol = self.open_loop
+            ol = self.replay
             d = ol.block_error(order, self.method)
             pade = ol.pade_part(order)
             hold = d - pade
@@ -725,8 +725,8 @@ def _case(
         "min_order": mins,
         "band_tolerance": BAND_TOLERANCE,
         "band_rad_s": bands,
-        "nyquist_rad_s": math.pi / pred.open_loop.dt,
-        "image_order": _first_reaching(2 * math.pi / pred.open_loop.dt, orders, bands),
+        "nyquist_rad_s": math.pi / pred.replay.dt,
+        "image_order": _first_reaching(2 * math.pi / pred.replay.dt, orders, bands),
     }
 
 
@@ -897,7 +897,7 @@ def plot_spectrum(
     """
     pred: Prediction = result["_predictions"][0]
     case = result["cases"][0]
-    ol = pred.open_loop
+    ol = pred.replay
     fig, (ax,) = _figure(9, 4.8)
     w, amp = ol.omega[1:], ol.amplitude()[1:]
     ax.loglog(w, amp, lw=0.8, color="black", label="|U(ω)|, delay input of the exact run")
@@ -932,7 +932,7 @@ __all__ = [
     "DEFAULT_ORDERS",
     "DEFAULT_TOLERANCES_DEG",
     "REGIMES",
-    "OpenLoop",
+    "DelayReplay",
     "PredictedDeviation",
     "Prediction",
     "band_order",

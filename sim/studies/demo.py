@@ -24,7 +24,21 @@ DEMO_ORDERS = (1, 2, 4, 7)
 
 @dataclass
 class DemoResult:
-    """Where the demo wrote its files, and its runs."""
+    """Where the demo wrote its files, and its runs.
+
+    Attributes
+    ----------
+    runs : list of RunResult
+        The exact-delay run first, then one run per Padé order.
+    labels : list of str
+        Delay label of each run (``exact``, ``pade:1``, ...), in the order of ``runs``.
+    rrd : Path
+        The Rerun recording of all runs (``review.rrd``).
+    png : Path
+        The comparison plot (``comparison.png``).
+    summary : list of dict
+        One row per run: delay, status, log path and its deviation from the exact run.
+    """
 
     runs: list[RunResult]
     labels: list[str]
@@ -39,7 +53,24 @@ def run_demo(
     scenario: str = DEMO_SCENARIO,
     progress: Callable[[int, int, str], None] | None = None,
 ) -> DemoResult:
-    """Fly the comparison, log it and build the review recording and plot in ``out``."""
+    """Fly the comparison, log it and build the review recording and plot in ``out``.
+
+    Parameters
+    ----------
+    out : Path
+        Existing output folder: the MCAP logs, ``review.rrd``, ``comparison.png`` and the
+        JSBSim run folder (``jsbsim/``) go there.
+    orders : sequence of int
+        Padé orders flown next to the exact delay.
+    scenario : str
+        Built-in scenario name or TOML path.
+    progress : callable, optional
+        ``progress(done, total, label)`` after each run.
+
+    Returns
+    -------
+    DemoResult
+    """
     spec = RunSpec.from_scenario(scenario)
     tau, method = spec.delay.tau, spec.delay.method
     variants = [DelaySpec("exact", tau, None, method)] + [DelaySpec("pade", tau, n, method) for n in orders]

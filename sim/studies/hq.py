@@ -64,7 +64,30 @@ def hq_for_transfer_function(
     pilot_delay: float = 0.3,
     n_alpha: float | None = None,
 ) -> dict:
-    """Every criterion on θ/δ = num/den (highest power first); see :mod:`pilots.hq.evaluate`."""
+    """Every criterion on θ/δ = num/den (highest power first); see :mod:`pilots.hq.evaluate`.
+
+    Parameters
+    ----------
+    num, den : iterable of float
+        Numerator and denominator of θ/δ, highest power first.
+    orders : iterable of int
+        The Padé orders evaluated next to the exact delays.
+    category : str
+        Flight-phase category (``A``, ``B`` or ``C``; :data:`pilots.hq.levels.CATEGORIES`).
+    fcs_delay : float
+        Aircraft-side (flight-control system) transport delay in s; 0: none.
+    pilot_delay : float
+        The pilot's reaction delay τ in s (Neal-Smith and the pilot-loop criteria).
+    n_alpha : float, optional
+        Load factor per angle of attack n/α in g/rad, for CAP; None: no CAP.
+
+    Returns
+    -------
+    dict
+        The criteria with the exact delays (``exact``), per Padé order (``orders``), the
+        smallest order agreeing with the exact Levels (``min_order``), ``settings`` and
+        ``plant``.
+    """
     num, den = [float(c) for c in num], [float(c) for c in den]
     if n_alpha is not None and not (math.isfinite(n_alpha) and n_alpha > 0):
         raise ConfigError(f"--n-alpha must be a number > 0 g/rad, got {n_alpha!r}")
@@ -81,6 +104,26 @@ def hq_for_scenario(
     pilot_delay: float = 0.3,
 ) -> tuple[dict, object]:
     """(result, θ/δe plant) for the scenario's aircraft at its trim point.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The scenario (aircraft, trim point; its pilot is not used).
+    orders : iterable of int
+        The Padé orders evaluated next to the exact delays.
+    category : str
+        Flight-phase category (``A``, ``B`` or ``C``; :data:`pilots.hq.levels.CATEGORIES`).
+    fcs_delay : float
+        Aircraft-side (flight-control system) transport delay in s; 0: none.
+    pilot_delay : float
+        The pilot's reaction delay τ in s (Neal-Smith and the pilot-loop criteria).
+
+    Returns
+    -------
+    result : dict
+        As :func:`hq_for_transfer_function`, ``plant`` describing the linearisation.
+    plant : tuple of ndarray
+        θ (deg) / δe (normalised) as state-space matrices ``(A, B, C, D)``.
 
     Raises
     ------
@@ -122,7 +165,25 @@ def _models(result: dict) -> list[tuple[str, dict]]:
 
 
 def plot_hq(result: dict, plant, out: Path, name: str) -> list[Path]:
-    """Bandwidth, Neal-Smith and Smith-Geddes charts and the LOES fit over the Bode plot (PNGs)."""
+    """Bandwidth, Neal-Smith and Smith-Geddes charts and the LOES fit over the Bode plot (PNGs).
+
+    Parameters
+    ----------
+    result : dict
+        What :func:`hq_for_transfer_function` or :func:`hq_for_scenario` returned.
+    plant : object
+        The θ/δ the result was computed from (``(num, den)``, state-space matrices or a
+        python-control system).
+    out : Path
+        Existing output folder.
+    name : str
+        File name stem of the PNGs.
+
+    Returns
+    -------
+    list of Path
+        The PNGs written.
+    """
     category = result["settings"]["category"]
     paths = []
 
@@ -232,6 +293,20 @@ def catalogue_rows(
     """One row per catalogue aircraft and trim point: the exact-delay Levels and min orders.
 
     Category A at cruise, C on approach.
+
+    Parameters
+    ----------
+    fcs_delay : float
+        Aircraft-side transport delay in s (0: none).
+    orders : iterable of int
+        The Padé orders compared with the exact delays.
+    scenario : str
+        The scenario each aircraft is trimmed in (its pilot is not used).
+
+    Returns
+    -------
+    list of dict
+        ``aircraft``, ``trim``, ``category`` and the :func:`hq_for_scenario` ``result``.
     """
     rows = []
     for aircraft, trim in CATALOGUE:
@@ -243,7 +318,13 @@ def catalogue_rows(
 
 
 def catalogue_markdown(rows: list[dict]) -> str:
-    """A markdown table of :func:`catalogue_rows`: key numbers, Level (exact) and min order."""
+    """A markdown table of :func:`catalogue_rows`: key numbers, Level (exact) and min order.
+
+    Parameters
+    ----------
+    rows : list of dict
+        What :func:`catalogue_rows` returned.
+    """
     header = (
         "| aircraft | trim | cat | ω_BW rad/s (L) | ω_sp rad/s | ζ_sp | τ_e s (L) | CAP (L) | DB/q_ss s (L) "
         "| NS comp °, res dB (L) | SG Φ(ω_c) ° (L, PIO) | min order: BW, LOES, CAP, DB, NS, SG | all |"
@@ -290,6 +371,19 @@ def pio_cross_check(spec: RunSpec, factors: Iterable[float] = CROSS_CHECK_FACTOR
     factor, judged by the run loop's PIO detector (:func:`sim.engine.metrics.detect_pio`),
     each run lasting at least :data:`CROSS_CHECK_PERIODS` linear PIO periods (``duration_s``).
     ``onset_factor`` is the smallest factor at which a PIO is detected (None: none).
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The scenario, with a built-in pilot kind (its Kp is replaced).
+    factors : iterable of float
+        Pilot gains to fly, as multiples of the linear critical gain.
+
+    Returns
+    -------
+    dict
+        ``kp_nominal``, ``critical_kp_linear``, ``pio_period_linear_s``, ``duration_s``,
+        one entry per flown factor in ``runs`` and ``onset_factor``.
     """
     from pilots.analysis import analyze
     from sim.engine.run import run
@@ -338,7 +432,15 @@ def pio_cross_check(spec: RunSpec, factors: Iterable[float] = CROSS_CHECK_FACTOR
 
 
 def cross_check_markdown(rows: list[dict], checks: list[dict]) -> str:
-    """Markdown: each catalogue point's PIO predictions (criteria, linear loop) and the nonlinear outcome."""
+    """Markdown: each catalogue point's PIO predictions (criteria, linear loop) and the nonlinear outcome.
+
+    Parameters
+    ----------
+    rows : list of dict
+        What :func:`catalogue_rows` returned.
+    checks : list of dict
+        :func:`pio_cross_check` of each row, in the same order.
+    """
     lines = [
         "| aircraft | trim | Smith-Geddes PIO-prone | Neal-Smith Level | bandwidth Level "
         "| linear critical Kp | linear PIO period s | run s | nonlinear PIO onset (× critical Kp) | nonlinear period s |",

@@ -54,8 +54,13 @@ class PitchModel:
         The aircraft's elevator sign σ (pilot output → elevator change).
     theta_trim_deg : float
         Pitch attitude at trim.
+    elevator_trim : float
+        ``fcs/pitch-trim-cmd-norm`` at trim.
+    speed_trim_kts : float
+        Calibrated airspeed at trim.
     airspeed_ft_s : float or None
-        True airspeed at trim (``velocities/vt-fps``).
+        True airspeed at trim (``velocities/vt-fps``): the n_alpha of the handling-qualities
+        criteria.
     """
 
     A: np.ndarray = field(repr=False)
@@ -66,11 +71,8 @@ class PitchModel:
     elevator_sign: float
     theta_trim_deg: float
     elevator_trim: float = 0.0
-    """``fcs/pitch-trim-cmd-norm`` at trim."""
     speed_trim_kts: float = 0.0
-    """Calibrated airspeed at trim."""
     airspeed_ft_s: float | None = None
-    """True airspeed at trim (ft/s): the n_alpha of the handling-qualities criteria."""
 
     @property
     def poles(self) -> np.ndarray:
@@ -171,6 +173,15 @@ class LinearAircraft:
     ``u`` the elevator change last written (already clipped by the executor, as for JSBSim);
     ``step`` advances ``x`` by the model discretised with a zero-order hold over ``dt``.
     Every other read holds its trim value; other writes (aileron, throttle) are ignored.
+
+    Parameters
+    ----------
+    model : PitchModel
+        The linearisation flown.
+    dt : float
+        Simulation step in s.
+    values : mapping of str to float
+        The trim value of every other property a run reads.
     """
 
     engine_count = 1
@@ -186,11 +197,23 @@ class LinearAircraft:
         self.u = 0.0
 
     def get(self, name: str) -> float:
-        """Read a property."""
+        """Read a property.
+
+        Parameters
+        ----------
+        name : str
+            JSBSim property name.
+        """
         return self.reader(name)()
 
     def reader(self, name: str) -> Callable[[], float]:
-        """Bound getter of a property."""
+        """Bound getter of a property.
+
+        Parameters
+        ----------
+        name : str
+            JSBSim property name.
+        """
         if name == READS["theta"]:
             return lambda: self._theta_trim + float(self._C @ self.x) + self._D * self.u
         if name == READS["elevator_pos"]:
@@ -199,7 +222,13 @@ class LinearAircraft:
         return lambda: value
 
     def writer(self, name: str) -> Callable[[float], None]:
-        """Bound setter of a property (only the elevator command acts)."""
+        """Bound setter of a property (only the elevator command acts).
+
+        Parameters
+        ----------
+        name : str
+            JSBSim property name.
+        """
         if name == ELEVATOR_CMD:
             return self._set_elevator
         return lambda value: None
@@ -215,7 +244,17 @@ class LinearAircraft:
 
 @dataclass(frozen=True)
 class LinearRun:
-    """A run of the linear model: the executors' logged signals and which executor ran."""
+    """A run of the linear model: the executors' logged signals and which executor ran.
+
+    Attributes
+    ----------
+    signals : dict of str to ndarray
+        The logged signals, as in :class:`sim.engine.run.RunResult`.
+    status, reason : str
+        How the run ended and why.
+    engine : str
+        ``compiled`` or ``python``.
+    """
 
     signals: dict[str, np.ndarray] = field(repr=False)
     status: str

@@ -18,7 +18,7 @@ from pilots.order import (
     signed_maxima,
 )
 from pilots.order_bound import crossover_frequency, log_bound_error, log_error_bound
-from pilots.plant import Plant, supremum
+from pilots.plant import StablePlant, supremum
 
 PAPER = ([10.0], [0.4, 1.0])
 
@@ -39,7 +39,7 @@ def test_signed_on_paper_grid_is_table1():
 
 
 def test_mme_at_n5_comes_from_negative_dq_at_band_edge():
-    plant = Plant(*PAPER)
+    plant = StablePlant(*PAPER)
     mme = model_matching_error(plant, 0.5, 5)
     d = model_error(plant, 10.0, 0.5, 5)
     assert mme == pytest.approx(abs(d), rel=1e-9)  # the sup sits at ω = W = 10
@@ -84,12 +84,12 @@ def test_log_bound_matches_pilots_error_bound_and_scales_past_500():
 def test_crossover_frequency_closed_form():
     for delta in (0.02, 1e-4):
         expected = math.sqrt((20 / delta) ** 2 - 1) / 0.4
-        assert crossover_frequency(Plant(*PAPER), delta) == pytest.approx(expected, rel=1e-10)
-    assert crossover_frequency(Plant([0.001], [1.0, 1.0]), 0.01) == 0.0
+        assert crossover_frequency(StablePlant(*PAPER), delta) == pytest.approx(expected, rel=1e-10)
+    assert crossover_frequency(StablePlant([0.001], [1.0, 1.0]), 0.01) == 0.0
 
 
 def test_bound_order_is_the_first_with_e_le_1():
-    plant = Plant(*PAPER)
+    plant = StablePlant(*PAPER)
     result = minimum_order(*PAPER, 0.5, 0.02, "bound")
     wx = result.omega_x
     assert result.order == 850
@@ -126,7 +126,7 @@ def test_supremum_converges_to_interior_and_edge_maxima():
 
 
 def test_fine_sup_agrees_with_brute_force_grid():
-    plant = Plant([4.0], [1.0, 0.4, 4.0])
+    plant = StablePlant([4.0], [1.0, 0.4, 4.0])
     w = np.linspace(0.0, 10.0, 1_000_001)
     brute = np.max(np.abs(model_error(plant, w, 0.3, 3)))
     assert model_matching_error(plant, 0.3, 3) == pytest.approx(brute, rel=1e-8)
@@ -151,7 +151,7 @@ def test_bad_plants(num, den, match):
 
 
 def test_leading_zeros_are_dropped():
-    assert Plant([0.0, 10.0], [0.0, 0.4, 1.0]).den == (0.4, 1.0)
+    assert StablePlant([0.0, 10.0], [0.0, 0.4, 1.0]).den == (0.4, 1.0)
 
 
 @pytest.mark.parametrize(
@@ -187,7 +187,7 @@ def test_to_dict_has_required_keys():
 
 # -- searches that cannot succeed stop at once ------------------------------------------
 def _brute_force_mme_order(num, den, tau, delta, top):
-    plant = Plant(num, den)
+    plant = StablePlant(num, den)
     errors = {n: model_matching_error(plant, tau, n) for n in range(1, top + 1)}
     return next(n for n, e in errors.items() if e <= delta), errors
 

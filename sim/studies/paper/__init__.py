@@ -27,7 +27,16 @@ __all__ = ["PaperOutput", "write_paper"]
 
 @dataclass(frozen=True)
 class PaperOutput:
-    """What :func:`write_paper` wrote, and how long each part took (s)."""
+    """What :func:`write_paper` wrote, and how long each part took.
+
+    Attributes
+    ----------
+    files : tuple of Path
+        Every file written, in the order written.
+    timings : dict of str to float
+        Seconds spent per part (``table1``, ``orders``, ``high_order``, ``breakpoints``,
+        ``figures``, ``step_stats``).
+    """
 
     files: tuple[Path, ...]
     timings: dict[str, float]

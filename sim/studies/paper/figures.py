@@ -40,7 +40,7 @@ _COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab
 
 
 @dataclass(frozen=True)
-class Signal:
+class PaperInput:
     """A test input: name, formula for the title, duration (s), hold and u(t)."""
 
     name: str
@@ -51,9 +51,9 @@ class Signal:
 
 
 TEST_INPUTS = {
-    "step": Signal("step", "x_in(t) = 1(t)", 3.0, "zoh", lambda t: np.ones_like(t)),
-    "ramp": Signal("ramp", "x_in(t) = t", 3.0, "foh", lambda t: t),
-    "square": Signal(
+    "step": PaperInput("step", "x_in(t) = 1(t)", 3.0, "zoh", lambda t: np.ones_like(t)),
+    "ramp": PaperInput("ramp", "x_in(t) = t", 3.0, "foh", lambda t: t),
+    "square": PaperInput(
         "square",
         f"0/1 square wave, {SQUARE_HZ} Hz",
         10.0,
@@ -64,12 +64,12 @@ TEST_INPUTS = {
 
 
 def simulate(
-    kind: str, params: Mapping[str, float], delay: str, signal: Signal, dt: float = DT
+    kind: str, params: Mapping[str, float], delay: str, test_input: PaperInput, dt: float = DT
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(t, x_out)`` of a pilot model for ``delay`` = ``"exact"`` or ``"pade:N"``."""
-    spec = PilotSpec(kind, dict(params), DelaySpec.parse(delay, TAU, signal.method))
-    t = np.arange(round(signal.duration / dt) + 1) * dt
-    return t, spec.build(dt).simulate(signal.func(t))
+    spec = PilotSpec(kind, dict(params), DelaySpec.parse(delay, TAU, test_input.method))
+    t = np.arange(round(test_input.duration / dt) + 1) * dt
+    return t, spec.build(dt).simulate(test_input.func(t))
 
 
 def _new(rows: int = 1, cols: int = 1, size: tuple[float, float] = (8.0, 5.0)):
@@ -83,20 +83,20 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
-def fig_orders_time(signal: Signal, path: Path) -> Path:
+def fig_orders_time(test_input: PaperInput, path: Path) -> Path:
     """Figures 6-8: PD-1O-TD (Kp 10, Tp 1 s, T1 0.4 s, τ 0.5 s), Padé 1, 4, 7 and exact."""
     fig, ax = _new()
     ax = ax[0, 0]
-    t, y = simulate("PD-1O-TD", PD_1O_TD, "exact", signal)
+    t, y = simulate("PD-1O-TD", PD_1O_TD, "exact", test_input)
     ax.plot(t, y, color="0.6", lw=3.0, label="exact delay")
     for style, colour, n in zip(_STYLES, _COLOURS, FIG6_ORDERS, strict=False):
-        t, y = simulate("PD-1O-TD", PD_1O_TD, f"pade:{n}", signal)
+        t, y = simulate("PD-1O-TD", PD_1O_TD, f"pade:{n}", test_input)
         ax.plot(t, y, style, color=colour, lw=1.4, label=f"Padé order {n}")
-    ax.plot(t, signal.func(t), color="k", lw=0.8, alpha=0.5, label="input x_in")
-    if signal.name == "ramp":
+    ax.plot(t, test_input.func(t), color="k", lw=0.8, alpha=0.5, label="input x_in")
+    if test_input.name == "ramp":
         _delay_zone_inset(ax)
     ax.set(
-        title=f"PD-1O-TD pilot, {signal.name} response ({signal.label}), τ = {TAU} s",
+        title=f"PD-1O-TD pilot, {test_input.name} response ({test_input.label}), τ = {TAU} s",
         xlabel="time t (s)",
         ylabel="pilot output x_out (input units)",
     )
@@ -151,15 +151,15 @@ def fig_bode(path: Path) -> Path:
     return _save(fig, path)
 
 
-def fig_models_time(signal: Signal, path: Path) -> Path:
+def fig_models_time(test_input: PaperInput, path: Path) -> Path:
     """Figures 10-12: the four pilot models with the Padé-2 delay."""
     fig, ax = _new()
     ax = ax[0, 0]
     for (kind, params), style, colour in zip(MODELS.items(), _STYLES, _COLOURS, strict=False):
-        t, y = simulate(kind, params, "pade:2", signal)
+        t, y = simulate(kind, params, "pade:2", test_input)
         ax.plot(t, y, style, color=colour, lw=1.4, label=kind)
     ax.set(
-        title=f"Pilot models with Padé-2 delay: {signal.name} response ({signal.label})",
+        title=f"Pilot models with Padé-2 delay: {test_input.name} response ({test_input.label})",
         xlabel="time t (s)",
         ylabel="pilot output x_out (input units)",
     )

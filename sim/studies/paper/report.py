@@ -266,8 +266,9 @@ def _errata_section() -> str:
   the dot on the state and prints the input vector as [0; Kp; Tp] for [0; Kp/T1];
   (3.20) lacks the dot (see `pilots.paper_forms`).
 * Section 7 says "In Table 1. solid lines show Nyquist plots"; that is Figure 13.
-* (2.12) defines ε on ω ≤ ω_n but (2.13) maximises it on [0, ω_x]; we follow (2.13),
-  as the issue asks. Outside [0, ω_x] the error is ≤ 2·δ/2 = δ anyway.
+* (2.12) defines ε on ω ≤ ω_n but (2.13) maximises it on [0, ω_x]; we follow (2.13) (the
+  maximum over the whole band [0, ω_x]) in every order search. Outside [0, ω_x] the error
+  is ≤ 2·δ/2 = δ anyway.
 """
 
 

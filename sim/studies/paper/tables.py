@@ -23,7 +23,7 @@ from pilots.order import (
     model_matching_error,
     signed_maxima,
 )
-from pilots.plant import Plant
+from pilots.plant import StablePlant
 
 NUM = (10.0,)
 DEN = (0.4, 1.0)
@@ -43,9 +43,9 @@ PAPER_TABLE1: dict[int, tuple[str, str]] = {
 """Table 1 as printed (``3.1697 10^-5`` written ``3.1697e-5``): ``n -> (ΔP, ΔQ)``."""
 
 
-def paper_plant() -> Plant:
+def paper_plant() -> StablePlant:
     """The paper's G0(s) = 10/(1 + 0.4 s)."""
-    return Plant(NUM, DEN)
+    return StablePlant(NUM, DEN)
 
 
 def paper_grid() -> np.ndarray:

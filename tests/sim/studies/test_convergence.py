@@ -17,7 +17,7 @@ from pilots import PadeApproximant
 from pilots.errors import ConfigError
 from sim.engine.spec import RunSpec
 from sim.studies.convergence import (
-    OpenLoop,
+    DelayReplay,
     band_order,
     convergence_study,
     delay_input,
@@ -58,7 +58,7 @@ def test_pade_part_of_a_sinusoid_is_the_frequency_response_error():
     dt, tau, n, w0 = 1 / 120, 0.3, 3, 2 * np.pi * 2.0
     t = np.arange(2400) * dt
     u = np.sin(w0 * t) * (t >= 0)
-    ol = OpenLoop(u, tau, dt)
+    ol = DelayReplay(u, tau, dt)
     part = ol.pade_part(n)
     num, den = (
         PadeApproximant(tau, n).to_control("tf").num[0][0],
