@@ -41,7 +41,21 @@ _COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab
 
 @dataclass(frozen=True)
 class PaperInput:
-    """A test input: name, formula for the title, duration (s), hold and u(t)."""
+    """A test input of the paper's time-response figures.
+
+    Attributes
+    ----------
+    name : str
+        ``step``, ``ramp`` or ``square``.
+    label : str
+        Its formula, for the figure title.
+    duration : float
+        Simulated time in s.
+    method : str
+        The hold that makes the discrete samples exact for this input (``zoh``, ``foh``).
+    func : callable
+        u(t), vectorised.
+    """
 
     name: str
     label: str
@@ -66,7 +80,21 @@ TEST_INPUTS = {
 def simulate(
     kind: str, params: Mapping[str, float], delay: str, test_input: PaperInput, dt: float = DT
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``(t, x_out)`` of a pilot model for ``delay`` = ``"exact"`` or ``"pade:N"``."""
+    """``(t, x_out)`` of a pilot model for ``delay`` = ``"exact"`` or ``"pade:N"``.
+
+    Parameters
+    ----------
+    kind : str
+        Pilot model (``PD-1O-TD``, ...).
+    params : mapping of str to float
+        Its parameters.
+    delay : str
+        ``"exact"`` or ``"pade:N"``; τ is the paper's 0.5 s.
+    test_input : PaperInput
+        One of :data:`TEST_INPUTS`.
+    dt : float
+        Sample time in s.
+    """
     spec = PilotSpec(kind, dict(params), DelaySpec.parse(delay, TAU, test_input.method))
     t = np.arange(round(test_input.duration / dt) + 1) * dt
     return t, spec.build(dt).simulate(test_input.func(t))
@@ -84,7 +112,15 @@ def _save(fig: Figure, path: Path) -> Path:
 
 
 def fig_orders_time(test_input: PaperInput, path: Path) -> Path:
-    """Figures 6-8: PD-1O-TD (Kp 10, Tp 1 s, T1 0.4 s, τ 0.5 s), Padé 1, 4, 7 and exact."""
+    """Figures 6-8: PD-1O-TD (Kp 10, Tp 1 s, T1 0.4 s, τ 0.5 s), Padé 1, 4, 7 and exact.
+
+    Parameters
+    ----------
+    test_input : PaperInput
+        One of :data:`TEST_INPUTS`.
+    path : Path
+        The PNG written (returned).
+    """
     fig, ax = _new()
     ax = ax[0, 0]
     t, y = simulate("PD-1O-TD", PD_1O_TD, "exact", test_input)
@@ -119,7 +155,13 @@ def _delay_zone_inset(ax) -> None:
 
 
 def fig_bode(path: Path) -> Path:
-    """Figure 9: Bode diagram of PD-1O-TD with Padé 1, 4, 7 and the exact delay."""
+    """Figure 9: Bode diagram of PD-1O-TD with Padé 1, 4, 7 and the exact delay.
+
+    Parameters
+    ----------
+    path : Path
+        The PNG written (returned).
+    """
     w = np.geomspace(0.1, 100.0, 1500)
     fig, axes = _new(2, 1, (8.0, 7.0))
     mag, ph = axes[0, 0], axes[1, 0]
@@ -152,7 +194,15 @@ def fig_bode(path: Path) -> Path:
 
 
 def fig_models_time(test_input: PaperInput, path: Path) -> Path:
-    """Figures 10-12: the four pilot models with the Padé-2 delay."""
+    """Figures 10-12: the four pilot models with the Padé-2 delay.
+
+    Parameters
+    ----------
+    test_input : PaperInput
+        One of :data:`TEST_INPUTS`.
+    path : Path
+        The PNG written (returned).
+    """
     fig, ax = _new()
     ax = ax[0, 0]
     for (kind, params), style, colour in zip(MODELS.items(), _STYLES, _COLOURS, strict=False):
@@ -171,7 +221,13 @@ def fig_models_time(test_input: PaperInput, path: Path) -> Path:
 
 
 def fig_nyquist(path: Path) -> Path:
-    """Figure 13: Nyquist plots of G and Ĝ (ω from 0 to 10 rad/s) for n = 1..6."""
+    """Figure 13: Nyquist plots of G and Ĝ (ω from 0 to 10 rad/s) for n = 1..6.
+
+    Parameters
+    ----------
+    path : Path
+        The PNG written (returned).
+    """
     plant = paper_plant()
     w = np.linspace(0.0, W_MAX, 2000)
     g = plant.response(w) * np.exp(-1j * w * TAU)
@@ -188,7 +244,15 @@ def fig_nyquist(path: Path) -> Path:
 
 
 def fig_difference(part: str, path: Path) -> Path:
-    """Figures 14-15: ΔP (``part="P"``) or ΔQ (``"Q"``) vs ω, signed and absolute."""
+    """Figures 14-15: ΔP (``part="P"``) or ΔQ (``"Q"``) vs ω, signed and absolute.
+
+    Parameters
+    ----------
+    part : {"P", "Q"}
+        Real (ΔP) or imaginary (ΔQ) part of G − Ĝ.
+    path : Path
+        The PNG written (returned).
+    """
     plant = paper_plant()
     w = np.linspace(0.0, W_MAX, 2000)
     fig, axes = _new(1, 2, (13.0, 5.0))
@@ -214,7 +278,13 @@ def fig_difference(part: str, path: Path) -> Path:
 
 
 def write_figures(out: Path) -> list[Path]:
-    """Write every figure into ``out``; return the paths."""
+    """Write every figure into ``out``; return the paths.
+
+    Parameters
+    ----------
+    out : Path
+        Existing output folder.
+    """
     paths = [
         fig_orders_time(TEST_INPUTS["step"], out / "fig06_step_orders.png"),
         fig_orders_time(TEST_INPUTS["ramp"], out / "fig07_ramp_orders.png"),

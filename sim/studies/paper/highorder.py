@@ -70,7 +70,15 @@ class HighOrderRow:
 
 
 def matched_relative_error(reference: np.ndarray, poles: np.ndarray) -> float:
-    """Worst ``|p - q| / |p|`` after matching the two pole sets one to one."""
+    """Worst ``|p - q| / |p|`` after matching the two pole sets one to one.
+
+    Parameters
+    ----------
+    reference : ndarray
+        The true poles p.
+    poles : array_like
+        The poles q compared with them (NaN if the sizes differ or one is not finite).
+    """
     poles = np.asarray(poles, dtype=complex)
     if poles.size != reference.size or not np.all(np.isfinite(poles)):
         return float("nan")
@@ -80,7 +88,15 @@ def matched_relative_error(reference: np.ndarray, poles: np.ndarray) -> float:
 
 
 def mpmath_poles(order: int, tau: float = TAU) -> np.ndarray:
-    """Poles from mpmath ``polyroots`` on the exact coefficients (slow: n ≤ ~30)."""
+    """Poles from mpmath ``polyroots`` on the exact coefficients (slow: n ≤ ~30).
+
+    Parameters
+    ----------
+    order : int
+        Padé order n.
+    tau : float
+        Delay τ in s.
+    """
     import mpmath
 
     with mpmath.workdps(30 + order):
@@ -119,7 +135,19 @@ def _step(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, steps: int
 
 
 def compare_order(order: int, tau: float = TAU, dt: float = DT, with_mpmath: bool = False) -> HighOrderRow:
-    """Measure both routes at one order (see :class:`HighOrderRow`)."""
+    """Measure both routes at one order (see :class:`HighOrderRow`).
+
+    Parameters
+    ----------
+    order : int
+        Padé order n.
+    tau : float
+        Delay τ in s.
+    dt : float
+        Sample time of the discrete checks in s.
+    with_mpmath : bool
+        Also check pitl's poles against mpmath (:func:`mpmath_poles`).
+    """
     import control
 
     nan = float("nan")
@@ -180,7 +208,17 @@ def compare_order(order: int, tau: float = TAU, dt: float = DT, with_mpmath: boo
 def high_order_table(
     orders: tuple[int, ...] = ORDERS, tau: float = TAU, dt: float = DT
 ) -> list[HighOrderRow]:
-    """:func:`compare_order` at every order (mpmath check at :data:`MPMATH_ORDERS`)."""
+    """:func:`compare_order` at every order (mpmath check at :data:`MPMATH_ORDERS`).
+
+    Parameters
+    ----------
+    orders : tuple of int
+        The Padé orders, one row each.
+    tau : float
+        Delay τ in s.
+    dt : float
+        Sample time of the discrete checks in s.
+    """
     return [compare_order(n, tau, dt, n in MPMATH_ORDERS) for n in orders]
 
 
@@ -218,6 +256,15 @@ def breakpoints(tau: float = TAU, dt: float = DT, last: int = 220) -> Breakpoint
     Pole errors are checked while pitl's poles are cheap (n ≤ 40, beyond which the
     error is already O(1)); right-half-plane poles and ``pade`` failures are scanned to
     ``last``.
+
+    Parameters
+    ----------
+    tau : float
+        Delay τ in s.
+    dt : float
+        Sample time of the discrete checks in s.
+    last : int
+        Highest order scanned.
     """
     import control
 

@@ -28,7 +28,19 @@ PAPER_PADE_M_LIMIT = 68
 
 @dataclass(frozen=True)
 class StepStats:
-    """Figure 6 numbers for one delay: output at t = 0, peak after τ, sign changes in (0, τ)."""
+    """Figure 6 numbers for one delay: output at t = 0, peak after τ, sign changes in (0, τ).
+
+    Attributes
+    ----------
+    delay : str
+        ``exact`` or ``pade:N``.
+    initial : float
+        Pilot output at t = 0.
+    peak_after_tau : float
+        Largest output after the delay τ.
+    sign_changes : int
+        Sign changes of the output in (0, τ).
+    """
 
     delay: str
     initial: float
@@ -279,7 +291,21 @@ def render_report(
     breaks: Breakpoints,
     stats: Sequence[StepStats],
 ) -> str:
-    """The whole REPORT.md as a string."""
+    """The whole REPORT.md as a string.
+
+    Parameters
+    ----------
+    table1_rows : sequence of Table1Row
+        From :func:`sim.studies.paper.tables.table1`.
+    orders_rows : sequence of OrdersRow
+        From :func:`sim.studies.paper.tables.orders_table`.
+    high_rows : sequence of HighOrderRow
+        From :func:`sim.studies.paper.highorder.high_order_table`.
+    breaks : Breakpoints
+        From :func:`sim.studies.paper.highorder.breakpoints`.
+    stats : sequence of StepStats
+        From :func:`step_stats`.
+    """
     return "\n".join(
         [
             "# Reproduction of Szabolcsi (2007), *Modeling of the human pilot time delay using Padé series*",

@@ -54,7 +54,15 @@ def paper_grid() -> np.ndarray:
 
 
 def at_printed_precision(value: float, printed: str) -> str:
-    """``value`` formatted with as many decimals (or significant digits) as ``printed``."""
+    """``value`` formatted with as many decimals (or significant digits) as ``printed``.
+
+    Parameters
+    ----------
+    value : float
+        Our number.
+    printed : str
+        The paper's number as printed (``"0.0204"``, ``"3.1697e-5"``).
+    """
     if "e" in printed:
         digits = len(printed.split("e")[0].split(".")[1])
         return f"{value:.{digits}e}".replace("e-0", "e-").replace("e+0", "e+")
@@ -62,14 +70,36 @@ def at_printed_precision(value: float, printed: str) -> str:
 
 
 def relative_difference(value: float, printed: str) -> float:
-    """``|value - printed| / |printed|``."""
+    """``|value - printed| / |printed|``.
+
+    Parameters
+    ----------
+    value : float
+        Our number.
+    printed : str
+        The paper's number as printed.
+    """
     reference = float(printed)
     return abs(value - reference) / abs(reference)
 
 
 @dataclass(frozen=True)
 class Table1Row:
-    """One order of Table 1: paper-grid signed maxima, fine-grid abs maxima and MME."""
+    """One order of Table 1: paper-grid signed maxima, fine-grid abs maxima and MME.
+
+    Attributes
+    ----------
+    n : int
+        Padé order.
+    dP, dQ : float
+        Signed maxima of ΔP and ΔQ on the paper's 100-point grid (the printed Table 1).
+    dP_abs, dQ_abs : float
+        Maxima of |ΔP| and |ΔQ| on a converged fine grid over [0, 10] rad/s.
+    mme : float
+        Model-matching error max |G − Ĝ| over [0, 10] rad/s.
+    dP_fine, dQ_fine : float
+        Signed maxima of ΔP and ΔQ on the converged fine grid.
+    """
 
     n: int
     dP: float
@@ -97,7 +127,20 @@ def table1() -> list[Table1Row]:
 
 @dataclass(frozen=True)
 class OrdersRow:
-    """Minimum order per criterion for one δ (``None``: not reached)."""
+    """Minimum order per criterion for one δ (``None``: not reached).
+
+    Attributes
+    ----------
+    delta : float
+        The tolerance δ.
+    signed_paper_grid : int or None
+        The paper's criterion (signed maxima) on its 100-point grid.
+    signed, abs, mme, bound : int or None
+        Signed maxima, absolute maxima, model-matching error and the analytic bound, each
+        on a converged grid (:data:`pilots.order.CRITERIA`).
+    omega_x : float
+        The crossover frequency ω_x of the bound criterion, rad/s.
+    """
 
     delta: float
     signed_paper_grid: int | None
@@ -109,7 +152,13 @@ class OrdersRow:
 
 
 def orders_table(deltas: Sequence[float] = DELTAS) -> list[OrdersRow]:
-    """Minimum Padé order of the paper's plant per criterion and tolerance."""
+    """Minimum Padé order of the paper's plant per criterion and tolerance.
+
+    Parameters
+    ----------
+    deltas : sequence of float
+        The tolerances δ, one row each.
+    """
     rows = []
     for delta in deltas:
         found = {c: minimum_order(NUM, DEN, TAU, delta, c, W_MAX) for c in CRITERIA}
@@ -129,7 +178,17 @@ def orders_table(deltas: Sequence[float] = DELTAS) -> list[OrdersRow]:
 
 
 def write_csv(path: Path, header: Sequence[str], rows: Iterable[Sequence[object]]) -> Path:
-    """Write a CSV (floats with full precision, ``None`` as empty)."""
+    """Write a CSV (floats with full precision, ``None`` as empty).
+
+    Parameters
+    ----------
+    path : Path
+        File written.
+    header : sequence of str
+        Column names.
+    rows : iterable of sequence
+        One sequence of values per row.
+    """
     with open(path, "w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(header)
@@ -139,7 +198,15 @@ def write_csv(path: Path, header: Sequence[str], rows: Iterable[Sequence[object]
 
 
 def write_table1(path: Path, rows: Sequence[Table1Row]) -> Path:
-    """``table1.csv``: ``n, dP, dQ, dP_abs, dQ_abs, mme``."""
+    """``table1.csv``: ``n, dP, dQ, dP_abs, dQ_abs, mme``.
+
+    Parameters
+    ----------
+    path : Path
+        File written.
+    rows : sequence of Table1Row
+        From :func:`table1`.
+    """
     return write_csv(
         path,
         ["n", "dP", "dQ", "dP_abs", "dQ_abs", "mme"],
@@ -148,7 +215,15 @@ def write_table1(path: Path, rows: Sequence[Table1Row]) -> Path:
 
 
 def write_orders(path: Path, rows: Sequence[OrdersRow]) -> Path:
-    """``orders.csv``: ``delta, signed_paper_grid, signed, abs, mme, bound, omega_x``."""
+    """``orders.csv``: ``delta, signed_paper_grid, signed, abs, mme, bound, omega_x``.
+
+    Parameters
+    ----------
+    path : Path
+        File written.
+    rows : sequence of OrdersRow
+        From :func:`orders_table`.
+    """
     return write_csv(
         path,
         ["delta", "signed_paper_grid", "signed", "abs", "mme", "bound", "omega_x"],
