@@ -133,6 +133,23 @@ def resolve(path_or_name: str | Path) -> Path:
     Only a bare name (no folder, no suffix, e.g. ``pitch_step``) means a shipped
     scenario; a path that does not exist is an error, never the shipped file of
     the same stem.
+
+    Parameters
+    ----------
+    path_or_name : str or Path
+        A path to a scenario file, or the name of a shipped one (:func:`names`). An
+        existing file wins over a shipped name; a shipped name wins over a folder.
+
+    Returns
+    -------
+    Path
+        The scenario file.
+
+    Raises
+    ------
+    ConfigError
+        The text holds a NUL character, names a folder, or is neither an existing file
+        nor a shipped name.
     """
     text = str(path_or_name)
     if "\0" in text:
@@ -151,7 +168,27 @@ def resolve(path_or_name: str | Path) -> Path:
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
-    """``"a.b=value"`` -> (["a", "b"], value) with TOML typing (bare words are strings)."""
+    """``"a.b=value"`` -> (["a", "b"], value) with TOML typing (bare words are strings).
+
+    Parameters
+    ----------
+    text : str
+        One ``--set`` override: a dotted key path, ``=``, and a TOML value (``0.05``,
+        ``true``, ``[1, 2]``, ``"text"``); a value that is not TOML is kept as a string
+        (stripped).
+
+    Returns
+    -------
+    keys : list of str
+        The key path, each part stripped.
+    value : object
+        The parsed value.
+
+    Raises
+    ------
+    ConfigError
+        No ``=`` in ``text``, or nothing before it.
+    """
     key, sep, raw = text.partition("=")
     if not sep or not key.strip():
         raise ConfigError(f"override {text!r} must look like key=value (e.g. pilot.params.Kp=0.05)")
@@ -163,7 +200,26 @@ def parse_override(text: str) -> tuple[list[str], Any]:
 
 
 def apply_overrides(data: dict, overrides: Iterable[str]) -> dict:
-    """Copy of ``data`` with each dotted ``key=value`` override set."""
+    """Copy of ``data`` with each dotted ``key=value`` override set.
+
+    Parameters
+    ----------
+    data : dict
+        A scenario mapping (not changed: a deep copy is returned).
+    overrides : iterable of str
+        ``key=value`` texts (see :func:`parse_override`), applied in order; missing
+        tables on the key path are created. The result is not validated here.
+
+    Returns
+    -------
+    dict
+        The overridden copy.
+
+    Raises
+    ------
+    ConfigError
+        A malformed override, or a key path through a value that is not a table.
+    """
     data = copy.deepcopy(data)
     for text in overrides:
         keys, value = parse_override(text)
@@ -177,7 +233,20 @@ def apply_overrides(data: dict, overrides: Iterable[str]) -> dict:
 
 
 class Range:
-    """A stated range ``lo <(=) v <= hi`` (both finite) of one numeric key."""
+    """A stated range ``lo <(=) v <= hi`` (both finite) of one numeric key.
+
+    Parameters
+    ----------
+    lo, hi : float
+        Lower and upper bound; ``hi`` is always included.
+    unit : str, optional
+        Unit shown after the range in messages (e.g. ``"s"``; "" for none).
+    lo_open : bool, optional
+        Exclude ``lo`` (``lo < v``) instead of including it.
+    integer : bool, optional
+        Describe the range as integers (``an integer in 1..100``); whether a value is an
+        integer is the schema's type check, not :meth:`test`'s.
+    """
 
     def __init__(
         self, lo: float, hi: float, unit: str = "", *, lo_open: bool = False, integer: bool = False
@@ -185,7 +254,13 @@ class Range:
         self.lo, self.hi, self.unit, self.lo_open, self.integer = lo, hi, unit, lo_open, integer
 
     def test(self, value: float) -> bool:
-        """Whether ``value`` is inside (NaN never is)."""
+        """Whether ``value`` is inside (NaN never is).
+
+        Parameters
+        ----------
+        value : float
+            The value to test.
+        """
         above = value > self.lo if self.lo_open else value >= self.lo
         return bool(above and value <= self.hi)
 
@@ -308,6 +383,24 @@ def check_name(name: object, source: str) -> str:
     The scenario name becomes a log file name inside ``--out``: it must be 1 to
     :data:`MAX_NAME_LENGTH` characters without a path separator, ``..``, a leading
     dot or a control character, so that no file is ever written outside ``--out``.
+
+    Parameters
+    ----------
+    name : object
+        The name (its ``str`` is checked and returned).
+    source : str
+        Where the name comes from, first in the error message.
+
+    Returns
+    -------
+    str
+        The name as text.
+
+    Raises
+    ------
+    ConfigError
+        The name is empty, has a path separator, a control character, a leading dot or
+        ``..``, or is longer than :data:`MAX_NAME_LENGTH` bytes in UTF-8.
     """
     text = str(name)
     if not text:
@@ -327,7 +420,32 @@ def check_name(name: object, source: str) -> str:
 
 
 def validate_config(data: Mapping[str, Any], source: str) -> dict:
-    """Validate a whole scenario mapping (top level, task and command)."""
+    """Validate a whole scenario mapping (top level, task and command).
+
+    Checks every table against its schema, the optional ``pilot.remnant`` and
+    ``pilot.input`` tables, the task and command by their ``type``, every numeric key
+    against :data:`RANGES`, the cross-key rules and a given ``name`` (:func:`check_name`).
+
+    Parameters
+    ----------
+    data : Mapping
+        The scenario (a parsed TOML file, overrides applied).
+    source : str
+        Where it comes from (a file name), first in every error message.
+
+    Returns
+    -------
+    dict
+        A copy with every default filled in (``name`` stays "" if not given).
+
+    Raises
+    ------
+    ConfigError
+        The first problem found: an unknown or missing key, a wrong type, an unknown task
+        or command type, a value out of its range, a remnant with neither or both of
+        ``ratio`` and ``rms``, a pilot step longer than the run, a reversed frequency band
+        or an unusable name.
+    """
     config = validate(data, TOP_SCHEMA, source)
     pilot = config["pilot"]
     for key, schema in (("remnant", REMNANT_SCHEMA), ("input", HUMAN_INPUT_SCHEMA)):
@@ -364,7 +482,25 @@ def validate_config(data: Mapping[str, Any], source: str) -> dict:
 
 
 def load(path_or_name: str | Path, overrides: Iterable[str] = ()) -> dict:
-    """Load, override and validate a scenario; returns the full config (defaults filled)."""
+    """Load, override and validate a scenario; returns the full config (defaults filled).
+
+    Parameters
+    ----------
+    path_or_name : str or Path
+        A scenario file or the name of a shipped scenario (see :func:`resolve`).
+    overrides : iterable of str, optional
+        ``key=value`` overrides (``--set``) applied before validation.
+
+    Returns
+    -------
+    dict
+        The validated scenario; ``name`` defaults to the file's stem.
+
+    Raises
+    ------
+    ConfigError
+        The file cannot be found or read, or the scenario (overrides applied) is invalid.
+    """
     path = resolve(path_or_name)
     data = apply_overrides(load_toml(path), overrides)
     config = validate_config(data, str(path))

@@ -21,13 +21,26 @@ REQUIRED = object()
 
 @dataclass(frozen=True)
 class Field:
-    """One value: allowed Python types, default (or REQUIRED) and optional choices."""
+    """One value: allowed Python types, default (or REQUIRED) and optional choices.
+
+    Attributes
+    ----------
+    types : tuple of type
+        Python types the value may have; ``bool`` is accepted only if listed (not as an
+        ``int``), and an ``int`` given for a ``float`` field is converted to ``float``.
+    default : object
+        Value filled in when the key is absent; :data:`REQUIRED` (the default): the key
+        must be given; None: the key may be absent (left out of the result) or given as None.
+    choices : tuple, optional
+        The only values allowed (None: any value of ``types``).
+    """
 
     types: tuple[type, ...]
     default: Any = REQUIRED
     choices: tuple[Any, ...] | None = None
 
     def describe(self) -> str:
+        """What the value must be, for error messages: ``one of 'a', 'b'`` or ``a number``."""
         if self.choices:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         names = {
@@ -43,19 +56,45 @@ class Field:
 
 @dataclass(frozen=True)
 class MapOf:
-    """A table with free key names, each value following ``schema``."""
+    """A table with free key names, each value following ``schema``.
+
+    Attributes
+    ----------
+    schema : Field or MapOf or dict
+        What every value of the table must be: a :class:`Field`, another :class:`MapOf`
+        or a schema dict (a sub-table).
+    default : object
+        Value filled in when the table is absent; :data:`REQUIRED` (the default): it must
+        be given.
+    """
 
     schema: Any
     default: Any = REQUIRED
 
 
 def number(default: Any = REQUIRED) -> Field:
-    """A float field (integers accepted)."""
+    """A float field (integers accepted and converted to float).
+
+    Parameters
+    ----------
+    default : float or None, optional
+        Value when the key is absent; :data:`REQUIRED` (the default): the key must be
+        given; None: optional, left out when absent.
+    """
     return Field((float, int), default)
 
 
 def string(default: Any = REQUIRED, choices: tuple[str, ...] | None = None) -> Field:
-    """A string field."""
+    """A string field.
+
+    Parameters
+    ----------
+    default : str or None, optional
+        Value when the key is absent; :data:`REQUIRED` (the default): the key must be
+        given; None: optional, left out when absent.
+    choices : tuple of str, optional
+        The only strings allowed (None: any string).
+    """
     return Field((str,), default, choices)
 
 
@@ -64,7 +103,23 @@ MAX_TOML_BYTES = 1_000_000
 
 
 def load_toml(path: Path) -> dict:
-    """Read a TOML file; every way it can fail becomes a :class:`ConfigError` naming the file."""
+    """Read a TOML file; every way it can fail becomes a :class:`ConfigError` naming the file.
+
+    Parameters
+    ----------
+    path : Path
+        The file (UTF-8 TOML, at most :data:`MAX_TOML_BYTES` bytes).
+
+    Returns
+    -------
+    dict
+        The parsed TOML document.
+
+    Raises
+    ------
+    ConfigError
+        The file is missing, unreadable, too large, not UTF-8 or not valid TOML.
+    """
     try:
         with open(path, "rb") as fh:
             raw = fh.read(MAX_TOML_BYTES + 1)
@@ -91,7 +146,32 @@ def load_toml(path: Path) -> dict:
 
 
 def validate(data: Mapping[str, Any], schema: Mapping[str, Any], source: str, prefix: str = "") -> dict:
-    """Check ``data`` against ``schema``; return a copy with defaults filled in."""
+    """Check ``data`` against ``schema``; return a copy with defaults filled in.
+
+    Parameters
+    ----------
+    data : Mapping
+        The table to check (e.g. a parsed TOML file).
+    schema : Mapping
+        Key -> :class:`Field`, :class:`MapOf` or a nested schema dict (a sub-table).
+    source : str
+        Where ``data`` comes from (a file name), first in every error message.
+    prefix : str, optional
+        Dotted key path of ``data`` within the whole file (e.g. ``"task."``), put before
+        each key in error messages.
+
+    Returns
+    -------
+    dict
+        Every key of ``schema`` (absent sub-tables filled from their own defaults, absent
+        optional values left out), integers of float fields converted to float.
+
+    Raises
+    ------
+    ConfigError
+        ``data`` is not a table, or has an unknown key, a missing required key, a value of
+        the wrong type or not among the field's choices.
+    """
     if not isinstance(data, Mapping):
         raise ConfigError(f"{source}: {prefix.rstrip('.') or 'top level'} must be a table")
     for key in data:
@@ -140,7 +220,15 @@ def _check(value: Any, sub: Any, source: str, path: str) -> Any:
 
 
 def shown(value: Any, limit: int = 60) -> str:
-    """``repr(value)``, cut to ``limit`` characters (for one-line error messages)."""
+    """``repr(value)``, cut to ``limit`` characters (for one-line error messages).
+
+    Parameters
+    ----------
+    value : object
+        What to show; an integer too long for ``repr`` is described by its size.
+    limit : int, optional
+        Most characters returned (a cut text ends in ``...``).
+    """
     try:
         text = repr(value)
     except ValueError:  # an int beyond Python's digit limit
