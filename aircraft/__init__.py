@@ -39,7 +39,23 @@ SCHEMA = {
 
 @dataclass(frozen=True)
 class TrimPoint:
-    """A named flight condition to trim at."""
+    """A named flight condition to trim at.
+
+    Attributes
+    ----------
+    name : str
+        Its key in the aircraft's ``[trim]`` table (e.g. ``cruise``).
+    altitude_ft : float
+        Altitude above sea level in ft.
+    speed_kts : float
+        Calibrated airspeed in kt.
+    flaps : float
+        Flap command, normalised 0 (up) to 1 (fully down).
+    gear : float
+        Landing gear command, normalised: 0 up, 1 down (ignored by a fixed gear).
+    gamma_deg : float
+        Flight path angle in deg (negative: descending).
+    """
 
     name: str
     altitude_ft: float
@@ -51,7 +67,32 @@ class TrimPoint:
 
 @dataclass(frozen=True)
 class Aircraft:
-    """One catalogue entry."""
+    """One catalogue entry (build with :func:`load`).
+
+    Attributes
+    ----------
+    name : str
+        Catalogue name (the file's stem).
+    model : str
+        JSBSim aircraft model name.
+    description : str
+        One line for people ("" if not given).
+    elevator_sign : float
+        -1.0 or 1.0: the pilot's output times this is the elevator command (-1: a positive
+        JSBSim elevator command is nose-down).
+    default_trim : str
+        Name of the trim point used when a scenario names none.
+    trim_points : Mapping of str to TrimPoint
+        Named trim points, ``cruise`` and ``approach`` at least.
+    pilot_kind : str
+        Kind of the default pilot (a key of :data:`pilots.models.KINDS`, e.g. ``P-TD``).
+    pilot_params : Mapping of str to object
+        Parameters of the default pilot (a scenario that leaves ``pilot.kind`` empty flies
+        it, its own ``pilot.params`` overriding these).
+    targets : Mapping of str to float
+        What the default pilot meets on a pitch step: ``max_overshoot_pct`` and
+        ``max_settling_time_s``.
+    """
 
     name: str
     model: str
@@ -64,7 +105,18 @@ class Aircraft:
     targets: Mapping[str, float] = field(default_factory=dict)
 
     def trim_point(self, name: str | None = None) -> TrimPoint:
-        """The named trim point (default: ``default_trim``)."""
+        """The named trim point (default: ``default_trim``).
+
+        Parameters
+        ----------
+        name : str, optional
+            A key of :attr:`trim_points`; None or "": :attr:`default_trim`.
+
+        Raises
+        ------
+        ConfigError
+            The aircraft has no trim point of that name.
+        """
         name = name or self.default_trim
         if not isinstance(name, str) or name not in self.trim_points:
             raise ConfigError(
@@ -83,7 +135,21 @@ def names() -> list[str]:
 
 
 def load(name: str) -> Aircraft:
-    """Load and validate the catalogue entry ``name`` (parsed once per process)."""
+    """Load and validate the catalogue entry ``name`` (parsed once per process).
+
+    Parameters
+    ----------
+    name : str
+        A catalogue name (:func:`names`), never a path.
+
+    Raises
+    ------
+    ConfigTypeError
+        ``name`` is not a string.
+    ConfigError
+        ``name`` is not in the catalogue, or its file is invalid (e.g. it lacks the
+        ``cruise`` or ``approach`` trim point).
+    """
     if not isinstance(name, str):
         raise ConfigTypeError(f"aircraft must be a catalogue name ({', '.join(names())}), got {name!r}")
     return _load(name)
