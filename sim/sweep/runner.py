@@ -42,7 +42,19 @@ FAILED = ("crashed", "diverged", "error", "worker_died", "interrupted")
 
 @dataclass
 class Progress:
-    """Counts passed to the progress callback after every finished run."""
+    """Counts passed to the progress callback after every finished run.
+
+    Attributes
+    ----------
+    done : int
+        Runs finished (rows written) by this call of :func:`run_sweep`.
+    total : int
+        Runs this call flies: the points not already in ``summary.csv``.
+    failures : int
+        Finished runs whose status is one of :data:`FAILED`.
+    elapsed_s : float
+        Wall-clock seconds since the first run was scheduled.
+    """
 
     done: int
     total: int
@@ -76,6 +88,12 @@ def _row(point: SweepPoint, result: dict) -> dict:
 def locked_folder(out: Path) -> Iterator[None]:
     """Hold the sweep folder's lock for the block (re-entrant within one process).
 
+    Parameters
+    ----------
+    out : Path
+        Sweep folder (created if missing); the lock is ``out/.sweep.lock``, holding the
+        pid of the process that has it.
+
     Raises
     ------
     SweepError
@@ -107,7 +125,20 @@ def locked_folder(out: Path) -> Iterator[None]:
 
 
 def manifest(points: Sequence[SweepPoint], settings: Mapping[str, Any] | None = None) -> dict:
-    """What ``sweep.json`` records: the settings as given and every run id."""
+    """What ``sweep.json`` records: the settings as given and every run id.
+
+    Parameters
+    ----------
+    points : sequence of SweepPoint
+        Every point of the sweep.
+    settings : mapping, optional
+        JSON-able description of the sweep (None: ``{}``).
+
+    Returns
+    -------
+    dict
+        ``settings`` (a dict) and ``run_ids`` (sorted).
+    """
     return {"settings": dict(settings or {}), "run_ids": sorted(p.run_id for p in points)}
 
 
@@ -168,7 +199,7 @@ def run_sweep(
     Parameters
     ----------
     points : sequence of SweepPoint
-        From :func:`build_points`.
+        From :func:`~sim.sweep.grid.build_points`.
     out : Path
         Sweep folder (``runs/`` and ``summary.csv`` inside).
     pool : Pool
@@ -212,6 +243,23 @@ def check_folder(
     """Check that ``out`` may take this sweep; return the rows already finished there.
 
     Cuts a torn last row off ``summary.csv`` (see :func:`~sim.sweep.summary.read_rows`).
+
+    Parameters
+    ----------
+    out : Path
+        Sweep folder.
+    points : sequence of SweepPoint
+        Every point of the sweep.
+    resume : bool, optional
+        Accept a folder holding this same sweep (same settings, run ids and grid keys);
+        without it a folder holding any sweep is refused.
+    settings : mapping, optional
+        JSON-able description of the sweep, compared with ``sweep.json``'s on resume.
+
+    Returns
+    -------
+    list of dict
+        The rows already in ``summary.csv`` (values as text); ``[]`` if it is absent.
 
     Raises
     ------
@@ -266,7 +314,22 @@ class _Batcher:
 
 
 def store_log(runs_dir: Path, run_id: str, data: bytes) -> Path:
-    """Write a log that came back as bytes to ``runs_dir/<run_id>.mcap`` (whole or not at all)."""
+    """Write a log that came back as bytes to ``runs_dir/<run_id>.mcap`` (whole or not at all).
+
+    Parameters
+    ----------
+    runs_dir : Path
+        Folder of the logs (must exist).
+    run_id : str
+        The run's id, the file's stem.
+    data : bytes
+        The MCAP log; written to ``<run_id>.mcap.partial`` first, then renamed.
+
+    Returns
+    -------
+    Path
+        The log written.
+    """
     path = runs_dir / f"{run_id}.mcap"
     tmp = path.with_suffix(".mcap.partial")
     tmp.write_bytes(data)
