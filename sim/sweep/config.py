@@ -48,6 +48,13 @@ def _list_text(value: Any, name: str) -> str:
 def load_sweep_file(path: str | Path) -> dict[str, Any] | None:
     """Settings from a TOML file's ``[sweep]`` table; None if it is not a sweep file.
 
+    Parameters
+    ----------
+    path : str or Path
+        The file; one that does not exist, does not end in ``.toml`` or has no
+        ``[sweep]`` table is not a sweep file. A relative ``scenario`` path in it is
+        taken relative to the file's folder when a file is there.
+
     Returns
     -------
     dict or None

@@ -23,9 +23,11 @@ class SweepTask(TypedDict):
     config: dict[str, Any]
     """The RunSpec configuration (``RunSpec.to_dict()``)."""
     run_id: str
+    """The run's id: its row's ``run_id`` and its log's file stem."""
     runs_dir: str | None
     """Folder of the log, or None: a temporary folder, the log's bytes returned in the row."""
     is_baseline: bool
+    """An exact-delay baseline: its row carries its signals back (``baseline_signals``)."""
     baseline: dict[str, np.ndarray] | None
     """A Padé run's baseline signals (:data:`BASELINE_SIGNALS`), None if there are none."""
     baseline_note: str
@@ -42,14 +44,36 @@ BASELINE_SIGNALS = ("time", "theta", "elevator_cmd")
 
 
 class Signals:
-    """Named arrays standing in for a RunLog where only ``signals`` is read."""
+    """Named arrays standing in for a RunLog where only ``signals`` is read.
+
+    Parameters
+    ----------
+    signals : Mapping of str to ndarray
+        Signal name -> samples (copied into a dict, the arrays not copied).
+    """
 
     def __init__(self, signals: Mapping[str, np.ndarray]) -> None:
         self.signals = dict(signals)
 
 
 def baseline_signals(signals: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """The arrays of a baseline run that its Padé runs' deviations need."""
+    """The arrays of a baseline run that its Padé runs' deviations need.
+
+    Parameters
+    ----------
+    signals : Mapping of str to ndarray
+        A run's signals, holding at least :data:`BASELINE_SIGNALS`.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Just the :data:`BASELINE_SIGNALS`.
+
+    Raises
+    ------
+    KeyError
+        One of them is missing.
+    """
     return {k: np.asarray(signals[k]) for k in BASELINE_SIGNALS}
 
 
@@ -62,7 +86,25 @@ def make_task(
     baseline: dict[str, np.ndarray] | None = None,
     baseline_note: str = "",
 ) -> SweepTask:
-    """A :class:`SweepTask` (every key given)."""
+    """A :class:`SweepTask` (every key given).
+
+    Parameters
+    ----------
+    config : dict
+        The RunSpec configuration (``RunSpec.to_dict()``).
+    run_id : str
+        The run's id.
+    runs_dir : str or None
+        Folder the worker writes the log to; None: a temporary folder, the log's bytes
+        returned in the row.
+    is_baseline : bool
+        Whether this is an exact-delay baseline (its signals come back in its row).
+    baseline : dict of str to ndarray, optional
+        A Padé run's baseline signals (:func:`baseline_signals`); None: no deviation is
+        computed.
+    baseline_note : str, optional
+        Why a Padé run has no baseline signals, added to its row's ``reason``.
+    """
     return {
         "config": config,
         "run_id": run_id,
@@ -98,6 +140,7 @@ def execute(task: SweepTask) -> Row:
     Parameters
     ----------
     task : SweepTask
+        The run (:func:`make_task`).
 
     Returns
     -------
@@ -122,5 +165,16 @@ def execute(task: SweepTask) -> Row:
 
 
 def execute_batch(tasks: Sequence[SweepTask]) -> list[Row]:
-    """:func:`execute` every task in turn (one Dask task runs several short runs)."""
+    """:func:`execute` every task in turn (one Dask task runs several short runs).
+
+    Parameters
+    ----------
+    tasks : sequence of SweepTask
+        The runs, flown one after the other.
+
+    Returns
+    -------
+    list of dict
+        One row per task, in order (see :func:`execute`).
+    """
     return [execute(t) for t in tasks]
