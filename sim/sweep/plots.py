@@ -69,6 +69,13 @@ def min_order_table(
     predict : callable, optional
         Adds columns to each cell from its Padé rows (e.g.
         :class:`sim.studies.sweep_prediction.SweepPredictor`: the predicted order).
+
+    Returns
+    -------
+    list of dict
+        One row per grid point, τ and tolerance: the grid values, ``tau``,
+        ``tolerance_deg``, ``min_order`` ("" if no completed order is within tolerance)
+        and the columns of ``predict``.
     """
     table = []
     for key, group in _groups(rows).items():
@@ -145,7 +152,17 @@ def _ticks(values: Sequence[float]) -> tuple[list[int], list[str]]:
 
 
 def plot_heatmap(rows: Sequence[dict], path: Path) -> None:
-    """order × τ → max|Δθ| from exact (deg), log colour scale; one panel per grid point."""
+    """order × τ → max|Δθ| from exact (deg), log colour scale; one panel per grid point.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Summary rows; the Padé rows are drawn (cells of runs that did not complete, or
+        with no positive deviation, are left blank), the first :data:`MAX_PANELS` grid
+        points only.
+    path : Path
+        The image written (format from its suffix, e.g. ``heatmap.png``).
+    """
     from matplotlib.colors import LogNorm
 
     panels, note = _panels(rows)
@@ -180,6 +197,14 @@ def plot_deviation(rows: Sequence[dict], path: Path) -> None:
 
     Up to :data:`MAX_LEGEND` delays are named in a legend; more are drawn as one line
     collection coloured by τ, with a colour bar.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Summary rows; the completed Padé runs with a positive deviation are drawn, the
+        first :data:`MAX_PANELS` grid points only.
+    path : Path
+        The image written (format from its suffix, e.g. ``deviation.png``).
     """
     from matplotlib.collections import LineCollection
     from matplotlib.colors import Normalize

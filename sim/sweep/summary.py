@@ -28,7 +28,14 @@ TAIL_COLUMNS = [
 
 
 def columns(grid_keys: Sequence[str]) -> list[str]:
-    """Header: run id and delay, the grid keys, then status, deviation, log and metrics."""
+    """Header: run id and delay, the grid keys, then status, deviation, log and metrics.
+
+    Parameters
+    ----------
+    grid_keys : sequence of str
+        The sweep's ``--grid`` keys, in order (placed between :data:`BASE_COLUMNS` and
+        :data:`TAIL_COLUMNS`).
+    """
     return BASE_COLUMNS + list(grid_keys) + TAIL_COLUMNS
 
 
@@ -39,6 +46,18 @@ def read_rows(path: Path) -> tuple[list[str] | None, list[dict[str, str]]]:
     field count differs from the header's or that has no run id or status, is torn: the
     file is truncated before it, so that later appends stay well formed and its run is
     run again.
+
+    Parameters
+    ----------
+    path : Path
+        The ``summary.csv`` (absent: no header and no rows).
+
+    Returns
+    -------
+    header : list of str or None
+        The header row; None if the file is absent or holds no complete header.
+    rows : list of dict of str to str
+        Column -> value (as text) of every complete row, in file order.
 
     Raises
     ------
@@ -137,6 +156,18 @@ class SummaryWriter:
     killed process (SIGKILL included) never loses or tears one; only a crash of the whole
     machine can lose the rows of the last ``sync_every_s`` (their runs fly again on
     ``--resume``; a torn tail is cut off by :func:`read_rows`).
+
+    Parameters
+    ----------
+    path : Path
+        The CSV file, opened for appending (created if missing; an empty file gets the
+        header first).
+    header : sequence of str
+        Columns, in order (e.g. :func:`columns`); not checked against an existing header.
+    sync_every_s : float, optional
+        Seconds between the fsyncs that writes trigger: a write fsyncs the file when at
+        least this long has passed since the last fsync (:meth:`sync` and :meth:`close`
+        fsync at once).
     """
 
     def __init__(self, path: Path, header: Sequence[str], sync_every_s: float = SYNC_EVERY_S) -> None:
@@ -162,7 +193,13 @@ class SummaryWriter:
         self._synced = time.monotonic()
 
     def append(self, row: Mapping[str, Any]) -> None:
-        """Write one row (missing columns empty, ``metrics`` as JSON)."""
+        """Write one row (missing columns empty, ``metrics`` as JSON).
+
+        Parameters
+        ----------
+        row : Mapping
+            Column -> value; keys not in the header are ignored, None is written empty.
+        """
         values = []
         for col in self.header:
             value = row.get(col)
