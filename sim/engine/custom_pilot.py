@@ -3,25 +3,48 @@
 The class is called as ``ClassName(dt=<pilot sample time>, **params)`` and must provide
 ``reset()`` and ``step(error) -> output`` (the :class:`pilots.DiscreteBlock`
 interface); a ``state`` property is optional (logged when present).
+
+Parameters the constructor's signature does not accept are a :class:`ConfigError`; an
+exception raised inside the constructor is a bug of the class: it propagates unchanged
+(with a note naming the pilot), like one raised by its ``step`` during a run.
 """
 
 from __future__ import annotations
 
 import importlib
+import inspect
 from collections.abc import Mapping
 from typing import Any
 
 from pilots.errors import ConfigError
 
 
-def build_custom_pilot(kind: str, params: Mapping[str, Any], dt: float):
+def build_custom_pilot(kind: str, params: Mapping[str, Any], dt: float) -> Any:
     """Import ``package.module:ClassName`` and instantiate it.
+
+    Parameters
+    ----------
+    kind : str
+        ``package.module:ClassName``.
+    params : mapping
+        Keyword arguments of the constructor (besides ``dt``).
+    dt : float
+        The pilot's sample time, s (the constructor's ``dt``).
+
+    Returns
+    -------
+    object
+        The pilot object (a :class:`sim.engine.plan.UserPilot`).
 
     Raises
     ------
     ConfigError
-        The kind is malformed, cannot be imported, is not in its module, rejects its
-        parameters or lacks ``reset``/``step``; the message names the kind.
+        The kind is malformed, cannot be imported, is not in its module or not a class,
+        its constructor's signature does not take these parameters, or the object lacks
+        ``reset``/``step``; the message names the kind.
+    Exception
+        Whatever the constructor itself raises (a bug of the class, not bad input),
+        unchanged, with a note naming the pilot.
     """
     module_name, _, class_name = kind.partition(":")
     if not module_name or not class_name:
@@ -33,11 +56,35 @@ def build_custom_pilot(kind: str, params: Mapping[str, Any], dt: float):
     cls = getattr(module, class_name, None)
     if cls is None:
         raise ConfigError(f"custom pilot {kind!r}: module {module_name!r} has no {class_name!r}")
+    if not callable(cls):
+        raise ConfigError(
+            f"custom pilot {kind!r}: {class_name!r} is not a class (a {type(cls).__name__} object)"
+        )
+    if "dt" in params:
+        raise ConfigError(
+            f"custom pilot {kind!r}: pilot.params must not hold 'dt' (the pilot sample time is passed"
+            f" as dt), got dt={params['dt']!r}"
+        )
+    arguments = {"dt": dt, **params}
+    _check_signature(kind, cls, arguments)
     try:
-        block = cls(dt=dt, **dict(params))
-    except TypeError as exc:
-        raise ConfigError(f"custom pilot {kind!r} rejected its parameters: {exc}") from None
+        block = cls(**arguments)
+    except Exception as exc:  # the class's own bug: surfaced as itself, not as bad input
+        exc.add_note(f"raised by the constructor of custom pilot {kind!r} (a bug of that class, not pitl's)")
+        raise
     for method in ("reset", "step"):
         if not callable(getattr(block, method, None)):
             raise ConfigError(f"custom pilot {kind!r} has no {method}() method")
     return block
+
+
+def _check_signature(kind: str, cls: Any, arguments: Mapping[str, Any]) -> None:
+    """A ConfigError if the constructor's signature does not take ``arguments``."""
+    try:
+        signature = inspect.signature(cls)
+    except ValueError:  # no signature to read (a C type): its call judges the arguments
+        return
+    try:
+        signature.bind(**arguments)
+    except TypeError as exc:
+        raise ConfigError(f"custom pilot {kind!r} rejected its parameters: {exc}") from None

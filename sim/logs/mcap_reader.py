@@ -19,6 +19,7 @@ from typing import IO
 
 import numpy as np
 from mcap.data_stream import ReadDataStream
+from mcap.exceptions import EndOfFile
 from mcap.opcode import Opcode
 from mcap.records import Attachment, Channel, Footer, Header, Metadata, Schema
 
@@ -55,8 +56,9 @@ def iter_records(stream: IO[bytes]) -> Iterator[tuple[int, object]]:
     ------
     TruncatedRecord
         The stream ends inside a record.
-    ValueError
-        A chunk does not decompress, fails its CRC or uses an unknown compression.
+    LogError
+        A record does not parse (its fields run past its end, a string is not UTF-8), or a
+        chunk does not decompress, fails its CRC or uses an unknown compression.
     """
     try:
         end = os.fstat(stream.fileno()).st_size
@@ -77,37 +79,74 @@ def iter_records(stream: IO[bytes]) -> Iterator[tuple[int, object]]:
         if opcode == Opcode.CHUNK:
             yield opcode, chunk_records(body)
         elif opcode in _PARSED:
-            yield opcode, _PARSED[opcode].read(ReadDataStream(BytesIO(body)))
+            yield opcode, _parsed_record(opcode, body)
             if opcode == Opcode.FOOTER:
                 return
 
 
-def chunk_records(body: bytes) -> bytes:
-    """The decompressed, CRC-checked records of a chunk record's body."""
-    _, _, size, crc, name_length = _CHUNK_HEAD.unpack_from(body)
-    at = _CHUNK_HEAD.size
-    compression = body[at : at + name_length].decode()
-    at += name_length
-    (data_length,) = struct.unpack_from("<Q", body, at)
-    data = body[at + 8 : at + 8 + data_length]
-    if compression and compression not in ("zstd", "lz4"):
-        raise LogError(f"unknown chunk compression {compression!r}")
+def _parsed_record(opcode: int, body: bytes) -> object:
+    """The ``mcap.records`` object of a header, schema, channel, metadata, attachment or footer.
+
+    Raises
+    ------
+    LogError
+        The body does not parse: a field runs past its end or a string is not UTF-8.
+    """
     try:
-        if compression == "zstd":
-            import zstandard
+        return _PARSED[opcode].read(ReadDataStream(BytesIO(body)))
+    except (EndOfFile, struct.error, UnicodeDecodeError) as exc:
+        raise LogError(
+            f"a damaged {Opcode(opcode).name.lower()} record ({str(exc) or type(exc).__name__})"
+        ) from None
 
-            data = zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-        elif compression == "lz4":
-            import lz4.frame
 
-            data = lz4.frame.decompress(data)
-    except Exception as exc:  # zstandard.ZstdError, lz4's RuntimeError: a corrupt chunk
-        raise LogError(f"chunk does not decompress ({exc})") from exc
+def chunk_records(body: bytes) -> bytes:
+    """The decompressed, CRC-checked records of a chunk record's body.
+
+    Raises
+    ------
+    LogError
+        The chunk's fields run past its end, its compression is unknown, its records do
+        not decompress to the size its header gives, or their CRC does not match.
+    """
+    try:
+        _, _, size, crc, name_length = _CHUNK_HEAD.unpack_from(body)
+        at = _CHUNK_HEAD.size
+        compression = body[at : at + name_length].decode()
+        at += name_length
+        (data_length,) = struct.unpack_from("<Q", body, at)
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise LogError(f"a damaged chunk header ({exc})") from None
+    data = body[at + 8 : at + 8 + data_length]
+    if compression == "zstd":
+        data = _zstd_decompressed(data, size)
+    elif compression == "lz4":
+        data = _lz4_decompressed(data)
+    elif compression:
+        raise LogError(f"unknown chunk compression {compression!r}")
     if len(data) != size:
         raise LogError(f"chunk holds {len(data)} bytes, its header says {size}")
     if crc and zlib.crc32(data) != crc:
         raise LogError("chunk CRC mismatch")
     return data
+
+
+def _zstd_decompressed(data: bytes, size: int) -> bytes:
+    import zstandard
+
+    try:
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    except zstandard.ZstdError as exc:  # a corrupt or cut frame
+        raise LogError(f"chunk does not decompress ({exc})") from exc
+
+
+def _lz4_decompressed(data: bytes) -> bytes:
+    import lz4.frame
+
+    try:
+        return bytes(lz4.frame.decompress(data))
+    except RuntimeError as exc:  # lz4's error for a corrupt or cut frame
+        raise LogError(f"chunk does not decompress ({exc})") from exc
 
 
 def split_messages(data: bytes, channel: int | None, size: int | None) -> Iterator[tuple[int, bytes, int]]:

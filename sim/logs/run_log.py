@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-import struct
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -143,11 +142,8 @@ def load_run(path: str | os.PathLike) -> RunLog:
         )
     try:
         return _build(path, state)
-    except (ValueError, KeyError, IndexError, TypeError, struct.error) as exc:  # decoding damaged records
-        raise LogError(
-            f"{path}: log damaged ({type(exc).__name__}: "
-            f"{str(exc).splitlines()[0] if str(exc) else 'unreadable record'})"
-        ) from None
+    except LogError as exc:  # what the file holds does not decode: name the file
+        raise LogError(f"{path}: log damaged ({exc})") from None
 
 
 def _read_records(path: Path, f) -> dict[str, Any]:
@@ -194,26 +190,31 @@ def _read_records(path: Path, f) -> dict[str, Any]:
                 state["attachments"][record.name] = record.data
             elif isinstance(record, Footer):
                 state["footer"] = True
-    except Exception as exc:  # truncated or corrupt tail: keep what was complete
+    except (TruncatedRecord, LogError) as exc:  # truncated or corrupt tail: keep what was complete
         state["error"] = exc
     return state
 
 
 def _build(path: Path, state: dict[str, Any]) -> RunLog:
+    """The RunLog of the records read; a LogError (without the path) if they do not decode."""
     meta = state["metadata"]
-    units = meta.get("pitl.units", {})
+    units = meta["pitl.units"]
     columns = list(units)
+    if not columns:
+        raise LogError("no signal columns in its 'pitl.units' metadata")
     data = b"".join(block for block, _ in state["payloads"])
-    table = decode_rows(data, len(columns)) if columns else None
+    table = decode_rows(data, len(columns))
     if table is None:
         table = _decode_with_protobuf(state, columns)
     signals = {name: table[:, i].copy() for i, name in enumerate(columns)}
-    spec = json.loads(state["attachments"]["spec.json"]) if "spec.json" in state["attachments"] else {}
-    metrics = json.loads(state["attachments"].get("metrics.json", b"{}") or b"{}")
+    spec = _json_attachment(state, "spec.json")
+    metrics = _json_attachment(state, "metrics.json")
     end = meta.get("pitl.end")
     complete = end is not None and state["footer"]
     t_last = float(table[-1, 0]) if table.shape[0] else 0.0
     if complete:
+        if "status" not in end or "reason" not in end:
+            raise LogError(f"its end record lacks the status or the reason (it holds {sorted(end)})")
         status, reason = end["status"], end["reason"]
     else:
         status = "incomplete"
@@ -241,26 +242,49 @@ def _build(path: Path, state: dict[str, Any]) -> RunLog:
     )
 
 
+def _json_attachment(state: dict[str, Any], name: str) -> dict[str, Any]:
+    """A JSON-object attachment (``{}`` when the log has none); a LogError if it does not decode."""
+    data = state["attachments"].get(name)
+    if not data:
+        return {}
+    try:
+        value = json.loads(data)
+    except ValueError as exc:  # json.JSONDecodeError, UnicodeDecodeError
+        raise LogError(f"its attachment {name!r} is not JSON ({exc})") from None
+    if not isinstance(value, dict):
+        raise LogError(f"its attachment {name!r} is not a JSON object (a {type(value).__name__})")
+    return value
+
+
 def _decode_with_protobuf(state: dict[str, Any], columns: list[str]) -> np.ndarray:
     """General decoding of the signal messages from the schema in the file (slow path)."""
     from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+    from google.protobuf.message import DecodeError
 
     schema = state.get("signals_schema")
     if schema is None:
         raise LogError("signals channel without a schema")
-    pool = descriptor_pool.DescriptorPool()
-    for proto in descriptor_pb2.FileDescriptorSet.FromString(schema.data).file:
-        pool.Add(proto)
-    cls = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
-    names = columns or [f.name for f in cls.DESCRIPTOR.fields]
+    try:
+        pool = descriptor_pool.DescriptorPool()
+        for proto in descriptor_pb2.FileDescriptorSet.FromString(schema.data).file:
+            pool.Add(proto)  # a TypeError for a descriptor set that does not build
+        cls = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+    except (DecodeError, TypeError, KeyError) as exc:
+        raise LogError(f"its signals schema {schema.name!r} does not decode ({exc})") from None
+    fields = {f.name for f in cls.DESCRIPTOR.fields}
+    if missing := [n for n in columns if n not in fields]:
+        raise LogError(f"its signals schema {schema.name!r} lacks the columns {missing}")
     messages = []
     for block, count in state["payloads"]:  # a block holds `count` payloads of one size
         step = len(block) // count
         messages += [block[i : i + step] for i in range(0, len(block), step)]
-    out = np.empty((len(messages), len(names)))
+    out = np.empty((len(messages), len(columns)))
     for i, payload in enumerate(messages):
-        msg = cls.FromString(payload)
-        out[i] = [getattr(msg, n) for n in names]
+        try:
+            msg = cls.FromString(payload)
+        except DecodeError as exc:
+            raise LogError(f"signals message {i} does not decode ({exc})") from None
+        out[i] = [getattr(msg, n) for n in columns]
     return out
 
 
