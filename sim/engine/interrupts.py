@@ -140,15 +140,15 @@ class HeldInterrupts:
     """The signals that arrived during an :func:`interrupts_held` block."""
 
     def __init__(self) -> None:
-        self.signals: list[int] = []
+        self.signal_numbers: list[int] = []
 
     def _hold(self, signum: int, frame) -> None:
-        self.signals.append(signum)
+        self.signal_numbers.append(signum)
 
     def take(self) -> bool:
         """True if a signal arrived (so far); it is then the caller's, not handed on."""
-        arrived = bool(self.signals)
-        self.signals.clear()
+        arrived = bool(self.signal_numbers)
+        self.signal_numbers.clear()
         return arrived
 
 
@@ -184,7 +184,7 @@ def interrupts_held() -> Iterator[HeldInterrupts]:
             yield held
         finally:
             _outcome.holds.remove(held)
-        for signum in held.signals:
+        for signum in held.signal_numbers:
             _raise_interrupt(signum, None)
         return
     previous = {sig: handler for sig in INTERRUPTS if callable(handler := getsignal(sig))}
@@ -193,7 +193,7 @@ def interrupts_held() -> Iterator[HeldInterrupts]:
         yield held
     finally:
         _install(previous)
-    for signum in held.signals:  # only reached when the block ended normally
+    for signum in held.signal_numbers:  # only reached when the block ended normally
         if signum in previous:
             previous[signum](signum, None)
 

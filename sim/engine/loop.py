@@ -39,6 +39,7 @@ from sim.engine.plan import (
     LinearStage,
     PitchCommand,
     RunPlan,
+    UserPilotWithState,
 )
 from sim.engine.tasks import Observation
 
@@ -110,36 +111,61 @@ def pilot_output(value: object, kind: str) -> float:
         ``value`` is NaN, infinite, an array or not a number at all: the run ends with
         status ``error`` and this message as its reason.
     """
-    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+    if not isinstance(value, bool) and isinstance(value, numbers.Real):
         number = float(value)
         if math.isfinite(number):
             return number
         what = repr(number)
-    elif getattr(value, "shape", None) is not None:
-        what = f"an array of shape {value.shape}"  # type: ignore[attr-defined]
+    elif (shape := getattr(value, "shape", None)) is not None:
+        what = f"an array of shape {shape}"
     else:
         what = f"{value!r} ({type(value).__name__})"
     raise RunError(f"pilot {kind!r} returned {what}: its step() must return one finite number")
 
 
-class Aircraft(Protocol):
-    """What an executor needs from an aircraft (``sim.engine.jsbsim_aircraft.JSBSimAircraft``)."""
+class FlightModel(Protocol):
+    """The flight model an executor steps: property getters and setters, one step at a time.
+
+    :class:`sim.engine.jsbsim_aircraft.JSBSimAircraft` (a JSBSim FDM), or a wrapper of it
+    such as the paced aircraft of :class:`sim.realtime.pacing.Pacer`.
+    """
 
     def reader(self, name: str) -> Callable[[], float]:
-        """Bound getter of a property."""
+        """Bound getter of a property.
+
+        Parameters
+        ----------
+        name : str
+            The property (e.g. ``attitude/theta-deg``).
+        """
 
     def writer(self, name: str) -> Callable[[float], object]:
-        """Bound setter of a property."""
+        """Bound setter of a property.
+
+        Parameters
+        ----------
+        name : str
+            The property (e.g. ``fcs/elevator-cmd-norm``).
+        """
 
     def step(self) -> bool:
         """Advance one step."""
 
 
-class Recorder(Protocol):
-    """Receives a run's rows in blocks (see ``sim.engine.run.Recorder``)."""
+class RowWriter(Protocol):
+    """Where the executors hand the logged rows, a block at a time.
+
+    The narrow view of a run's :class:`sim.engine.run.RunRecorder` that :class:`RunState` needs.
+    """
 
     def write(self, rows: np.ndarray) -> None:
-        """Append a block of rows."""
+        """Append a block of rows.
+
+        Parameters
+        ----------
+        rows : numpy.ndarray
+            A (rows, columns) float64 array of logged columns.
+        """
 
 
 @dataclass
@@ -147,8 +173,8 @@ class RunState:
     """One run's plan, aircraft and recorder, and the rows it produced."""
 
     plan: RunPlan
-    ac: Aircraft
-    recorder: Recorder | None
+    ac: FlightModel
+    recorder: RowWriter | None
     logged: list[np.ndarray] = field(default_factory=list)
     flushed: int = 0
     pending: Callable[[int], np.ndarray] | None = None
@@ -317,17 +343,20 @@ def _pilot_functions(plan: RunPlan) -> tuple[Callable[[float], object], StateFn]
         return chain_executor(plan.pilot)
     user = plan.user_pilot
     assert user is not None
+    if not isinstance(user, UserPilotWithState):  # nothing to log (the plan has no state columns)
+        return user.step, list
+    stateful = user
 
     def state() -> list[float]:
-        values: list[float] = np.asarray(getattr(user, "state"), dtype=np.float64).ravel().tolist()  # noqa: B009
+        values: list[float] = np.asarray(stateful.state, dtype=np.float64).ravel().tolist()
         return values
 
     return user.step, state
 
 
-def fly_python(loop: RunState) -> tuple[str, str] | None:
+def fly_python(run_state: RunState) -> tuple[str, str] | None:
     """Execute the plan in Python (any pilot); returns (status, reason) if the run ended early."""
-    plan, ac = loop.plan, loop.ac
+    plan, ac = run_state.plan, run_state.ac
     sched, lim, lev, trim = plan.schedule, plan.limits, plan.leveller, plan.trim
     dt, sign, steps, divisor = plan.dt, plan.elevator_sign, sched.steps, sched.pilot_divisor
     check_div, lev_div, flush_every = sched.check_divisor, sched.leveller_divisor, sched.flush_every
@@ -339,7 +368,7 @@ def fly_python(loop: RunState) -> tuple[str, str] | None:
     r_wow = ac.reader(WEIGHT_ON_WHEELS)
     raw: list[tuple[float, ...]] = []
     snaps: list[list[float]] = []  # per step: the pilot state (logged runs only)
-    log_states, n_states = loop.log_states, plan.n_states
+    log_states, n_states = run_state.log_states, plan.n_states
     pilot_step, pilot_state = _pilot_functions(plan)
     snap = [0.0] * n_states
     kind, isfinite = plan.pilot_kind, math.isfinite
@@ -369,7 +398,7 @@ def fly_python(loop: RunState) -> tuple[str, str] | None:
             block = np.hstack([block, np.array(snaps[start:end], dtype=float).reshape(len(rows), n_states)])
         return block
 
-    loop.pending = pending
+    run_state.pending = pending
     for k in range(steps + 1):
         theta = r_theta()
         q = r_q()
@@ -464,8 +493,8 @@ def fly_python(loop: RunState) -> tuple[str, str] | None:
         append(row if remnants is None else (*row, remnant))
         if log_states:
             snaps.append(snap)
-        if loop.recorder is not None and len(raw) - loop.flushed >= flush_every:
-            loop.log(pending(loop.flushed), loop.flushed)
+        if run_state.recorder is not None and len(raw) - run_state.flushed >= flush_every:
+            run_state.log(pending(run_state.flushed), run_state.flushed)
         if ended or k == steps:
             return ended
         set_elevator(change)  # a change about trim: the FCS adds the pitch trim
@@ -487,12 +516,12 @@ def fly_python(loop: RunState) -> tuple[str, str] | None:
 
 
 # -- the compiled executor ------------------------------------------------------------------
-def fly_compiled(loop: RunState) -> tuple[str, str] | None:
+def fly_compiled(run_state: RunState) -> tuple[str, str] | None:
     """Execute the plan through ``sim.engine._fastloop`` (a plan whose pilot is data)."""
-    plan, ac = loop.plan, loop.ac
+    plan, ac = run_state.plan, run_state.ac
     assert CompiledRun is not None and plan.pilot is not None
     sched = plan.schedule
-    out = np.zeros((sched.steps + 1, len(plan.raw_columns) + loop.n_logged_states))
+    out = np.zeros((sched.steps + 1, len(plan.raw_columns) + run_state.n_logged_states))
     trim = plan.trim
 
     def check_at(
@@ -528,14 +557,14 @@ def fly_compiled(loop: RunState) -> tuple[str, str] | None:
         out,
         check_at,
     )
-    loop.pending = lambda start: out[start : runner.done]
+    run_state.pending = lambda start: out[start : runner.done]
     k0 = 0
     while True:
         k1 = min(sched.steps + 1, k0 + sched.flush_every)
         code = runner.run(k0, k1)
         done = runner.done
-        if loop.recorder is not None:
-            loop.log(out[loop.flushed : done], loop.flushed)
+        if run_state.recorder is not None:
+            run_state.log(out[run_state.flushed : done], run_state.flushed)
         if code == runner.BAD_OUTPUT:  # the run ends before the bad output's row
             pilot_output(runner.pilot_out, plan.pilot_kind)
         if code == runner.CHECK_FAILED:
@@ -552,8 +581,8 @@ def fly_compiled(loop: RunState) -> tuple[str, str] | None:
 
 __all__ = [
     "COMPILED_AVAILABLE",
-    "Aircraft",
-    "Recorder",
+    "FlightModel",
+    "RowWriter",
     "RunState",
     "chain_executor",
     "check",

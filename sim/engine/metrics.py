@@ -5,7 +5,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, TypedDict, cast
 
 import numpy as np
 
@@ -13,7 +13,44 @@ SETTLING_BAND = 0.05  # of the step amplitude, around the final value
 GLIDE_GATES_FT = (1000, 500, 200, 100)
 
 
-def compute_metrics(signals: Mapping[str, np.ndarray], spec, theta_trim: float) -> dict[str, Any]:
+class PioMetrics(TypedDict):
+    """What :func:`detect_pio` found: a sustained oscillation, and its size (None when none)."""
+
+    detected: bool
+    amplitude_deg: float | None
+    period_s: float | None
+    growth_rate_per_s: float | None
+
+
+class RunMetrics(TypedDict, total=False):
+    """A run's metrics (:func:`compute_metrics`): JSON-able, a NaN given as None.
+
+    Every run with rows has the tracking and elevator figures and ``pio``; a pitch step
+    adds its step response (:func:`step_metrics`), a glide path its beam deviations
+    (:func:`glide_metrics`). A paced run adds ``realtime`` (its pacer's figures), a run
+    shown live ``live_view`` (the view's). A run without rows has none.
+    """
+
+    rms_error_deg: float | None
+    max_abs_error_deg: float | None
+    elevator_rms: float | None
+    elevator_rate_rms_per_s: float | None
+    elevator_rate_max_per_s: float | None
+    saturation_fraction: float | None
+    pio: PioMetrics
+    overshoot_pct: float | None
+    settling_time_s: float | None
+    final_value_deg: float | None
+    glide_dev_ft_at_agl: dict[str, float | None]
+    glide_dev_deg_at_agl: dict[str, float | None]
+    glide_dev_max_abs_ft_1000_200: float | None
+    airspeed_error_rms_kt: float | None
+    airspeed_error_max_kt: float | None
+    realtime: dict[str, Any]
+    live_view: dict[str, Any]
+
+
+def compute_metrics(signals: Mapping[str, np.ndarray], spec, theta_trim: float) -> RunMetrics:
     """All metrics of a run as a JSON-able dict (NaN -> None)."""
     t = signals["time"]
     err = signals["error"]
@@ -37,7 +74,7 @@ def compute_metrics(signals: Mapping[str, np.ndarray], spec, theta_trim: float) 
         )
     if task["type"] == "glide_path":
         out.update(glide_metrics(signals, spec))
-    return _clean(out)
+    return cast(RunMetrics, _clean(out))
 
 
 def step_metrics(t: np.ndarray, y: np.ndarray, amplitude: float, start: float) -> dict[str, Any]:
@@ -72,7 +109,7 @@ def detect_pio(
     min_cycles: int = 3,
     min_amplitude_deg: float = 0.5,
     max_decay_per_s: float = 0.01,
-) -> dict[str, Any]:
+) -> PioMetrics:
     """Sustained oscillation of the tracking error over the last half of the run.
 
     The (mean-removed) error must cross zero at least ``2*min_cycles`` times, its median
@@ -80,7 +117,7 @@ def detect_pio(
     the growth rate (slope of ln|peak| against time, 1/s) must be above
     ``-max_decay_per_s``. Reports amplitude (median |peak|, deg), period (s) and growth rate.
     """
-    none = {"detected": False, "amplitude_deg": None, "period_s": None, "growth_rate_per_s": None}
+    none: PioMetrics = {"detected": False, "amplitude_deg": None, "period_s": None, "growth_rate_per_s": None}
     if t.size < 20:
         return none
     half = t >= t[-1] / 2

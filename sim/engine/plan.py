@@ -188,7 +188,22 @@ class UserPilot(Protocol):
         """Return to the initial state."""
 
     def step(self, u: float) -> object:
-        """Take the pitch error, return the output."""
+        """Take the pitch error, return the output.
+
+        Parameters
+        ----------
+        u : float
+            The pitch error, deg.
+        """
+
+
+@runtime_checkable
+class UserPilotWithState(UserPilot, Protocol):
+    """A user pilot whose ``state`` is logged (``pilot_state_0`` ...): the property is optional."""
+
+    @property
+    def state(self) -> object:
+        """Its state now: a number or an array-like of numbers (flattened when logged)."""
 
 
 def chain_of(block: object) -> Chain | None:
@@ -469,7 +484,7 @@ def plan(
             raise ValueError("a user pilot class needs its builder")  # pragma: no cover - a bug
         user = user_pilot()
         user.reset()
-        state = getattr(user, "state", None)
+        state = user.state if isinstance(user, UserPilotWithState) else None
         n_states = 0 if state is None else int(np.asarray(state).size)
     else:
         n_states = chain_state_size(chain)

@@ -43,8 +43,8 @@ from sim.engine.blas_threads import one_blas_thread
 from sim.engine.custom_pilot import build_custom_pilot
 from sim.engine.interrupts import interrupts_held, run_decided, run_started
 from sim.engine.jsbsim_aircraft import JSBSimAircraft
-from sim.engine.loop import COMPILED_AVAILABLE, Aircraft, RunState, fly_compiled, fly_python
-from sim.engine.metrics import compute_metrics
+from sim.engine.loop import COMPILED_AVAILABLE, FlightModel, RunState, fly_compiled, fly_python
+from sim.engine.metrics import RunMetrics, compute_metrics
 from sim.engine.plan import (
     FLUSH_EVERY_S,
     PITCH_TRIM_CMD,
@@ -66,21 +66,52 @@ INTERRUPTED = ("interrupted", "interrupted by the user")
 """(status, reason) of a run ended by SIGINT/SIGTERM."""
 
 
-class Recorder(Protocol):
-    """Receives a run's rows in blocks (about once a second) and its end.
+class RunRecorder(Protocol):
+    """Logs one run: its start, its rows in blocks (about once a simulated second), its end.
 
-    ``write`` gets a (rows, columns) float64 array in ``columns`` order.
+    :class:`sim.logs.recorder.McapRecorder` writes an MCAP log; ``run(spec, recorder=...)``
+    takes any object with these three methods.
     """
 
     def begin(self, spec: RunSpec, columns: list[tuple[str, str]], engine: str) -> None:
-        """Start the log: the spec, the (name, unit) of every column and the executor that runs."""
+        """Start the log, before the first row.
+
+        Parameters
+        ----------
+        spec : RunSpec
+            The run.
+        columns : list of (str, str)
+            The (name, unit) of every column, in row order.
+        engine : str
+            The executor that flies the run: ``"compiled"`` or ``"python"``.
+        """
 
     def write(self, rows: np.ndarray) -> None:
-        """Append a block of rows and make it durable."""
+        """Append a block of rows and make it durable.
 
-    def end(self, status: str, reason: str, t_end: float, metrics: dict[str, Any]) -> None:
-        """Finish the log with the run's outcome (called once the log was begun, unless
-        ``write`` or ``end`` raised an OSError: then the log is left as it is)."""
+        Parameters
+        ----------
+        rows : numpy.ndarray
+            A (rows, columns) float64 array in the ``columns`` order of :meth:`begin`.
+        """
+
+    def end(self, status: str, reason: str, t_end: float, metrics: RunMetrics) -> None:
+        """Finish the log with the run's outcome.
+
+        Called once the log was begun, unless ``write`` or ``end`` raised an OSError: then
+        the log is left as it is.
+
+        Parameters
+        ----------
+        status : str
+            ``completed``, ``crashed``, ``diverged``, ``error`` or ``interrupted``.
+        reason : str
+            Why the run ended.
+        t_end : float
+            Simulated time of the last row, s.
+        metrics : RunMetrics
+            The run's metrics (empty for a run without rows).
+        """
 
 
 @dataclass
@@ -97,7 +128,7 @@ class RunResult:
         Why the run ended, with the time.
     t_end : float
         Simulated time of the last row, s.
-    metrics : dict
+    metrics : RunMetrics
         Tracking metrics (:func:`sim.engine.metrics.compute_metrics`).
     signals : dict of str to numpy.ndarray
         Every logged column, one array each.
@@ -113,7 +144,7 @@ class RunResult:
     status: str
     reason: str
     t_end: float
-    metrics: dict[str, Any]
+    metrics: RunMetrics
     signals: dict[str, np.ndarray] = field(repr=False)
     log_path: Path | None = None
     error: BaseException | None = field(default=None, repr=False)
@@ -137,8 +168,14 @@ class RunStopped(KeyboardInterrupt):
 class Pacer(Protocol):
     """Paces a run against the wall clock (:class:`sim.realtime.pacing.Pacer`)."""
 
-    def wrap(self, aircraft: Aircraft) -> Aircraft:
-        """The aircraft whose ``step()`` waits for its deadline."""
+    def wrap(self, aircraft: FlightModel) -> FlightModel:
+        """The aircraft whose ``step()`` waits for its deadline.
+
+        Parameters
+        ----------
+        aircraft : FlightModel
+            The aircraft the run steps (:class:`sim.engine.jsbsim_aircraft.JSBSimAircraft`).
+        """
 
     def stats(self) -> dict[str, Any]:
         """Lateness and overrun figures of the run so far (into the metrics as ``realtime``)."""
@@ -152,6 +189,11 @@ class InterruptedAfterRun(KeyboardInterrupt):
 
     The run and its log are complete; :attr:`result` is the run's :class:`RunResult`.
     Being a KeyboardInterrupt, it still stops a caller that runs more than one run.
+
+    Parameters
+    ----------
+    result : RunResult
+        The finished run (its status is the outcome decided before the signal).
     """
 
     def __init__(self, result: RunResult) -> None:
@@ -171,8 +213,8 @@ def _user_pilot(spec: RunSpec) -> UserPilot:
 
 def run(
     spec: RunSpec,
-    output_dir: str | os.PathLike | None = None,
-    recorder: Recorder | None = None,
+    output_dir: str | os.PathLike[str] | None = None,
+    recorder: RunRecorder | None = None,
     engine: str = "auto",
     *,
     pacer: Pacer | None = None,
@@ -187,7 +229,7 @@ def run(
     output_dir : path, optional
         The only folder JSBSim may write into (some aircraft write CSV files); a temporary
         folder if None.
-    recorder : Recorder, optional
+    recorder : RunRecorder, optional
         Receives the rows and the outcome (e.g. :class:`sim.logs.recorder.McapRecorder`).
     engine : {"auto", "python"}
         ``"auto"`` runs the plan (:func:`sim.engine.plan.plan`) on the compiled executor
@@ -227,8 +269,8 @@ def run(
 
 def _run(
     spec: RunSpec,
-    output_dir: str | os.PathLike,
-    recorder: Recorder | None,
+    output_dir: str | os.PathLike[str],
+    recorder: RunRecorder | None,
     engine: str,
     done: list[RunResult],
     pacer: Pacer | None = None,
@@ -264,18 +306,18 @@ def _run(
 def _fly(
     spec: RunSpec,
     the_plan: RunPlan,
-    ac: Aircraft,
-    recorder: Recorder | None,
+    ac: FlightModel,
+    recorder: RunRecorder | None,
     engine: str,
     done: list[RunResult],
     pacer: Pacer | None,
 ) -> RunResult:
     cfg = spec.config
     columns = the_plan.columns
-    loop = RunState(the_plan, ac, recorder)
+    run_state = RunState(the_plan, ac, recorder)
     compiled = engine == "auto" and COMPILED_AVAILABLE and the_plan.pilot is not None and pacer is None
     executor = "compiled" if compiled else "python"
-    finish = _Finish(spec, loop, recorder, columns, done, executor, pacer)
+    finish = _Finish(spec, run_state, recorder, columns, done, executor, pacer)
     opened = False
     try:
         outcome: tuple[str, str] | None = None
@@ -285,7 +327,7 @@ def _fly(
                 if recorder is not None:
                     recorder.begin(spec, columns, executor)
                 opened = True
-            outcome = (fly_compiled(loop) if compiled else fly_python(loop)) or (
+            outcome = (fly_compiled(run_state) if compiled else fly_python(run_state)) or (
                 "completed",
                 f"reached the end of the run ({cfg['duration_s']:g} s)",
             )
@@ -294,11 +336,11 @@ def _fly(
                 raise
             outcome = (INTERRUPTED[0], str(exc)) if isinstance(exc, RunStopped) else INTERRUPTED
         except Exception as exc:
-            if not opened or exc is loop.log_error:
+            if not opened or exc is run_state.log_error:
                 raise
             outcome, error = ("error", _exception_line(exc)), _without_locals(exc)
         finally:
-            if outcome is None and opened and loop.log_error is None:  # SystemExit & co.
+            if outcome is None and opened and run_state.log_error is None:  # SystemExit & co.
                 finish(("error", "the run was stopped"), None)
         return finish(outcome, error)
     except KeyboardInterrupt as exc:  # a signal after the loop, before the finishing held it
@@ -317,34 +359,38 @@ class _Finish:
     def __init__(
         self,
         spec: RunSpec,
-        loop: RunState,
-        recorder: Recorder | None,
+        run_state: RunState,
+        recorder: RunRecorder | None,
         columns: list[tuple[str, str]],
         done: list[RunResult],
         engine: str,
         pacer: Pacer | None = None,
     ) -> None:
-        self.spec, self.loop, self.recorder, self.columns = spec, loop, recorder, columns
+        self.spec, self.run_state, self.recorder, self.columns = spec, run_state, recorder, columns
         self.done, self.engine, self.pacer = done, engine, pacer
         self.result: RunResult | None = None
 
     def __call__(self, outcome: tuple[str, str], error: BaseException | None) -> RunResult:
-        spec, loop, recorder = self.spec, self.loop, self.recorder
+        spec, run_state, recorder = self.spec, self.run_state, self.recorder
         status, reason = outcome
         try:
             with interrupts_held() as held:
                 try:
-                    table = loop.finish()
+                    table = run_state.finish()
                     t = max(table.shape[0] - 1, 0) * spec.dt
                     signals = {
                         name: table[:, i].copy() for i, (name, _) in enumerate(self.columns[: table.shape[1]])
                     }
-                    metrics = compute_metrics(signals, spec, loop.plan.trim.theta) if table.shape[0] else {}
+                    metrics: RunMetrics = (
+                        compute_metrics(signals, spec, run_state.plan.trim.theta) if table.shape[0] else {}
+                    )
                     if self.pacer is not None:
                         metrics["realtime"] = self.pacer.stats()
                 except Exception as exc:  # a bug (or the disk): end the log with what is known
-                    if recorder is not None and exc is not loop.log_error:
-                        recorder.end("error", _exception_line(exc), max(loop.flushed - 1, 0) * spec.dt, {})
+                    if recorder is not None and exc is not run_state.log_error:
+                        recorder.end(
+                            "error", _exception_line(exc), max(run_state.flushed - 1, 0) * spec.dt, {}
+                        )
                     raise
                 if held.take():
                     status, reason, error = *INTERRUPTED, None
@@ -407,7 +453,7 @@ __all__ = [
     "TURBULENCE_MODELS",
     "InterruptedAfterRun",
     "Pacer",
-    "Recorder",
+    "RunRecorder",
     "RunResult",
     "RunStopped",
     "run",

@@ -15,8 +15,7 @@ from typing import Any
 
 import aircraft as catalogue
 import scenarios
-from pilots import DelaySpec, PilotSpec
-from pilots._checks import describe_huge
+from pilots import DelaySpec, PilotSpec, describe_huge
 from pilots.errors import ConfigError, ConfigTypeError
 
 HUMAN_KIND = "human"
@@ -34,8 +33,8 @@ def _number(value: Any, name: str) -> float:
     try:
         return float(value)
     except OverflowError:  # only an int too large for a float overflows
-        assert isinstance(value, int)
-        raise ConfigError(f"{name} must be a finite number, got {describe_huge(value)}") from None
+        whole = int(value)  # type: ignore[call-overload]  # typeshed's numbers.Real lacks __int__
+        raise ConfigError(f"{name} must be a finite number, got {describe_huge(whole)}") from None
 
 
 def _checked_pilot(key: str, source: str, build: Callable[[], object]) -> None:
@@ -254,7 +253,7 @@ class RunSpec:
         )
         return RunSpec(config)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """The canonical configuration (a plain JSON-able dict)."""
         return _frozen(self.config)
 

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -107,7 +108,7 @@ def log_name(spec: RunSpec) -> str:
 
 
 class McapRecorder:
-    """Write a run to ``path`` (via ``path.partial``); implements ``sim.engine.run.Recorder``.
+    """Write a run to ``path`` (via ``path.partial``); implements ``sim.engine.run.RunRecorder``.
 
     Parameters
     ----------
@@ -121,7 +122,7 @@ class McapRecorder:
     """
 
     def __init__(
-        self, path: str | os.PathLike, pose_rate_hz: float = POSE_RATE_HZ, encoder: str = "auto"
+        self, path: str | os.PathLike[str], pose_rate_hz: float = POSE_RATE_HZ, encoder: str = "auto"
     ) -> None:
         if encoder not in ("auto", "numpy"):
             raise ConfigError(f"encoder must be 'auto' or 'numpy', got {encoder!r}")
@@ -292,7 +293,7 @@ class McapRecorder:
         poses = np.stack([ns[picked], np.asarray(offsets, dtype=np.int64)], axis=1).astype(np.uint64)
         return b"".join(parts), signals, poses.reshape(-1, 2)
 
-    def end(self, status: str, reason: str, t_end: float, metrics: dict) -> None:
+    def end(self, status: str, reason: str, t_end: float, metrics: Mapping[str, Any]) -> None:
         """Write the end record and metrics, finish the file and rename it to ``path``.
 
         Parameters
@@ -303,8 +304,9 @@ class McapRecorder:
             Why it ended.
         t_end : float
             Simulated time of the last row, s.
-        metrics : dict
-            The run's metrics, attached as ``metrics.json``.
+        metrics : mapping
+            The run's metrics (:class:`sim.engine.metrics.RunMetrics`), attached as
+            ``metrics.json``.
         """
         if self._file is None:
             return
@@ -344,7 +346,9 @@ def run_logged(
     log_dir: str | os.PathLike[str],
     name: str | None = None,
     output_dir: str | os.PathLike[str] | None = None,
-    **recorder_options: Any,
+    *,
+    pose_rate_hz: float = POSE_RATE_HZ,
+    encoder: str = "auto",
 ) -> RunResult:
     """Fly ``spec`` with an :class:`McapRecorder` writing ``log_dir/<name>.mcap``.
 
@@ -358,8 +362,10 @@ def run_logged(
         The log's file name without ``.mcap`` (default: from the spec, see :func:`log_name`).
     output_dir : path, optional
         JSBSim's output folder (a temporary one if None).
-    **recorder_options
-        Passed to :class:`McapRecorder` (e.g. ``encoder``).
+    pose_rate_hz : float
+        Rate of the pose messages (:class:`McapRecorder`).
+    encoder : {"auto", "numpy"}
+        The record encoder (:class:`McapRecorder`).
 
     Returns
     -------
@@ -370,7 +376,7 @@ def run_logged(
 
     path = Path(log_dir) / f"{name or log_name(spec)}.mcap"
     try:
-        result = run(spec, output_dir, McapRecorder(path, **recorder_options))
+        result = run(spec, output_dir, McapRecorder(path, pose_rate_hz, encoder))
     except InterruptedAfterRun as late:
         late.result.log_path = path
         raise

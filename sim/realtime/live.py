@@ -43,7 +43,7 @@ from sim.logs.encoding import local_frame, local_positions
 from sim.review.recording import PALETTE, TIMELINE, _log_spatial, check_viewer_url, group_of
 
 if TYPE_CHECKING:
-    from sim.engine.run import Recorder
+    from sim.engine.run import RunRecorder
     from sim.engine.spec import RunSpec
     from sim.realtime.pacing import Pacer
 
@@ -251,7 +251,7 @@ class LiveRecorder:
 
     Parameters
     ----------
-    inner : Recorder or None
+    inner : RunRecorder or None
         The log's recorder (e.g. :class:`sim.realtime.recorder.PacedMcapRecorder`).
     stream : rerun.RecordingStream
         Where the view goes (:func:`open_stream`).
@@ -269,7 +269,7 @@ class LiveRecorder:
 
     def __init__(
         self,
-        inner: Recorder | None,
+        inner: RunRecorder | None,
         stream,
         name: str,
         pacer: Pacer | None = None,
@@ -288,7 +288,7 @@ class LiveRecorder:
         self._poses: list[np.ndarray] = []
         self._covered = self._spent = 0.0  # simulated span and view time since the last send
 
-    # -- Recorder ---------------------------------------------------------------------------
+    # -- RunRecorder ------------------------------------------------------------------------
     def begin(self, spec: RunSpec, columns: list[tuple[str, str]], engine: str) -> None:
         """Begin the log; send the blueprint and the series' styles to the viewer.
 

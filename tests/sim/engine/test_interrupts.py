@@ -240,7 +240,7 @@ def test_held_signals_wait_for_the_end_of_the_block():
                 with interrupts_held():
                     os.kill(os.getpid(), signal.SIGINT)
                     time.sleep(0.01)
-                assert outer.signals == [signal.SIGINT]
+                assert outer.signal_numbers == [signal.SIGINT]
 
 
 class SignalledRecorder(McapRecorder):
