@@ -11,12 +11,16 @@ exception raised inside the constructor is a bug of the class: it propagates unc
 
 from __future__ import annotations
 
+import ast
 import importlib
 import inspect
 from collections.abc import Mapping
 from typing import Any
 
 from pilots.errors import ConfigError
+
+CONSTRUCTOR_NOTE = "raised by the constructor of custom pilot {kind!r} (a bug of that class, not pitl's)"
+"""The note added to an exception raised inside a user pilot's constructor."""
 
 
 def build_custom_pilot(kind: str, params: Mapping[str, Any], dt: float) -> Any:
@@ -70,7 +74,7 @@ def build_custom_pilot(kind: str, params: Mapping[str, Any], dt: float) -> Any:
     try:
         block = cls(**arguments)
     except Exception as exc:  # the class's own bug: surfaced as itself, not as bad input
-        exc.add_note(f"raised by the constructor of custom pilot {kind!r} (a bug of that class, not pitl's)")
+        exc.add_note(CONSTRUCTOR_NOTE.format(kind=kind))
         raise
     for method in ("reset", "step"):
         if not callable(getattr(block, method, None)):
@@ -88,3 +92,18 @@ def _check_signature(kind: str, cls: Any, arguments: Mapping[str, Any]) -> None:
         signature.bind(**arguments)
     except TypeError as exc:
         raise ConfigError(f"custom pilot {kind!r} rejected its parameters: {exc}") from None
+
+
+def failed_pilot_kind(exc: BaseException) -> str | None:
+    """The kind of the custom pilot whose constructor raised ``exc``, or None (not raised there).
+
+    Parameters
+    ----------
+    exc : BaseException
+        An exception that came out of :func:`build_custom_pilot` (or a run that built the pilot).
+    """
+    head, tail = CONSTRUCTOR_NOTE.split("{kind!r}")
+    for note in getattr(exc, "__notes__", ()):
+        if isinstance(note, str) and note.startswith(head) and note.endswith(tail):
+            return str(ast.literal_eval(note[len(head) : len(note) - len(tail)]))
+    return None

@@ -7,7 +7,7 @@ import textwrap
 import pytest
 
 from pilots.errors import ConfigError
-from sim.engine.custom_pilot import build_custom_pilot
+from sim.engine.custom_pilot import build_custom_pilot, failed_pilot_kind
 
 PILOTS = textwrap.dedent("""
     class Gain:
@@ -78,6 +78,8 @@ def test_an_exception_inside_the_constructor_surfaces_as_itself(pilots_module, k
         build_custom_pilot(kind, params, 1 / 60)
     assert not isinstance(caught.value, ConfigError)  # the class's bug, not bad input
     assert any(repr(kind) in note and "not pitl's" in note for note in caught.value.__notes__)
+    assert failed_pilot_kind(caught.value) == kind  # what a caller can tell the user
+    assert failed_pilot_kind(raised(shown)) is None  # the same error, not raised there
     # the traceback reaches the user's line that raised
     assert caught.traceback[-1].path.name == "user_pilots.py"
 
@@ -112,3 +114,50 @@ def test_a_constructor_that_raises_is_exit_3_with_its_traceback_and_a_mismatch_e
     assert out.returncode == 2, out.stderr
     assert out.stderr.startswith("pitl: error: ") and len(out.stderr.strip().splitlines()) == 1
     assert "'user_pilots:Picky' rejected its parameters: missing a required argument: 'k'" in out.stderr
+
+
+STATEFUL = textwrap.dedent("""
+    class Integrating:
+        '''u = k e, and the sum of the errors and the step count as its logged state.'''
+        def __init__(self, dt, k):
+            self.k = k
+            self.reset()
+        def reset(self):
+            self.total, self.count = 0.0, 0
+        def step(self, e):
+            self.total += e
+            self.count += 1
+            return self.k * e
+        @property
+        def state(self):
+            return [self.total, float(self.count)]
+""")
+
+
+@pytest.mark.jsbsim
+def test_a_user_pilot_state_is_logged_when_it_has_one(user_module, pilots_module, tmp_path):
+    import numpy as np
+
+    from sim.engine.spec import RunSpec
+    from sim.logs.recorder import run_logged
+
+    user_module("stateful_pilots", STATEFUL)
+    fly = {
+        name: run_logged(
+            RunSpec.from_scenario(
+                "pitch_step", [f'pilot.kind="{kind}"', "pilot.params={k=0.04}"], duration=2
+            ),
+            tmp_path,
+            name,
+        )
+        for name, kind in [("with", "stateful_pilots:Integrating"), ("without", "user_pilots:Gain")]
+    }
+    with_state, without = fly["with"].signals, fly["without"].signals
+    assert [n for n in with_state if n.startswith("pilot_state_")] == ["pilot_state_0", "pilot_state_1"]
+    assert not [n for n in without if n.startswith("pilot_state_")]
+    # the state after each step: the running sum of the errors and the number of steps
+    steps = with_state["time"].size
+    np.testing.assert_array_equal(with_state["pilot_state_1"], np.arange(1, steps + 1))
+    np.testing.assert_allclose(
+        with_state["pilot_state_0"], np.cumsum(with_state["error"]), rtol=0, atol=1e-12
+    )
