@@ -271,13 +271,13 @@ def _decode_with_protobuf(state: dict[str, Any], columns: list[str]) -> np.ndarr
         cls = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
     except (DecodeError, TypeError, KeyError) as exc:
         raise LogError(f"its signals schema {schema.name!r} does not decode ({exc})") from None
-    fields = {f.name for f in cls.DESCRIPTOR.fields}
-    if missing := [n for n in columns if n not in fields]:
-        raise LogError(f"its signals schema {schema.name!r} lacks the columns {missing}")
+    doubles = {f.name for f in cls.DESCRIPTOR.fields if f.type == f.TYPE_DOUBLE and not f.is_repeated}
+    if missing := [n for n in columns if n not in doubles]:
+        raise LogError(f"its signals schema {schema.name!r} has no double field for the columns {missing}")
     messages = []
     for block, count in state["payloads"]:  # a block holds `count` payloads of one size
         step = len(block) // count
-        messages += [block[i : i + step] for i in range(0, len(block), step)]
+        messages += [block[i * step : (i + 1) * step] for i in range(count)]
     out = np.empty((len(messages), len(columns)))
     for i, payload in enumerate(messages):
         try:
