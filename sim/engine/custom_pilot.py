@@ -18,12 +18,13 @@ from collections.abc import Mapping
 from typing import Any
 
 from pilots.errors import ConfigError
+from sim.engine.plan import UserPilot
 
 CONSTRUCTOR_NOTE = "raised by the constructor of custom pilot {kind!r} (a bug of that class, not pitl's)"
 """The note added to an exception raised inside a user pilot's constructor."""
 
 
-def build_custom_pilot(kind: str, params: Mapping[str, Any], dt: float) -> Any:
+def build_custom_pilot(kind: str, params: Mapping[str, Any], dt: float) -> UserPilot:
     """Import ``package.module:ClassName`` and instantiate it.
 
     Parameters
@@ -37,8 +38,8 @@ def build_custom_pilot(kind: str, params: Mapping[str, Any], dt: float) -> Any:
 
     Returns
     -------
-    object
-        The pilot object (a :class:`sim.engine.plan.UserPilot`).
+    UserPilot
+        The pilot object (its ``reset`` and ``step`` checked to be there).
 
     Raises
     ------
@@ -72,7 +73,7 @@ def build_custom_pilot(kind: str, params: Mapping[str, Any], dt: float) -> Any:
     arguments = {"dt": dt, **params}
     _check_signature(kind, cls, arguments)
     try:
-        block = cls(**arguments)
+        block: UserPilot = cls(**arguments)
     except Exception as exc:  # the class's own bug: surfaced as itself, not as bad input
         exc.add_note(CONSTRUCTOR_NOTE.format(kind=kind))
         raise

@@ -207,8 +207,7 @@ def _user_pilot(spec: RunSpec) -> UserPilot:
         from sim.realtime.pilot import stick_pilot
 
         return stick_pilot(p["input"], spec.pilot_dt)
-    pilot: UserPilot = build_custom_pilot(p["kind"], p["params"], spec.pilot_dt)
-    return pilot
+    return build_custom_pilot(p["kind"], p["params"], spec.pilot_dt)
 
 
 def run(
