@@ -27,12 +27,12 @@ from sim.cli.arguments import add_override_argument, delay, delay_list
 from sim.cli.common import UsageError, format_table, print_json, tty_progress, usage_checked, writable_dir
 from sim.cli.fly_cmd import add_live_argument, fly_and_report
 from sim.engine.interrupts import interrupts_as_keyboard_interrupt
+from sim.engine.metrics import deviation
 from sim.engine.run import INTERRUPTED, InterruptedAfterRun, RunResult, run
 from sim.engine.spec import RunSpec
 from sim.logs.recorder import run_logged
 from sim.studies.compare import (
     compare,
-    deviation,
     load_human,
     parse_variants,
     plot_comparison,

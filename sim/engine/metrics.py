@@ -1,11 +1,12 @@
-"""Run metrics: tracking error, step response, elevator activity, PIO, glide path."""
+"""Run metrics: tracking error, step response, elevator activity, PIO, glide path; the deviation
+of one run from another."""
 
 from __future__ import annotations
 
 import itertools
 import math
 from collections.abc import Mapping
-from typing import Any, TypedDict, cast
+from typing import Any, Protocol, TypedDict, cast
 
 import numpy as np
 
@@ -170,3 +171,32 @@ def _clean(value: Any) -> Any:
     if isinstance(value, np.floating):
         return _clean(float(value))
     return value
+
+
+class HasSignals(Protocol):
+    """A run's logged columns by name: a RunResult, a RunLog or a sweep worker's baseline."""
+
+    @property
+    def signals(self) -> Mapping[str, np.ndarray]:
+        """Logged columns (``time``, ``theta``, ``elevator_cmd``, ...), one array each."""
+        ...
+
+
+def deviation(run_a: HasSignals, baseline: HasSignals) -> dict[str, float | None]:
+    """Max and RMS |Δθ| (deg) and max |Δδe| (norm) over the common time span.
+
+    Parameters
+    ----------
+    run_a, baseline : HasSignals
+        The run and the run it is compared with (``time``, ``theta`` and ``elevator_cmd``).
+    """
+    n = min(run_a.signals["time"].size, baseline.signals["time"].size)
+    if n == 0:
+        return {"max_abs_dtheta_deg": None, "rms_dtheta_deg": None, "max_abs_delevator": None}
+    dtheta = run_a.signals["theta"][:n] - baseline.signals["theta"][:n]
+    delev = run_a.signals["elevator_cmd"][:n] - baseline.signals["elevator_cmd"][:n]
+    return {
+        "max_abs_dtheta_deg": float(np.max(np.abs(dtheta))),
+        "rms_dtheta_deg": float(np.sqrt(np.mean(dtheta**2))),
+        "max_abs_delevator": float(np.max(np.abs(delev))),
+    }

@@ -7,47 +7,15 @@ with the exact-delay run like any variant.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Protocol
-
-import numpy as np
 
 from pilots import DelaySpec
 from pilots.errors import ConfigError
 from scenarios.schema import shown
+from sim.engine.metrics import HasSignals
 from sim.engine.run import INTERRUPTED, RunResult, run
 from sim.engine.spec import RunSpec
-
-
-class HasSignals(Protocol):
-    """A run's logged columns by name: a RunResult, a RunLog or a sweep worker's baseline."""
-
-    @property
-    def signals(self) -> Mapping[str, np.ndarray]:
-        """Logged columns (``time``, ``theta``, ``elevator_cmd``, ...), one array each."""
-        ...
-
-
-def deviation(run_a: HasSignals, baseline: HasSignals) -> dict[str, float | None]:
-    """Max and RMS |Δθ| (deg) and max |Δδe| (norm) over the common time span.
-
-    Parameters
-    ----------
-    run_a, baseline : HasSignals
-        The run and the run it is compared with (``time``, ``theta`` and ``elevator_cmd``).
-    """
-    n = min(run_a.signals["time"].size, baseline.signals["time"].size)
-    if n == 0:
-        return {"max_abs_dtheta_deg": None, "rms_dtheta_deg": None, "max_abs_delevator": None}
-    dtheta = run_a.signals["theta"][:n] - baseline.signals["theta"][:n]
-    delev = run_a.signals["elevator_cmd"][:n] - baseline.signals["elevator_cmd"][:n]
-    return {
-        "max_abs_dtheta_deg": float(np.max(np.abs(dtheta))),
-        "rms_dtheta_deg": float(np.sqrt(np.mean(dtheta**2))),
-        "max_abs_delevator": float(np.max(np.abs(delev))),
-    }
-
 
 HUMAN_PREFIX = "human:"
 """A ``--compare`` item ``human:LOG`` names a person's run log."""

@@ -56,10 +56,10 @@ from pilots.delays import ExactDelay, PadeDelay
 from pilots.errors import ConfigError
 from pilots.models import equaliser_block
 from pilots.order_bound import smallest_passing_order
+from sim.engine.metrics import HasSignals, deviation
 from sim.engine.plan import ELEVATOR_CMD, READS
 from sim.engine.run import INTERRUPTED, RunResult, run
 from sim.engine.spec import RunSpec
-from sim.studies.compare import HasSignals, deviation
 
 DEFAULT_ORDERS: tuple[int, ...] = tuple(sorted({round(float(x)) for x in np.geomspace(1, 500, 20)}))
 """Log-spaced 1..500 (19 distinct orders)."""
@@ -78,7 +78,7 @@ MAX_ORDER = 500
 
 # -- deviations ------------------------------------------------------------------------------
 def _deviation(run_a: HasSignals, baseline: HasSignals) -> dict[str, float | None]:
-    """:func:`sim.studies.compare.deviation` (max/RMS |Δθ|, max |Δδe|) and the RMS of Δδe."""
+    """:func:`sim.engine.metrics.deviation` (max/RMS |Δθ|, max |Δδe|) and the RMS of Δδe."""
     out = deviation(run_a, baseline)
     n = min(run_a.signals["time"].size, baseline.signals["time"].size)
     de = run_a.signals["elevator_cmd"][:n] - baseline.signals["elevator_cmd"][:n]

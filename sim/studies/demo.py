@@ -12,11 +12,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pilots import DelaySpec
+from sim.engine.metrics import deviation
 from sim.engine.run import RunResult
 from sim.engine.spec import RunSpec
 from sim.logs.run_log import load_run
 from sim.review.recording import build_recording
-from sim.studies.compare import compare, deviation, plot_comparison
+from sim.studies.compare import compare, plot_comparison
 
 DEMO_SCENARIO = "pitch_step"
 DEMO_ORDERS = (1, 2, 4, 7)

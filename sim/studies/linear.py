@@ -301,10 +301,10 @@ def fly_linear(model: PitchModel, spec: RunSpec, engine: str = "auto") -> Linear
     }
     ac = LinearAircraft(model, spec.dt, values)
     the_plan = plan(spec, task, trim, ac.engine_count)
-    loop = RunState(the_plan, ac, None)
+    run_state = RunState(the_plan, ac, None)
     compiled = engine == "auto" and COMPILED_AVAILABLE
-    ended = (fly_compiled if compiled else fly_python)(loop)
-    table = loop.finish()
+    ended = (fly_compiled if compiled else fly_python)(run_state)
+    table = run_state.finish()
     names = [name for name, _ in the_plan.columns]
     status, reason = ended or ("completed", "reached the end of the run")
     return LinearRun(

@@ -40,7 +40,7 @@ deviations; ``baseline_signals`` (a baseline) and ``log_bytes`` (no ``runs_dir``
 
 DEVIATION_KEYS = ("max_abs_dtheta_deg", "rms_dtheta_deg", "max_abs_delevator")
 BASELINE_SIGNALS = ("time", "theta", "elevator_cmd")
-"""What :func:`sim.studies.compare.deviation` reads of the baseline."""
+"""What :func:`sim.engine.metrics.deviation` reads of the baseline."""
 
 
 class Signals:
@@ -116,9 +116,9 @@ def make_task(
 
 
 def _fly(task: SweepTask, folder: str, out: Row) -> None:
+    from sim.engine.metrics import deviation
     from sim.engine.spec import RunSpec
     from sim.logs.recorder import run_logged
-    from sim.studies.compare import deviation
 
     result = run_logged(RunSpec(task["config"]), folder, name=task["run_id"])
     out.update(status=result.status, reason=result.reason, metrics=result.metrics, log=str(result.log_path))

@@ -7,9 +7,9 @@ import pytest
 
 import aircraft as catalogue
 from pilots.errors import ConfigError, RunError
+from sim.engine.metrics import deviation
 from sim.engine.run import run
 from sim.engine.spec import RunSpec
-from sim.studies.compare import deviation
 
 pytestmark = pytest.mark.jsbsim
 

@@ -280,7 +280,7 @@ def test_dask_dead_worker_recorded(pitl, tmp_path, summary_rows, user_module):
 
 @pytest.mark.jsbsim
 def test_worker_compares_against_the_baseline_it_flew_as_against_its_log(tmp_path):
-    from sim.studies.compare import deviation
+    from sim.engine.metrics import deviation
     from sim.sweep.worker import DEVIATION_KEYS, baseline_signals, execute, make_task
 
     base, pade = build_points("pitch_step", [3], [0.25], duration=3.0)

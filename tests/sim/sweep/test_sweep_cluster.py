@@ -20,8 +20,8 @@ import psutil
 import pytest
 
 from pilots.errors import SweepError
+from sim.engine.metrics import deviation
 from sim.logs.run_log import load_run
-from sim.studies.compare import deviation
 
 FOREIGN_USER = "pitlsweep"
 HERE = Path(__file__).resolve().parent
