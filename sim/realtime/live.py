@@ -40,7 +40,7 @@ import numpy as np
 from pilots.errors import ConfigError
 from sim.engine.run import RunStopped
 from sim.logs.encoding import local_frame, local_positions
-from sim.review.recording import PALETTE, TIMELINE, _log_spatial, check_viewer_url, group_of
+from sim.review.recording import PALETTE, TIMELINE, check_viewer_url, group_of, log_spatial
 
 if TYPE_CHECKING:
     from sim.engine.run import Recorder
@@ -98,14 +98,21 @@ def parse_live(text: str) -> tuple[str, str | None]:
 
 
 class LiveStream(NamedTuple):
-    """What :func:`open_stream` opened."""
+    """What :func:`open_stream` opened.
+
+    Attributes
+    ----------
+    stream : rerun.RecordingStream or None
+        The stream (None for ``--live none``).
+    url : str or None
+        Where the data goes (the gRPC address).
+    viewer : subprocess.Popen or None
+        The viewer process ``--live spawn`` started (None if it used a running one).
+    """
 
     stream: Any
-    """The ``rerun.RecordingStream`` (None for ``--live none``)."""
     url: str | None
-    """Where the data goes (the gRPC address)."""
     viewer: subprocess.Popen | None
-    """The viewer process ``--live spawn`` started (None if it used a running one)."""
 
 
 def open_stream(text: str, recording_id: str | None = None) -> LiveStream:
@@ -419,7 +426,7 @@ class LiveRecorder:
         pose = SimpleNamespace(
             signals={s: block[:, c] for s, c in self._pose_columns.items()}, spec=self._spec_dict
         )
-        _log_spatial(self.stream, pose, self.name, PALETTE[0], self._spatial_world)  # pose (and the runway)
+        log_spatial(self.stream, pose, self.name, PALETTE[0], self._spatial_world)  # pose (and the runway)
         self._log_trajectory(block)
 
     def _log_trajectory(self, block: np.ndarray) -> None:

@@ -13,7 +13,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from sim.engine.spec import HUMAN_KIND
 from sim.realtime.devices import Device, open_device
 
 
@@ -124,4 +123,4 @@ def stick_pilot(input_cfg: Mapping[str, Any], dt: float) -> StickPilot:
     return StickPilot(device, StickMapping.from_config(input_cfg), dt)
 
 
-__all__ = ["HUMAN_KIND", "StickMapping", "StickPilot", "stick_pilot"]
+__all__ = ["StickMapping", "StickPilot", "stick_pilot"]

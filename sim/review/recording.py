@@ -48,7 +48,7 @@ GROUPS: dict[str, tuple[str, ...]] = {
 }
 """Signal groups, in view order; ``pilot_state_<i>`` go to ``pilot_state``, others to ``other``."""
 NO_VIEW = ("position",)
-KEY_SIGNALS = (
+KEY_VIEWS = (
     ("theta", "pitch attitude θ (deg) and command"),
     ("elevator_cmd", "elevator command (norm)"),
     ("error", "tracking error (deg)"),
@@ -56,7 +56,8 @@ KEY_SIGNALS = (
     ("gs_dev_ft", "glide-slope deviation (ft)"),
     ("airspeed", "airspeed (kt)"),
 )
-"""Signals with a view of their own on the first tab: every run overlaid, one colour each."""
+"""(signal, view title) of the signals with a view of their own on the first tab: every run
+overlaid, one colour each."""
 PALETTE = [
     (31, 119, 180),
     (255, 127, 14),
@@ -104,7 +105,13 @@ def check_viewer_url(url: str, flag: str) -> str:
 
 
 def group_of(signal: str) -> str | None:
-    """The group of a signal (None for ``time``)."""
+    """The group of a signal (None for ``time``).
+
+    Parameters
+    ----------
+    signal : str
+        A logged signal's name.
+    """
     if signal == "time":
         return None
     if signal.startswith("pilot_state_"):
@@ -119,8 +126,21 @@ def group_of(signal: str) -> str | None:
 def parse_selectors(
     items: Iterable[str], aliases: Mapping[str, str] = ALIASES
 ) -> list[tuple[str, list[str]]]:
-    """``key=value[,value...]`` strings → (key, accepted values), short keys renamed by ``aliases``
-    (log metadata names by default; a sweep's ``summary.csv`` columns need none)."""
+    """``key=value[,value...]`` strings → (key, accepted values).
+
+    Parameters
+    ----------
+    items : iterable of str
+        The ``--select`` values.
+    aliases : mapping of str to str
+        Short keys renamed (:data:`ALIASES`: log metadata names; a sweep's ``summary.csv``
+        columns need none).
+
+    Raises
+    ------
+    ConfigError
+        An item that is not ``key=value``.
+    """
     out = []
     for item in items:
         key, sep, value = item.partition("=")
@@ -135,7 +155,16 @@ def _facts(log: RunLog) -> dict[str, str]:
     return {**log.metadata, "status": log.status, "name": log.name}
 
 
-def _matches(actual: str | None, wanted: Sequence[str]) -> bool:
+def value_matches(actual: str | None, wanted: Sequence[str]) -> bool:
+    """Whether ``actual`` is one of ``wanted``, as text or as a number (``0.30`` matches ``0.3``).
+
+    Parameters
+    ----------
+    actual : str or None
+        A log's metadata value or a summary row's cell (None: the key is absent: no match).
+    wanted : sequence of str
+        The accepted values of a selector.
+    """
     if actual is None:
         return False
     for value in wanted:
@@ -152,6 +181,13 @@ def _matches(actual: str | None, wanted: Sequence[str]) -> bool:
 def select(logs: Sequence[RunLog], selectors: Sequence[tuple[str, list[str]]]) -> list[RunLog]:
     """Logs whose metadata match every selector.
 
+    Parameters
+    ----------
+    logs : sequence of RunLog
+        The logs to choose from.
+    selectors : sequence of (str, list of str)
+        :func:`parse_selectors`'s output.
+
     Raises
     ------
     ConfigError
@@ -163,12 +199,18 @@ def select(logs: Sequence[RunLog], selectors: Sequence[tuple[str, list[str]]]) -
             raise ConfigError(
                 f"--select: unknown key {key!r}; known: {', '.join(sorted(known | set(ALIASES)))}"
             )
-    return [log for log in logs if all(_matches(_facts(log).get(k), v) for k, v in selectors)]
+    return [log for log in logs if all(value_matches(_facts(log).get(k), v) for k, v in selectors)]
 
 
 # -- recording ------------------------------------------------------------------------
 def run_names(logs: Sequence[RunLog]) -> list[str]:
-    """Unique entity-path-safe run names from the file names."""
+    """Unique entity-path-safe run names from the file names.
+
+    Parameters
+    ----------
+    logs : sequence of RunLog
+        The runs, in recording order.
+    """
     names, seen = [], {}
     for log in logs:
         base = re.sub(r"[^A-Za-z0-9_\-]", "_", log.name) or "run"
@@ -178,13 +220,29 @@ def run_names(logs: Sequence[RunLog]) -> list[str]:
 
 
 def recording_id(logs: Sequence[RunLog]) -> str:
-    """Deterministic recording id from the runs' ids and file names."""
+    """Deterministic recording id from the runs' ids and file names.
+
+    Parameters
+    ----------
+    logs : sequence of RunLog
+        The runs of the recording.
+    """
     key = json.dumps([[log.metadata.get("run_id", ""), log.name] for log in logs])
     return str(uuid.UUID(hashlib.sha256(key.encode()).hexdigest()[:32]))
 
 
-def _shade(rgb: tuple[int, int, int], j: int, n: int) -> list[int]:
-    """Signal ``j`` of ``n`` in a group: the run colour, lighter for later signals."""
+def shade(rgb: tuple[int, int, int], j: int, n: int) -> list[int]:
+    """Signal ``j`` of ``n`` in a group: the run colour, lighter for later signals.
+
+    Parameters
+    ----------
+    rgb : tuple of int
+        The run's colour (0..255 each).
+    j : int
+        The signal's position in its group.
+    n : int
+        The group's number of signals.
+    """
     f = 0.0 if n <= 1 else 0.55 * j / (n - 1)
     return [round(c + (255 - c) * f) for c in rgb]
 
@@ -197,6 +255,7 @@ def build_recording(logs: Sequence[RunLog], output: str | os.PathLike):
     logs : sequence of RunLog
         At least one.
     output : path-like
+        The ``.rrd`` file written (its folder is created).
     """
     import rerun as rr
 
@@ -222,6 +281,7 @@ def log_runs(rec, logs: Sequence[RunLog]) -> None:
         Saving to a file, streaming to a viewer or to stdout (the blueprint,
         :func:`make_blueprint`, goes with its output).
     logs : sequence of RunLog
+        The runs, each in its colour of :data:`PALETTE`.
     """
     import rerun as rr
 
@@ -230,7 +290,7 @@ def log_runs(rec, logs: Sequence[RunLog]) -> None:
     for k, (log, name) in enumerate(zip(logs, run_names(logs), strict=True)):
         colour = PALETTE[k % len(PALETTE)]
         _log_signals(rec, log, name, colour)
-        _log_spatial(rec, log, name, colour, worlds)
+        log_spatial(rec, log, name, colour, worlds)
         rec.log(
             f"/run/{name}/spec",
             rr.TextDocument(spec_markdown(log, name), media_type=rr.MediaType.MARKDOWN),
@@ -245,7 +305,13 @@ time panel to see the describing function against frequency."""
 
 
 def identification(log: RunLog) -> dict | None:
-    """The ``pitl identify`` result stored beside ``log`` (None: none, or not readable as one)."""
+    """The ``pitl identify`` result stored beside ``log`` (None: none, or not readable as one).
+
+    Parameters
+    ----------
+    log : RunLog
+        A run's log.
+    """
     path = identification_path(log.path)
     try:
         result = json.loads(path.read_text())
@@ -256,7 +322,15 @@ def identification(log: RunLog) -> dict | None:
 
 
 def identification_markdown(result: Mapping, name: str) -> str:
-    """The fitted model, its parameters with standard errors, VAF and cost as markdown."""
+    """The fitted model, its parameters with standard errors, VAF and cost as markdown.
+
+    Parameters
+    ----------
+    result : mapping
+        An identification result (:func:`identification`).
+    name : str
+        The run's name, in the title.
+    """
     stderr = result.get("stderr") or {}
     rows = "\n".join(
         f"| {k} | {v:.6g} | {stderr[k]:.3g} |"
@@ -301,7 +375,14 @@ def _log_identification(rec, log: RunLog, name: str, colour) -> None:
         )
 
 
-def _groups(log: RunLog) -> dict[str, list[str]]:
+def signal_groups(log: RunLog) -> dict[str, list[str]]:
+    """Group -> the log's signals in it (:func:`group_of`), those with a finite sample only.
+
+    Parameters
+    ----------
+    log : RunLog
+        A run's log.
+    """
     groups: dict[str, list[str]] = {}
     for signal, values in log.signals.items():
         group = group_of(signal)
@@ -317,14 +398,14 @@ def _log_signals(rec, log: RunLog, name: str, colour) -> None:
     if not t.size:
         return
     index = [rr.TimeColumn(TIMELINE, duration=t)]
-    for group, signals in _groups(log).items():
+    for group, signals in signal_groups(log).items():
         for j, signal in enumerate(signals):
             path = f"/run/{name}/{group}/{signal}"
             unit = log.units.get(signal, "")
             label = f"{name}: {signal}" + (f" [{unit}]" if unit else "")
             rec.log(
                 path,
-                rr.SeriesLines(colors=[_shade(colour, j, len(signals))], names=[label], widths=[1.5]),
+                rr.SeriesLines(colors=[shade(colour, j, len(signals))], names=[label], widths=[1.5]),
                 static=True,
             )
             rr.send_columns(
@@ -332,7 +413,7 @@ def _log_signals(rec, log: RunLog, name: str, colour) -> None:
             )
 
 
-def _log_spatial(
+def log_spatial(
     rec,
     log: RunLog,
     name: str,
@@ -341,6 +422,29 @@ def _log_spatial(
     pose_rate_hz: float = POSE_RATE_HZ,
     max_points: int = MAX_TRAJECTORY_POINTS,
 ) -> None:
+    """The run's trajectory, its pose over time and, for a glide path, its runway and beam.
+
+    In the run's local frame (:func:`sim.logs.encoding.local_frame`): ``/run/<name>/trajectory``,
+    ``/run/<name>/pose`` and, once per runway in ``worlds``, ``/world/runway_<i>`` and
+    ``/world/beam_<i>``. Nothing for a log without samples or spec.
+
+    Parameters
+    ----------
+    rec : rerun.RecordingStream
+        Where to log.
+    log : RunLog
+        The run (its spec gives the frame; its ``lat``, ``lon``, ``altitude`` and attitude the pose).
+    name : str
+        The run's entity name.
+    colour : sequence of int
+        The run's colour.
+    worlds : dict of str to int
+        Runways logged already (their JSON -> index); updated.
+    pose_rate_hz : float
+        Rate of the poses sent (thinned from the log's), Hz.
+    max_points : int
+        At most this many points in the trajectory's line strip.
+    """
     import rerun as rr
 
     s = log.signals
@@ -352,8 +456,7 @@ def _log_spatial(
     rec.log(
         f"/run/{name}/trajectory", rr.LineStrips3D([xyz[::step]], colors=[colour], radii=[0.5]), static=True
     )
-    dt = float(np.median(np.diff(s["time"]))) if s["time"].size > 1 else 1.0
-    take = slice(None, None, max(1, round(1.0 / (dt * pose_rate_hz))))
+    take = thin(s["time"], pose_rate_hz)
     quat = attitude_quaternions(s["theta"][take], s["phi"][take], s["psi"][take], heading)
     rr.send_columns(
         f"/run/{name}/pose",
@@ -395,8 +498,30 @@ def _log_runway(rec, task: dict, i: int) -> None:
     )
 
 
+def thin(time: np.ndarray, rate_hz: float) -> slice:
+    """Every k-th sample so that ``time`` is sampled at about ``rate_hz`` (all if slower).
+
+    Parameters
+    ----------
+    time : ndarray
+        Sample times, s (evenly spaced; the median step counts).
+    rate_hz : float
+        The rate wanted, Hz.
+    """
+    dt = float(np.median(np.diff(time))) if time.size > 1 else 1.0
+    return slice(None, None, max(1, round(1.0 / (dt * rate_hz))))
+
+
 def spec_markdown(log: RunLog, name: str) -> str:
-    """The run's key facts, status and spec JSON as markdown."""
+    """The run's key facts, status and spec JSON as markdown.
+
+    Parameters
+    ----------
+    log : RunLog
+        A run's log.
+    name : str
+        The run's name, in the title.
+    """
     rows = "\n".join(f"| {k} | {v} |" for k, v in log.metadata.items())
     metrics = "\n".join(f"| {k} | {v} |" for k, v in log.metrics.items() if not isinstance(v, (dict, list)))
     return (
@@ -407,12 +532,20 @@ def spec_markdown(log: RunLog, name: str) -> str:
 
 
 def make_blueprint(logs: Sequence[RunLog], names: Sequence[str]):
-    """Time-series view per group (all runs), a 3D view and the specs; whole time range."""
+    """Time-series view per group (all runs), a 3D view and the specs; whole time range.
+
+    Parameters
+    ----------
+    logs : sequence of RunLog
+        The runs of the recording.
+    names : sequence of str
+        Their entity names (:func:`run_names`).
+    """
     import rerun.blueprint as rrb
 
     present: dict[str, None] = {}
     for log in logs:
-        for group in _groups(log):
+        for group in signal_groups(log):
             present[group] = None
     order = [g for g in [*GROUPS, "pilot_state", "other"] if g in present and g not in NO_VIEW]
     everything = rrb.TimeRange(start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite())
@@ -428,7 +561,7 @@ def make_blueprint(logs: Sequence[RunLog], names: Sequence[str]):
         for g in order
     ]
     key_views = []
-    for signal, title in KEY_SIGNALS:
+    for signal, title in KEY_VIEWS:
         group = group_of(signal)
         if group not in present:
             continue

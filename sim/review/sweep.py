@@ -5,7 +5,7 @@
   ``/overview/<point>/by_tau/order_<n>``: the same on the ``delay_tau`` timeline (s), one
   series per order; ``/overview/summary``: counts and ``min_order.csv`` as markdown.
 * ``/runs/<point>/tau_<τ>/<delay>/<signal>``: every run's key signals
-  (:data:`KEY_SIGNALS`) on ``sim_time``, thinned to :data:`KEY_RATE_HZ`.
+  (:data:`EVERY_RUN_SIGNALS`) on ``sim_time``, thinned to :data:`KEY_RATE_HZ`.
 * ``/run/<name>/<group>``: full-rate signal groups of the chosen runs, one multi-component
   series per group (one time column per group, not per signal; values rounded to float32
   precision, which the .rrd compresses), their 3D poses and specs.
@@ -29,16 +29,17 @@ from sim.review.recording import (
     NO_VIEW,
     PALETTE,
     TIMELINE,
-    _groups,
-    _log_spatial,
-    _matches,
-    _shade,
+    log_spatial,
+    shade,
+    signal_groups,
     spec_markdown,
+    thin,
+    value_matches,
 )
 
 ORDER_TIMELINE = "pade_order"
 TAU_TIMELINE = "delay_tau"
-KEY_SIGNALS = ("theta", "elevator_cmd")
+EVERY_RUN_SIGNALS = ("theta", "elevator_cmd")
 """Signals of every run in the recording (thinned); the rest only for the chosen runs."""
 KEY_RATE_HZ = 10.0
 FULL_RATE_RUNS = 20
@@ -83,6 +84,13 @@ def select_rows(
 ) -> list[Mapping[str, str]]:
     """Rows of ``summary.csv`` whose columns match every selector (``order=4``, ``tau=0.2``).
 
+    Parameters
+    ----------
+    rows : sequence of mapping
+        ``summary.csv`` rows.
+    selectors : sequence of (str, list of str)
+        :func:`sim.review.recording.parse_selectors`'s output (no aliases: column names).
+
     Raises
     ------
     ConfigError
@@ -94,7 +102,7 @@ def select_rows(
             raise ConfigError(
                 f"--select: unknown key {key!r} for a sweep; summary.csv columns: {', '.join(sorted(known))}"
             )
-    return [r for r in rows if all(_matches(r.get(k), v) for k, v in selectors)]
+    return [r for r in rows if all(value_matches(r.get(k), v) for k, v in selectors)]
 
 
 def _colour(row: Mapping[str, str], orders: Sequence[int]) -> list[int]:
@@ -105,7 +113,19 @@ def _colour(row: Mapping[str, str], orders: Sequence[int]) -> list[int]:
 
 
 def log_overview(rec, rows: Sequence[Mapping[str, str]], grid_keys: Sequence[str], notes: str = "") -> None:
-    """The summary on non-time axes: log10 max|Δθ| against order (per τ) and against τ (per order)."""
+    """The summary on non-time axes: log10 max|Δθ| against order (per τ) and against τ (per order).
+
+    Parameters
+    ----------
+    rec : rerun.RecordingStream
+        Where to log.
+    rows : sequence of mapping
+        ``summary.csv`` rows.
+    grid_keys : sequence of str
+        The sweep's ``--grid`` keys (one overview series per grid point).
+    notes : str
+        Markdown added to the summary document.
+    """
     import rerun as rr
 
     points = _points(rows, grid_keys)
@@ -130,7 +150,7 @@ def log_overview(rec, rows: Sequence[Mapping[str, str]], grid_keys: Sequence[str
         send(
             f"/overview/{point}/by_order/{_tau_name(tau)}",
             f"{point}: τ={tau:g} s",
-            _shade((31, 119, 180), taus.index(tau), len(taus)),
+            shade((31, 119, 180), taus.index(tau), len(taus)),
             rr.TimeColumn(ORDER_TIMELINE, sequence=[o for o, _ in pts]),
             [v for _, v in pts],
         )
@@ -153,7 +173,19 @@ def log_overview(rec, rows: Sequence[Mapping[str, str]], grid_keys: Sequence[str
 def summary_markdown(
     rows: Sequence[Mapping[str, str]], grid_keys: Sequence[str], points: Mapping[tuple, str], notes: str
 ) -> str:
-    """Counts by status, the grid points and ``notes`` (e.g. ``min_order.csv`` as a table)."""
+    """Counts by status, the grid points and ``notes`` (e.g. ``min_order.csv`` as a table).
+
+    Parameters
+    ----------
+    rows : sequence of mapping
+        ``summary.csv`` rows.
+    grid_keys : sequence of str
+        The sweep's ``--grid`` keys.
+    points : mapping of tuple to str
+        Grid values -> the point's entity name.
+    notes : str
+        Markdown appended.
+    """
     statuses: dict[str, int] = {}
     for r in rows:
         statuses[r.get("status", "")] = statuses.get(r.get("status", ""), 0) + 1
@@ -166,19 +198,37 @@ def summary_markdown(
 
 
 def run_entity(row: Mapping[str, str], grid_keys: Sequence[str], points: Mapping[tuple, str]) -> str:
-    """``/runs/<point>/tau_<τ>/<delay>`` of a summary row."""
+    """``/runs/<point>/tau_<τ>/<delay>`` of a summary row.
+
+    Parameters
+    ----------
+    row : mapping
+        A ``summary.csv`` row.
+    grid_keys : sequence of str
+        The sweep's ``--grid`` keys.
+    points : mapping of tuple to str
+        Grid values -> the point's entity name.
+    """
     point = points[tuple(row.get(k, "") for k in grid_keys)]
     return f"/runs/{point}/{_tau_name(float(row['tau']))}/{_delay_name(row)}"
 
 
-def thin(time: np.ndarray, rate_hz: float) -> slice:
-    """Every k-th sample so that ``time`` is sampled at about ``rate_hz`` (all if slower)."""
-    dt = float(np.median(np.diff(time))) if time.size > 1 else 1.0
-    return slice(None, None, max(1, round(1.0 / (dt * rate_hz))))
-
-
 def log_key_signals(rec, row: Mapping[str, str], log: RunLog, entity: str, colour: Sequence[int]) -> None:
-    """One run's :data:`KEY_SIGNALS`, thinned to :data:`KEY_RATE_HZ`."""
+    """One run's :data:`EVERY_RUN_SIGNALS`, thinned to :data:`KEY_RATE_HZ`.
+
+    Parameters
+    ----------
+    rec : rerun.RecordingStream
+        Where to log.
+    row : mapping
+        The run's ``summary.csv`` row (its delay and τ label the series).
+    log : RunLog
+        The run's log.
+    entity : str
+        The run's entity path (:func:`run_entity`).
+    colour : sequence of int
+        The series' colour.
+    """
     import rerun as rr
 
     t = log.signals["time"]
@@ -187,7 +237,7 @@ def log_key_signals(rec, row: Mapping[str, str], log: RunLog, entity: str, colou
     take = thin(t, KEY_RATE_HZ)
     index = [rr.TimeColumn(TIMELINE, duration=t[take])]
     label = f"{row.get('delay', '')} τ={float(row['tau']):g}"
-    for signal in KEY_SIGNALS:
+    for signal in EVERY_RUN_SIGNALS:
         if signal not in log.signals:
             continue
         path = f"{entity}/{signal}"
@@ -203,6 +253,7 @@ def full_rate_groups(log: RunLog, with_states: bool = True) -> dict[str, list[st
     Parameters
     ----------
     log : RunLog
+        The run's log.
     with_states : bool
         Include the pilot's internal states (a Padé-n delay has n + 1 of them: the largest
         group). Runs picked with ``--select`` get them; the automatic "all of up to 20
@@ -210,13 +261,26 @@ def full_rate_groups(log: RunLog, with_states: bool = True) -> dict[str, list[st
     """
     return {
         g: signals
-        for g, signals in _groups(log).items()
+        for g, signals in signal_groups(log).items()
         if g not in NO_VIEW and (with_states or g != "pilot_state")
     }
 
 
 def log_full_rate(rec, log: RunLog, name: str, colour, with_states: bool = True) -> list[str]:
     """A chosen run at full rate: each signal group as one multi-component series, pose, spec.
+
+    Parameters
+    ----------
+    rec : rerun.RecordingStream
+        Where to log.
+    log : RunLog
+        The run's log.
+    name : str
+        Its entity name under ``/run`` (:func:`full_name`).
+    colour : sequence of int
+        The run's colour.
+    with_states : bool
+        Include the pilot states (:func:`full_rate_groups`).
 
     Returns
     -------
@@ -231,7 +295,7 @@ def log_full_rate(rec, log: RunLog, name: str, colour, with_states: bool = True)
         index = [rr.TimeColumn(TIMELINE, duration=t)]
         for group, signals in groups.items():
             path = f"/run/{name}/{group}"
-            colours = [_shade(colour, j, len(signals)) for j in range(len(signals))]
+            colours = [shade(colour, j, len(signals)) for j in range(len(signals))]
             names = [f"{name}: {s}" + (f" [{log.units[s]}]" if log.units.get(s) else "") for s in signals]
             rec.log(
                 path, rr.SeriesLines(colors=colours, names=names, widths=[1.5] * len(signals)), static=True
@@ -239,7 +303,7 @@ def log_full_rate(rec, log: RunLog, name: str, colour, with_states: bool = True)
             # float32 precision (7 digits) is plenty to look at, and compresses: the MCAP is the record
             values = np.column_stack([log.signals[s] for s in signals]).astype(np.float32).astype(np.float64)
             rr.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=values), recording=rec)
-    _log_spatial(rec, log, name, colour, {}, pose_rate_hz=KEY_RATE_HZ, max_points=1000)
+    log_spatial(rec, log, name, colour, {}, pose_rate_hz=KEY_RATE_HZ, max_points=1000)
     rec.log(
         f"/run/{name}/spec",
         rr.TextDocument(spec_markdown(log, name), media_type=rr.MediaType.MARKDOWN),
@@ -249,7 +313,17 @@ def log_full_rate(rec, log: RunLog, name: str, colour, with_states: bool = True)
 
 
 def sweep_blueprint(points: Mapping[tuple, str], full: Sequence[str], groups: Sequence[str]):
-    """Overview tab (opened first, on ``pade_order``), every-run tab, full-rate tab if any."""
+    """Overview tab (opened first, on ``pade_order``), every-run tab, full-rate tab if any.
+
+    Parameters
+    ----------
+    points : mapping of tuple to str
+        Grid values -> the point's entity name.
+    full : sequence of str
+        Entity names of the full-rate runs (:func:`full_name`).
+    groups : sequence of str
+        The signal groups they have.
+    """
     import rerun.blueprint as rrb
 
     from sim.review.recording import GROUPS
@@ -278,7 +352,7 @@ def sweep_blueprint(points: Mapping[tuple, str], full: Sequence[str], groups: Se
                 origin="/runs", name=f"{s}, every run ({KEY_RATE_HZ:g} Hz; timeline sim_time)",
                 contents=[f"/runs/**/{s}"], plot_legend=rrb.PlotLegend(visible=False),
             )
-            for s in KEY_SIGNALS
+            for s in EVERY_RUN_SIGNALS
         ],
         name="every run",
     )  # fmt: skip
@@ -317,14 +391,32 @@ def sweep_blueprint(points: Mapping[tuple, str], full: Sequence[str], groups: Se
 def chosen(
     rows: Sequence[Mapping[str, str]], selectors: Sequence[tuple[str, list[str]]]
 ) -> list[Mapping[str, str]]:
-    """Runs that get full-rate groups: the selected ones, or all of up to :data:`FULL_RATE_RUNS`."""
+    """Runs that get full-rate groups: the selected ones, or all of up to :data:`FULL_RATE_RUNS`.
+
+    Parameters
+    ----------
+    rows : sequence of mapping
+        ``summary.csv`` rows.
+    selectors : sequence of (str, list of str)
+        ``--select``'s (:func:`select_rows`); none: the automatic choice.
+    """
     if selectors:
         return select_rows(rows, selectors)
     return list(rows) if len(rows) <= FULL_RATE_RUNS else []
 
 
 def full_name(row: Mapping[str, str], grid_keys: Sequence[str], points: Mapping[tuple, str]) -> str:
-    """Entity name of a chosen run under ``/run``: ``<point>_tau_<τ>_<delay>``."""
+    """Entity name of a chosen run under ``/run``: ``<point>_tau_<τ>_<delay>``.
+
+    Parameters
+    ----------
+    row : mapping
+        The run's ``summary.csv`` row.
+    grid_keys : sequence of str
+        The sweep's ``--grid`` keys.
+    points : mapping of tuple to str
+        Grid values -> the point's entity name.
+    """
     return run_entity(row, grid_keys, points).removeprefix("/runs/").replace("/", "_")
 
 
@@ -342,9 +434,11 @@ def log_sweep(
     Parameters
     ----------
     rec : rerun.RecordingStream
+        Where to log.
     rows : sequence of mapping
         ``summary.csv`` rows.
     grid_keys : sequence of str
+        The sweep's ``--grid`` keys.
     logs : mapping of run id to RunLog
         The readable logs (a row without one is in the overview only).
     full_ids : sequence of str
@@ -375,7 +469,21 @@ def blueprint_for(
     full_ids: Sequence[str],
     with_states: bool = True,
 ):
-    """The blueprint of :func:`log_sweep`'s recording (``with_states`` as given to it)."""
+    """The blueprint of :func:`log_sweep`'s recording.
+
+    Parameters
+    ----------
+    rows : sequence of mapping
+        ``summary.csv`` rows.
+    grid_keys : sequence of str
+        The sweep's ``--grid`` keys.
+    logs : mapping of run id to RunLog
+        The readable logs.
+    full_ids : sequence of str
+        Run ids that get full-rate groups.
+    with_states : bool
+        As given to :func:`log_sweep`.
+    """
     points = _points(rows, grid_keys)
     by_id = {r["run_id"]: r for r in rows}
     full = [full_name(by_id[i], grid_keys, points) for i in full_ids if i in logs]
@@ -387,5 +495,11 @@ def blueprint_for(
 
 
 def is_sweep_folder(path: str | Path) -> bool:
-    """A folder with a ``summary.csv`` (a ``pitl sweep`` output)."""
+    """Whether ``path`` is a folder with a ``summary.csv`` (a ``pitl sweep`` output).
+
+    Parameters
+    ----------
+    path : str or path-like
+        What ``pitl review`` was given.
+    """
     return Path(path).is_dir() and (Path(path) / "summary.csv").is_file()

@@ -24,6 +24,11 @@ before anything is expanded."""
 def parse_orders(text: str) -> list[int]:
     """``"1-10"`` or ``"1,2,4"`` (or a mix, ``"1-3,8"``) -> sorted unique orders >= 1.
 
+    Parameters
+    ----------
+    text : str
+        The ``--orders`` value.
+
     Raises
     ------
     ConfigError
@@ -86,6 +91,11 @@ def parse_taus(text: str) -> list[float]:
 
     Values are rounded to 12 significant digits so that ranges give clean, stable ids.
 
+    Parameters
+    ----------
+    text : str
+        The ``--taus`` value.
+
     Raises
     ------
     ConfigError
@@ -121,6 +131,11 @@ def parse_grid(items: Iterable[str]) -> dict[str, list[str]]:
     Values are TOML literals (quote strings: ``pilot.kind="mod:Class"``); commas inside
     double quotes do not split. An unquoted ``start:stop:step`` (stop included) stands for
     its numbers.
+
+    Parameters
+    ----------
+    items : iterable of str
+        The ``--grid`` values, ``key=v1,v2,...`` each.
 
     Raises
     ------
@@ -202,6 +217,7 @@ class SweepPoint:
 
     @property
     def is_baseline(self) -> bool:
+        """Whether this is the exact-delay run the Padé runs of its τ and grid values compare to."""
         return self.order is None
 
 
@@ -216,6 +232,24 @@ def build_points(
     method: str | None = None,
 ) -> list[SweepPoint]:
     """Expand the grid: per (grid values, τ) one exact baseline, then one run per order.
+
+    Parameters
+    ----------
+    scenario : str
+        The scenario's name (:meth:`RunSpec.from_scenario`).
+    orders : sequence of int
+        Padé orders (:func:`parse_orders`).
+    taus : sequence of float
+        Delays, s (:func:`parse_taus`).
+    grid : mapping of str to sequence of str, optional
+        ``--grid`` keys and their TOML literals (:func:`parse_grid`); every combination.
+    overrides : sequence of str
+        ``key=value`` overrides of every run.
+    duration : float, optional
+        Run length, s (default: the scenario's).
+    method : str, optional
+        The delays' discretisation method, baselines' and Padé runs' alike (default: the
+        scenario's).
 
     Raises
     ------
