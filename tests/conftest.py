@@ -1,4 +1,5 @@
-"""Shared test helpers: the ``pitl`` console script, the repository root, sweep rows, user modules.
+"""Shared test helpers: the ``pitl`` console script and other executables, the repository root,
+sweep rows, user modules, free ports, one-line errors, logs to review, runs on both executors.
 
 Markers (registered in pyproject.toml, ``--strict-markers``):
 
@@ -23,17 +24,22 @@ import csv
 import itertools
 import os
 import shutil
+import socket
 import subprocess
 import sys
 import tempfile
+import time
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pytest
 from threadpoolctl import threadpool_limits
 
 ROOT = Path(__file__).resolve().parent.parent
 PITL = Path(sys.executable).with_name("pitl")
+RERUN = Path(sys.executable).with_name("rerun")  # rerun-sdk's CLI, a dependency
+DASK = Path(sys.executable).with_name("dask")  # dask's CLI, a test dependency
 CHILD_HOOK = Path(__file__).resolve().parent / "child_hook"  # counts FDMs in child processes
 
 # subcommands that fly JSBSim (or may: analyze of a scenario, review of what they wrote)
@@ -254,3 +260,218 @@ def gain_pilot(user_module: Callable[[str, str], dict]) -> list[str]:
     """
     user_module("gain_pilot", GAIN_PILOT_SOURCE)
     return ['pilot.kind="gain_pilot:Gain"', "pilot.params={k=0.04}"]
+
+
+CRASH_PILOT_SOURCE = (
+    "import os\n"
+    "class Pilot:\n"
+    "    def __init__(self, dt, Kp=0.04, die=0):\n        self.Kp, self.die = Kp, die\n"
+    "    def reset(self):\n        pass\n"
+    "    def step(self, error):\n"
+    "        if self.die:\n            os._exit(3)\n"
+    "        return self.Kp * error\n"
+)
+
+
+@pytest.fixture
+def crash_pilot(user_module: Callable[[str, str], dict]) -> dict:
+    """A user pilot (``pilot.kind="crashmod:Pilot"``) whose process dies with ``pilot.params.die=1``.
+
+    P-TD with ``Kp`` (0.04) and no delay; with a true ``die`` its first step ends the process
+    (``os._exit(3)``: a dead worker, no exception). Returns the environment with the module on
+    ``PYTHONPATH`` (see :func:`user_module`).
+    """
+    return user_module("crashmod", CRASH_PILOT_SOURCE)
+
+
+def _executable(path: Path) -> Path:
+    assert path.exists(), f"missing: {path} (install the project with its test dependencies)"
+    return path
+
+
+@pytest.fixture
+def rerun_cli() -> Path:
+    """Path of the ``rerun`` executable (rerun-sdk's CLI) next to this interpreter."""
+    return _executable(RERUN)
+
+
+@pytest.fixture
+def dask_cli() -> Path:
+    """Path of the ``dask`` executable (``dask scheduler``, ``dask worker``) next to this interpreter."""
+    return _executable(DASK)
+
+
+def find_free_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on (the OS's choice; free when asked)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def free_port() -> Callable[[], int]:
+    """:func:`find_free_port`: call it once per port a test needs."""
+    return find_free_port
+
+
+def wait_until_listening(port: int, process: subprocess.Popen, timeout: float = 20.0) -> None:
+    """Return once something accepts connections on 127.0.0.1:``port``.
+
+    Fails the test if ``process`` (the one meant to listen) ends first or ``timeout`` s pass.
+
+    Parameters
+    ----------
+    port : int
+        The TCP port.
+    process : subprocess.Popen
+        The server's process.
+    timeout : float
+        Seconds to wait at most.
+    """
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=0.2).close()
+            return
+        except OSError:
+            assert process.poll() is None, (
+                f"the server ended (exit code {process.returncode}) before listening on {port}"
+            )
+            assert time.monotonic() < deadline, f"nothing listens on {port} after {timeout} s"
+            time.sleep(0.05)
+
+
+@pytest.fixture
+def listening() -> Callable[..., None]:
+    """:func:`wait_until_listening`: ``listening(port, process, timeout=20.0)``."""
+    return wait_until_listening
+
+
+def check_one_line_exit_2(res: subprocess.CompletedProcess, *shown: str) -> str:
+    """Assert bad input's outcome; return the message.
+
+    Exit code 2, nothing on stdout, exactly one stderr line starting with ``pitl: error:``
+    and holding each of ``shown``, no traceback.
+
+    Parameters
+    ----------
+    res : subprocess.CompletedProcess
+        From the ``pitl`` or ``pitl_main`` fixture.
+    *shown : str
+        Texts the line must contain.
+    """
+    assert res.returncode == 2, (res.returncode, res.stdout, res.stderr)
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("pitl: error:"), res.stderr
+    assert "Traceback" not in res.stderr and res.stdout == "", (res.stdout, res.stderr)
+    for text in shown:
+        assert text in lines[0], (text, lines[0])
+    return lines[0]
+
+
+@pytest.fixture
+def one_line_exit_2() -> Callable[..., str]:
+    """:func:`check_one_line_exit_2`: ``one_line_exit_2(res, *shown) -> the one stderr line``."""
+    return check_one_line_exit_2
+
+
+def write_foreign_mcap(path: Path) -> Path:
+    """An MCAP file another program wrote (library ``someone-else/1.0``, one JSON message)."""
+    from mcap.writer import Writer
+
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile="", library="someone-else/1.0")
+        sid = w.register_schema("x", "jsonschema", b"{}")
+        ch = w.register_channel("/x", "json", sid)
+        w.add_message(ch, 0, b"{}", 0)
+        w.finish()
+    return path
+
+
+@pytest.fixture
+def foreign_mcap() -> Callable[[Path], Path]:
+    """:func:`write_foreign_mcap`: ``foreign_mcap(path)`` writes it and returns ``path``."""
+    return write_foreign_mcap
+
+
+PITCH_STEP_DELAYS = ("exact", "pade:2", "pade:4")
+
+
+@pytest.fixture(scope="session")
+def pitch_step_logs(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A folder of three 3-s ``pitch_step`` logs (c172p), one per delay of :data:`PITCH_STEP_DELAYS`.
+
+    Shared by the whole session (flown once, at the first test that asks; such tests carry the
+    ``jsbsim`` marker). Read it, don't write to it. Files: ``pitch_step_c172p_exact.mcap``,
+    ``..._pade2.mcap``, ``..._pade4.mcap``.
+    """
+    from sim.engine.spec import RunSpec
+    from sim.logs.recorder import run_logged
+
+    folder = tmp_path_factory.mktemp("pitch_step_logs")
+    for delay in PITCH_STEP_DELAYS:
+        run_logged(RunSpec.from_scenario("pitch_step", delay=delay, duration=3.0), folder)
+    return folder
+
+
+def pilot_p_td(kp: float, tau: float):
+    """A P-TD pilot spec (``pilots.PilotSpec``): gain ``kp``, exact delay ``tau`` (s)."""
+    from pilots import DelaySpec, PilotSpec
+
+    return PilotSpec("P-TD", {"Kp": kp}, DelaySpec("exact", tau))
+
+
+@pytest.fixture
+def p_td() -> Callable[[float, float], object]:
+    """:func:`pilot_p_td`: ``p_td(kp, tau)``, a P-TD pilot with an exact delay."""
+    return pilot_p_td
+
+
+def fly_on_both_executors(spec, folder: Path, logged: bool = False, atol: float = 1e-12) -> tuple:
+    """Fly ``spec`` on the compiled and on the Python executor; assert the runs agree.
+
+    Same status, reason and end time; the same signals, each within ``atol``. Metrics are the
+    caller's to compare.
+
+    Parameters
+    ----------
+    spec : sim.engine.spec.RunSpec
+        The run.
+    folder : path-like
+        The runs' folder (and the logs', ``compiled.mcap`` and ``python.mcap``).
+    logged : bool
+        Record each run with an ``McapRecorder``.
+    atol : float
+        Largest difference allowed between the two runs' samples.
+
+    Returns
+    -------
+    tuple of RunResult
+        ``(compiled, python)``.
+    """
+    from sim.engine.run import run
+    from sim.logs.recorder import McapRecorder
+
+    folder = Path(folder)
+    recorders = (
+        (McapRecorder(folder / "compiled.mcap"), McapRecorder(folder / "python.mcap"))
+        if logged
+        else (None, None)
+    )
+    compiled = run(spec, folder, recorders[0])
+    python = run(spec, folder, recorders[1], engine="python")
+    assert (compiled.engine, python.engine) == ("compiled", "python")
+    assert (compiled.status, compiled.reason, compiled.t_end) == (python.status, python.reason, python.t_end)
+    assert compiled.signals.keys() == python.signals.keys()
+    for name in compiled.signals:
+        np.testing.assert_allclose(
+            compiled.signals[name], python.signals[name], rtol=0, atol=atol, err_msg=name
+        )
+    return compiled, python
+
+
+@pytest.fixture
+def both_executors() -> Callable[..., tuple]:
+    """:func:`fly_on_both_executors`: ``both_executors(spec, folder, logged=False, atol=1e-12)``."""
+    return fly_on_both_executors

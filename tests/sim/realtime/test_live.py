@@ -11,7 +11,6 @@ import itertools
 import signal
 import socket
 import subprocess
-import sys
 import threading
 import time
 import warnings
@@ -28,32 +27,17 @@ from sim.logs.run_log import load_run
 from sim.realtime.live import LIVE_FLUSH_S, LiveRecorder, open_stream, parse_live
 from sim.realtime.session import fly
 
-RERUN = Path(sys.executable).with_name("rerun")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
 
 @pytest.fixture
-def grpc_sink(tmp_path: Path):
+def grpc_sink(tmp_path: Path, rerun_cli, free_port, listening):
     """A ``rerun`` gRPC server saving what it receives; yields (url, finish() -> rrd path, process)."""
     port, rrd = free_port(), tmp_path / "received.rrd"
     proc = subprocess.Popen(
-        [RERUN, "--port", str(port), "--save", rrd],
+        [rerun_cli, "--port", str(port), "--save", rrd],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
-    deadline = time.monotonic() + 20
-    while True:
-        try:
-            socket.create_connection(("127.0.0.1", port), timeout=0.2).close()
-            break
-        except OSError:
-            assert time.monotonic() < deadline and proc.poll() is None, "rerun gRPC server did not start"
-            time.sleep(0.1)
+    listening(port, proc)
 
     def finish() -> Path:
         time.sleep(0.5)
@@ -178,8 +162,8 @@ def test_live_modes() -> None:
             parse_live(bad)
 
 
-def free_pair() -> int:
-    """A port P with P + 1 free too (gRPC and web viewer of ``--live serve:P``)."""
+def free_pair(free_port) -> int:
+    """A port P with P + 1 free too (gRPC and web viewer of ``--live serve:P``), from ``free_port``."""
     for _ in range(50):
         port = free_port()
         with socket.socket() as s:
@@ -192,33 +176,26 @@ def free_pair() -> int:
 
 
 @pytest.mark.jsbsim
-def test_live_serve_hosts_grpc_and_the_web_viewer(tmp_path: Path, pitl_script) -> None:
+def test_live_serve_hosts_grpc_and_the_web_viewer(
+    tmp_path: Path, pitl_script, rerun_cli, free_port, listening
+) -> None:
     import urllib.request
 
     csv = write_replay(tmp_path)
-    port = free_pair()
+    port = free_pair(free_port)
     flight = subprocess.Popen(
         [pitl_script, "fly", "pitch_sum_of_sines", "--input", f"replay:{csv}", "--duration", "2.5",
          "--live", f"serve:{port}", "--out", tmp_path],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
-        deadline = time.monotonic() + 20
         for p in (port, port + 1):  # gRPC, then the web viewer
-            while True:
-                try:
-                    socket.create_connection(("127.0.0.1", p), timeout=0.2).close()
-                    break
-                except OSError:
-                    assert time.monotonic() < deadline and flight.poll() is None, (
-                        f"pitl serves nothing on {p}"
-                    )
-                    time.sleep(0.05)
+            listening(p, flight)
         with urllib.request.urlopen(f"http://127.0.0.1:{port + 1}/", timeout=10) as page:
             assert page.status == 200 and b"rerun" in page.read().lower()  # the web viewer
         rrd = tmp_path / "pulled.rrd"
         pull = subprocess.run(
-            [RERUN, f"rerun+http://127.0.0.1:{port}/proxy", "--save", rrd, "--port", str(free_port())],
+            [rerun_cli, f"rerun+http://127.0.0.1:{port}/proxy", "--save", rrd, "--port", str(free_port())],
             capture_output=True, timeout=60,
         )  # fmt: skip
         assert pull.returncode == 0, pull.stderr[-500:]

@@ -36,18 +36,22 @@ def test_a_slow_step_is_an_overrun_and_the_schedule_catches_up() -> None:
         ac.step()
     wall = time.perf_counter() - start
     pacer.finish()
-    if not pacer.scheduling.startswith("SCHED_FIFO"):
-        pytest.skip("no real-time scheduling here: a loaded machine's wake-ups decide the lateness")
     late = pacer.lateness()
     assert late.size == n + 1 and late[0] == 0.0
-    # step 31 starts ~3 steps late; the absolute schedule then catches up instead of shifting
-    assert late[31] > 2.5 * dt
-    assert pacer.overruns >= 2 and late[40:].max() < dt
-    assert abs(wall - n * dt) < 2 * dt  # the total is the schedule's, not n·dt + the slow step's 4·dt
+    # step 31 starts >= 3 steps late (step 30 slept 4), step 32 >= 2: two overruns at least
+    assert late[31] > 2.5 * dt and late[32] > 1.5 * dt
+    assert pacer.overruns >= 2
+    assert wall >= n * dt  # nothing steps before its deadline
+    # the absolute schedule catches up instead of shifting: a shifted one is ~3 steps late from
+    # step 31 on; a loaded machine's wake-ups delay single steps, not the median
+    assert np.median(late[40:]) < dt
     stats = pacer.stats()
     assert stats["paced_steps"] == n and stats["overruns"] == pacer.overruns
-    assert stats["drift_s"] == pytest.approx(late[-1]) and stats["drift_s"] < dt
+    assert stats["drift_s"] == pytest.approx(late[-1])
     assert stats["lateness_max_ms"] == pytest.approx(late.max() * 1e3)
+    if pacer.scheduling.startswith("SCHED_FIFO"):  # with real-time scheduling, to the step
+        assert late[40:].max() < dt and stats["drift_s"] < dt
+        assert abs(wall - n * dt) < 2 * dt  # the schedule's total, not n·dt + the slow step's 4·dt
 
 
 def test_no_cumulative_drift_over_many_steps() -> None:

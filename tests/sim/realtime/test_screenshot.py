@@ -6,48 +6,28 @@ the system Chromium (no browser download) to the viewer and takes a screenshot a
 The test checks that the plots were drawn: pixels of the θ and command line colours are there.
 With ``PITL_SAVE_SCREENSHOT=1`` the picture is kept as ``docs/live.png``.
 
-Needs ``chromium`` (``apt-get install -y chromium``) and ``pip install playwright``; skipped
-without them.
+Needs the system's ``chromium`` (``apt-get install -y chromium``; skipped without it: it is not
+a Python package) and playwright (the test extra: a missing one fails).
 """
 
 from __future__ import annotations
 
 import os
 import shutil
-import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from playwright.sync_api import sync_playwright
 
 from sim.engine.run import run
 from sim.engine.spec import RunSpec
 from sim.review.recording import PALETTE
 
-ROOT = Path(__file__).resolve().parents[3]
-BIN = Path(sys.executable).parent
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 WAIT_S = 35.0
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def wait_for_port(port: int, proc: subprocess.Popen, timeout: float = 20.0) -> None:
-    deadline = time.monotonic() + timeout
-    while True:
-        try:
-            socket.create_connection(("127.0.0.1", port), timeout=0.2).close()
-            return
-        except OSError:
-            assert time.monotonic() < deadline and proc.poll() is None, f"nothing listens on {port}"
-            time.sleep(0.1)
 
 
 def colour_pixels(png: Path, rgb: tuple[int, int, int], tol: int = 30) -> int:
@@ -59,9 +39,12 @@ def colour_pixels(png: Path, rgb: tuple[int, int, int], tol: int = 30) -> int:
 
 @pytest.mark.jsbsim
 @pytest.mark.slow
-@pytest.mark.skipif(CHROMIUM is None, reason="needs chromium (apt-get install -y chromium)")
-def test_web_viewer_draws_a_live_flight(tmp_path: Path) -> None:
-    playwright = pytest.importorskip("playwright.sync_api")
+@pytest.mark.skipif(
+    CHROMIUM is None, reason="no chromium browser on this machine (apt-get install -y chromium)"
+)
+def test_web_viewer_draws_a_live_flight(
+    tmp_path: Path, repo_root: Path, pitl_script: Path, rerun_cli: Path, free_port, listening
+) -> None:
     model = run(RunSpec.from_scenario("pitch_sum_of_sines", duration=WAIT_S + 20))
     stick = tmp_path / "stick.csv"
     s = model.signals
@@ -74,7 +57,7 @@ def test_web_viewer_draws_a_live_flight(tmp_path: Path) -> None:
     grpc, web = free_port(), free_port()
     server = subprocess.Popen(
         [
-            BIN / "rerun",
+            rerun_cli,
             "--serve-web",
             "--bind",
             "127.0.0.1",
@@ -88,17 +71,17 @@ def test_web_viewer_draws_a_live_flight(tmp_path: Path) -> None:
     )
     flight = None
     try:
-        wait_for_port(grpc, server)
-        wait_for_port(web, server)
+        listening(grpc, server)
+        listening(web, server)
         flight = subprocess.Popen(
-            [BIN / "pitl", "fly", "pitch_sum_of_sines", "--input", f"replay:{stick}", "--deadzone", "0",
+            [pitl_script, "fly", "pitch_sum_of_sines", "--input", f"replay:{stick}", "--deadzone", "0",
              "--duration", str(WAIT_S + 20), "--live", f"connect:rerun+http://127.0.0.1:{grpc}/proxy",
              "--out", tmp_path],
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
         )  # fmt: skip
         png = tmp_path / "live.png"
         start = time.monotonic()
-        with playwright.sync_playwright() as p:
+        with sync_playwright() as p:
             browser = p.chromium.launch(
                 executable_path=CHROMIUM,
                 args=[
@@ -126,4 +109,4 @@ def test_web_viewer_draws_a_live_flight(tmp_path: Path) -> None:
     drawn = {"theta": colour_pixels(png, theta), "command": colour_pixels(png, command)}
     assert min(drawn.values()) > 500, drawn
     if os.environ.get("PITL_SAVE_SCREENSHOT") == "1":
-        shutil.copy(png, ROOT / "docs" / "live.png")
+        shutil.copy(png, repo_root / "docs" / "live.png")

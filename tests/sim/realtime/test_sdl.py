@@ -26,7 +26,7 @@ from sim.realtime.session import fly
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")
-    sdl2 = pytest.importorskip("sdl2")
+    import sdl2  # pysdl2, a dependency (sim.realtime.devices): a missing one fails
 
 
 @pytest.fixture
@@ -34,8 +34,8 @@ def virtual_stick():
     """A virtual 6-axis joystick as SDL's device 0; detached afterwards (if still attached)."""
     assert sdl2.SDL_InitSubSystem(sdl2.SDL_INIT_JOYSTICK | sdl2.SDL_INIT_GAMECONTROLLER) == 0
     index = sdl2.SDL_JoystickAttachVirtual(sdl2.SDL_JOYSTICK_TYPE_GAMECONTROLLER, 6, 4, 0)
-    if index < 0:
-        pytest.skip(f"SDL has no virtual joysticks here: {sdl2.SDL_GetError().decode()}")
+    # pysdl2-dll (a dependency) ships SDL >= 2.0.14, which has virtual joysticks everywhere
+    assert index >= 0, f"SDL could not attach a virtual joystick: {sdl2.SDL_GetError().decode()}"
     handle = sdl2.SDL_JoystickOpen(index)
     state = {"attached": True}
 
