@@ -14,12 +14,8 @@ from pilots.analysis import OpenLoop, analyze, as_plant, closed_loop_poles, gain
 INTEGRATOR = ([1.0], [1.0, 0.0])
 
 
-def p_td(kp, tau):
-    return PilotSpec("P-TD", {"Kp": kp}, DelaySpec("exact", tau))
-
-
 @pytest.mark.parametrize("wc, tau", [(2.0, 0.2), (1.0, 0.3), (5.0, 0.1), (0.5, 0.5), (3.0, 0.4)])
-def test_integrator_with_p_td_matches_the_closed_form(wc, tau):
+def test_integrator_with_p_td_matches_the_closed_form(p_td, wc, tau):
     m = analyze(p_td(wc, tau), INTEGRATOR, orders=[]).exact
     pm = 90.0 - wc * tau * 180.0 / math.pi
     gm = math.pi / (2 * wc * tau)
@@ -31,7 +27,7 @@ def test_integrator_with_p_td_matches_the_closed_form(wc, tau):
     assert m.critical_gain == pytest.approx(math.pi / (2 * tau), rel=1e-12)
 
 
-def test_pade_orders_converge_to_the_exact_delay():
+def test_pade_orders_converge_to_the_exact_delay(p_td):
     wc, tau = 2.0, 0.3
     a = analyze(p_td(wc, tau), INTEGRATOR, orders=[1, 2, 3, 4, 6, 8, 16])
     pm_err = [abs(a.orders[n].margins.phase_margin_deg - a.exact.phase_margin_deg) for n in a.orders]
@@ -43,7 +39,7 @@ def test_pade_orders_converge_to_the_exact_delay():
     assert a.orders[16].margins.critical_gain == pytest.approx(a.exact.critical_gain, rel=1e-10)
 
 
-def test_pade_1_closed_loop_poles_match_the_characteristic_polynomial():
+def test_pade_1_closed_loop_poles_match_the_characteristic_polynomial(p_td):
     k, tau = 2.0, 0.3
     poles = closed_loop_poles(p_td(k, tau), INTEGRATOR, 1)
     # s(1 + sτ/2) + K(1 - sτ/2) = τ/2 s² + (1 - Kτ/2) s + K
@@ -52,7 +48,7 @@ def test_pade_1_closed_loop_poles_match_the_characteristic_polynomial():
 
 
 @pytest.mark.parametrize("order", [4, 8, 30])
-def test_padé_loop_is_stable_just_below_and_unstable_just_above_its_critical_gain(order):
+def test_padé_loop_is_stable_just_below_and_unstable_just_above_its_critical_gain(p_td, order):
     tau = 0.3
     crit = margins(OpenLoop(p_td(1.0, tau), INTEGRATOR, order)).critical_gain
     below = analyze(p_td(0.99 * crit, tau), INTEGRATOR, orders=[order]).orders[order]
@@ -76,7 +72,7 @@ def test_open_loop_matches_the_pilot_and_plant_frequency_responses():
     assert pade == pytest.approx(ref, rel=1e-10)
 
 
-def test_state_space_and_transfer_function_plants_agree():
+def test_state_space_and_transfer_function_plants_agree(p_td):
     sys_tf = control.tf([4.0, 2.0], [1.0, 3.0, 5.0, 1.0])
     spec = p_td(1.5, 0.2)
     a = analyze(spec, sys_tf, orders=[2]).to_dict()
@@ -108,7 +104,7 @@ def test_crossover_tuning_puts_the_crossover_at_the_target():
     assert 3.0 in [pytest.approx(w, rel=1e-9) for w in margins(OpenLoop(tuned, plant)).gain_crossings_rad_s]
 
 
-def test_no_crossings_give_none():
+def test_no_crossings_give_none(p_td):
     m = margins(OpenLoop(p_td(0.1, 0.3), ([1.0], [1.0, 1.0])))  # |L| < 1 everywhere
     assert m.crossover_rad_s is None and m.phase_margin_deg is None
     # the delay still crosses -180°: atan(ω) + 0.3 ω = π, where 1/|L| = sqrt(1 + ω²)/0.1
@@ -132,12 +128,12 @@ def test_no_crossings_give_none():
         (control.tf([1.0], [1.0, 1.0], 0.1), "continuous"),
     ],
 )
-def test_bad_plants_raise_value_error(plant, match):
+def test_bad_plants_raise_value_error(p_td, plant, match):
     with pytest.raises(ValueError, match=match):
         analyze(p_td(1.0, 0.3), plant, orders=[1])
 
 
-def test_bad_delays_and_orders():
+def test_bad_delays_and_orders(p_td):
     with pytest.raises(ValueError, match=r"tau must be a number in \[0.0001, 10\] s"):
         p_td(1.0, 0.0)
     with pytest.raises(ValueError, match=r"tau must be a number in \[0.0001, 10\] s"):

@@ -13,12 +13,8 @@ from pilots.analysis import OpenLoop, analyze, closed_loop_poles, margins
 from pilots.margins import RationalDelayLoop, crossings
 
 
-def p_td(kp, tau):
-    return PilotSpec("P-TD", {"Kp": kp}, DelaySpec("exact", tau))
-
-
-# -- the examples ---------------------------------------------------------------
-def test_slow_integrator_with_a_small_delay():
+# -- a slow integrator with a small delay, a high crossover with a tiny one ----------------
+def test_slow_integrator_with_a_small_delay(p_td):
     m = margins(OpenLoop(p_td(0.5, 0.01), ([1.0], [1.0, 0.0])))  # 0.5 e^{-0.01 s}/s
     assert m.crossover_rad_s == pytest.approx(0.5, rel=1e-12)
     assert m.phase_margin_deg == pytest.approx(90.0 - math.degrees(0.5 * 0.01), abs=1e-9)  # 89.7135
@@ -26,7 +22,7 @@ def test_slow_integrator_with_a_small_delay():
     assert m.closed_loop_stable
 
 
-def test_high_crossover_without_and_with_a_tiny_delay():
+def test_high_crossover_without_and_with_a_tiny_delay(p_td):
     m = margins(OpenLoop(PilotSpec("P-TD", {"Kp": 150.0}, DelaySpec("none", 0.3)), ([1.0], [1.0, 1.0])))
     wc = math.sqrt(150.0**2 - 1.0)  # the old grid stopped at 100 rad/s
     assert m.crossover_rad_s == pytest.approx(wc, rel=1e-12)
@@ -143,7 +139,7 @@ def test_every_crossing_of_random_loops_matches_brute_force(block):
 @pytest.mark.parametrize(
     "k_tau, unstable", [(0.5, 0), (1.5, 0), (1.6, 2), (3.0, 2), (7.8, 2), (7.9, 4), (14.1, 4), (14.2, 6)]
 )
-def test_integrator_with_delay_is_stable_iff_k_tau_below_half_pi(k_tau, unstable):
+def test_integrator_with_delay_is_stable_iff_k_tau_below_half_pi(p_td, k_tau, unstable):
     # s + K e^{-sτ} = 0 gains a right-half-plane pair each time Kτ passes π/2 + 2πj
     tau = 0.25
     m = margins(OpenLoop(p_td(k_tau / tau, tau), ([1.0], [1.0, 0.0])))
@@ -154,7 +150,7 @@ def test_integrator_with_delay_is_stable_iff_k_tau_below_half_pi(k_tau, unstable
 
 
 @pytest.mark.parametrize("tau", [0.05, 0.3, 2.0])
-def test_first_order_lag_with_delay_has_the_closed_form_critical_gain(tau):
+def test_first_order_lag_with_delay_has_the_closed_form_critical_gain(p_td, tau):
     w180 = brentq(lambda w: math.atan(w) + w * tau - math.pi, 1e-9, 1e9, xtol=1e-14)
     k_crit = math.hypot(1.0, w180)  # |K/(jω+1)| = 1 at the phase crossing
     plant = ([1.0], [1.0, 1.0])
@@ -216,7 +212,7 @@ def test_gain_margins_bound_the_stable_gain_range_of_rational_loops(num, den):
 
 
 @pytest.mark.parametrize("seed", range(12))
-def test_nyquist_count_agrees_with_pade_closed_loop_poles(seed):
+def test_nyquist_count_agrees_with_pade_closed_loop_poles(p_td, seed):
     rng = np.random.default_rng(1000 + seed)
     n = int(rng.integers(1, 4))
     poles = -(10 ** rng.uniform(-1, 1, n)) * rng.choice([1.0, -0.2], n, p=[0.8, 0.2])
@@ -235,7 +231,7 @@ def test_nyquist_count_agrees_with_pade_closed_loop_poles(seed):
         assert exact.unstable_closed_loop_poles == int(np.sum(fast.real > 0)), (seed, kp)
 
 
-def test_negative_pilot_gain_is_flagged():
+def test_negative_pilot_gain_is_flagged(p_td):
     plant = ([1.0], [1.0, 1.0])
     weak = margins(OpenLoop(p_td(-0.5, 0.1), plant))  # L(0) = -0.5: stable, GM 2 at ω = 0
     assert weak.closed_loop_stable and any("Kp = -0.5 < 0" in w for w in weak.warnings)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 
 import pytest
-from mcap.writer import Writer
 
 from sim.engine.spec import RunSpec
 from sim.logs.recorder import run_logged
@@ -15,14 +14,6 @@ from sim.review.recording import APP_ID, TIMELINE, build_recording, parse_select
 pytestmark = pytest.mark.jsbsim
 
 os.environ.setdefault("RERUN_ANALYTICS", "0")
-
-
-@pytest.fixture(scope="module")
-def logdir(tmp_path_factory):
-    d = tmp_path_factory.mktemp("review")
-    for delay in ("exact", "pade:2", "pade:4"):
-        run_logged(RunSpec.from_scenario("pitch_step", delay=delay, duration=3.0), d)
-    return d
 
 
 def _read(path):
@@ -35,8 +26,8 @@ def _read(path):
     return recordings, blueprints, chunks, bp_chunks
 
 
-def test_rrd_has_entities_timeline_and_blueprint(logdir, tmp_path):
-    logs = [load_run(p) for p in sorted(logdir.glob("*.mcap"))]
+def test_rrd_has_entities_timeline_and_blueprint(pitch_step_logs, tmp_path):
+    logs = [load_run(p) for p in sorted(pitch_step_logs.glob("*.mcap"))]
     out = tmp_path / "review.rrd"
     build_recording(logs, out)
     recordings, blueprints, chunks, bp_chunks = _read(out)
@@ -81,8 +72,8 @@ def test_glide_path_has_runway_and_beam(tmp_path):
     assert f"/run/{log.name}/glide/gs_dev_ft" in entities
 
 
-def test_select(logdir):
-    logs = [load_run(p) for p in sorted(logdir.glob("*.mcap"))]
+def test_select(pitch_step_logs):
+    logs = [load_run(p) for p in sorted(pitch_step_logs.glob("*.mcap"))]
     assert [log.metadata["delay"] for log in select(logs, parse_selectors(["order=4"]))] == ["pade:4"]
     assert len(select(logs, parse_selectors(["delay=exact,pade:2"]))) == 2
     assert len(select(logs, parse_selectors(["aircraft=c172p", "tau=0.30"]))) == 3
@@ -93,9 +84,9 @@ def test_select(logdir):
         parse_selectors(["order"])
 
 
-def test_cli_review(pitl, logdir, tmp_path):
+def test_cli_review(pitl, pitch_step_logs, tmp_path):
     out = tmp_path / "r.rrd"
-    res = pitl("review", str(logdir), "-o", str(out), "--select", "delay=exact,pade:4")
+    res = pitl("review", str(pitch_step_logs), "-o", str(out), "--select", "delay=exact,pade:4")
     assert res.returncode == 0, res.stderr
     assert "2 runs" in res.stdout and out.stat().st_size > 0
     _, _, chunks, _ = _read(out)
@@ -103,36 +94,27 @@ def test_cli_review(pitl, logdir, tmp_path):
     assert names == {"pitch_step_c172p_exact", "pitch_step_c172p_pade4"}
 
 
-def _foreign(path):
-    with open(path, "wb") as f:
-        w = Writer(f)
-        w.start()
-        w.finish()
-
-
 @pytest.mark.parametrize(
     "setup, message",
     [
-        (lambda d: d / "missing.mcap", "no such file"),
-        (lambda d: (d / "x.mcap").write_text("not mcap") and d / "x.mcap", "not an MCAP file"),
-        (lambda d: (_foreign(d / "f.mcap"), d / "f.mcap")[1], "another program"),
-        (lambda d: ((d / "empty").mkdir(), d / "empty")[1], "no .mcap files"),
+        (lambda d, foreign: d / "missing.mcap", "no such file"),
+        (lambda d, foreign: (d / "x.mcap").write_text("not mcap") and d / "x.mcap", "not an MCAP file"),
+        (lambda d, foreign: foreign(d / "f.mcap"), "another program"),
+        (lambda d, foreign: ((d / "empty").mkdir(), d / "empty")[1], "no .mcap files"),
     ],
 )
-def test_cli_bad_input_is_one_line_exit_2(pitl, tmp_path, setup, message):
-    res = pitl("review", str(setup(tmp_path)), "-o", str(tmp_path / "o.rrd"))
-    assert res.returncode == 2
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0] and "Traceback" not in res.stderr
+def test_cli_bad_input_is_one_line_exit_2(pitl, one_line_exit_2, foreign_mcap, tmp_path, setup, message):
+    res = pitl("review", str(setup(tmp_path, foreign_mcap)), "-o", str(tmp_path / "o.rrd"))
+    one_line_exit_2(res, message)
     assert not (tmp_path / "o.rrd").exists()
 
 
-def test_cli_review_skips_unreadable_logs_with_a_warning(pitl, logdir, tmp_path):
+def test_cli_review_skips_unreadable_logs_with_a_warning(pitl, pitch_step_logs, tmp_path):
     import shutil
 
     folder = tmp_path / "mixed"
     folder.mkdir()
-    good = sorted(logdir.glob("*.mcap"))[:2]
+    good = sorted(pitch_step_logs.glob("*.mcap"))[:2]
     for p in good:
         shutil.copy(p, folder / p.name)
     (folder / "killed_at_start.mcap.partial").write_bytes(b"")  # writer killed before a flush
@@ -150,10 +132,10 @@ def test_cli_review_skips_unreadable_logs_with_a_warning(pitl, logdir, tmp_path)
     assert names == {p.stem for p in good}
 
 
-def test_damaged_attachment_is_a_log_error(logdir, tmp_path):
+def test_damaged_attachment_is_a_log_error(pitch_step_logs, tmp_path):
     from pilots.errors import LogError
 
-    data = bytearray(sorted(logdir.glob("*.mcap"))[0].read_bytes())
+    data = bytearray(sorted(pitch_step_logs.glob("*.mcap"))[0].read_bytes())
     start = data.index(b'{"', data.index(b"spec.json"))  # the spec attachment's JSON
     data[start : start + 4] = b"\xff\xfe\xff\xfe"
     path = tmp_path / "damaged.mcap"

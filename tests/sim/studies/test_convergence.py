@@ -1,8 +1,9 @@
 """Convergence study: the delay input, the regimes, the prediction against flown runs.
 
-References not written here: the pitch-step deviations measured independently and
-quoted in issue 18 (c172p, τ = 0.3 s, FOH, 120 Hz); the ring buffer the engine logs;
-scipy's own evaluation of a rational transfer function; closed forms of synthetic curves.
+References not written here: pitch-step deviations measured independently of pitl's code
+(c172p, τ = 0.3 s, FOH, 120 Hz; quoted below the table in docs/convergence.md); the ring
+buffer the engine logs; scipy's own evaluation of a rational transfer function; closed forms
+of synthetic curves.
 """
 
 from __future__ import annotations
@@ -26,8 +27,8 @@ from sim.studies.convergence import (
 )
 
 SMOOTH = 'task.command={type="smooth_step",amplitude_deg=2.0,start_s=3.0,width_s=0.5}'
-# issue 18: max|Δθ| (deg) of the pitch step against the exact delay, per Padé order
-ISSUE_STEP = {8: 3.4e-3, 16: 7.7e-4, 32: 4.4e-4, 64: 3.3e-4, 128: 1.4e-4, 256: 7.6e-5, 500: 3.9e-5}
+# measured independently: max|Δθ| (deg) of the pitch step against the exact delay, per Padé order
+INDEPENDENT_STEP = {8: 3.4e-3, 16: 7.7e-4, 32: 4.4e-4, 64: 3.3e-4, 128: 1.4e-4, 256: 7.6e-5, 500: 3.9e-5}
 
 
 def test_fit_regimes_recovers_a_synthetic_curve():
@@ -111,20 +112,21 @@ def test_delay_input_is_the_logged_ring_input(tmp_path):
 
 
 @pytest.mark.jsbsim
-def test_pitch_step_reproduces_the_issue_numbers_and_slow_slope():
-    """Each max|Δθ| within 15 % of issue 18's; the fitted slow slope within 0.15 of the issue's own."""
+def test_pitch_step_reproduces_the_independent_numbers_and_slow_slope():
+    """Each max|Δθ| within 15 % of the independent measurement's; the fitted slow slope within
+    0.15 of the slope of those numbers."""
     spec = RunSpec.from_scenario("pitch_step")
-    orders = sorted(ISSUE_STEP)
+    orders = sorted(INDEPENDENT_STEP)
     result = convergence_study(spec, orders=orders, linear=False, tolerances=())
     (case,) = result["cases"]
     measured = {r["order"]: r["nonlinear"]["max_abs_dtheta_deg"] for r in case["rows"]}
-    for n, ref in ISSUE_STEP.items():
+    for n, ref in INDEPENDENT_STEP.items():
         assert measured[n] == pytest.approx(ref, rel=0.15), n
     fit = case["regimes"]["nonlinear"]
     first, last = fit["slow"]["orders"]
     assert first <= 64 and last == 500
     slow = [n for n in orders if first <= n <= last]
-    reference_slope = np.polyfit(np.log(slow), np.log([ISSUE_STEP[n] for n in slow]), 1)[0]
+    reference_slope = np.polyfit(np.log(slow), np.log([INDEPENDENT_STEP[n] for n in slow]), 1)[0]
     assert fit["slow"]["slope"] == pytest.approx(reference_slope, abs=0.15)
     assert -1.2 < fit["slow"]["slope"] < -0.6
     # from n = 64 the Padé part is gone: the hold part is all of the predicted deviation
@@ -150,7 +152,7 @@ def test_prediction_brackets_the_measured_min_order(scenario, duration):
         lo, hi = m["bracket"]
         assert m["measured"] is not None, tol
         assert lo <= m["measured"] <= hi, (tol, m)
-        assert abs(m["predicted"] - m["measured"]) <= 1, (tol, m)  # issue 18: "within one order"
+        assert abs(m["predicted"] - m["measured"]) <= 1, (tol, m)  # the prediction is within one order
         assert hi < 2 * m["measured"] + 2  # a bracket that says something
 
 

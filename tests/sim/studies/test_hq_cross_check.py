@@ -1,4 +1,5 @@
-"""The PIO cross-check on approach, where the PIO period is long (issue 14, item 6)."""
+"""sim.studies.hq.pio_cross_check on approach (737), where the PIO period is long: the flown
+PIO onset against the linear critical gain."""
 
 import pytest
 

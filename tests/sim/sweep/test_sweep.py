@@ -16,19 +16,6 @@ from sim.logs.run_log import load_run
 from sim.sweep.grid import build_points, parse_grid, parse_orders, parse_taus
 from sim.sweep.summary import SummaryWriter, columns, read_rows
 
-CRASH_PILOT = """
-import os
-class Pilot:
-    def __init__(self, dt, Kp=0.04, die=0):
-        self.Kp, self.die = Kp, die
-    def reset(self):
-        pass
-    def step(self, error):
-        if self.die:
-            os._exit(3)
-        return self.Kp * error
-"""
-
 
 def test_parse_ranges_and_lists():
     assert parse_orders("1-10") == list(range(1, 11))
@@ -96,7 +83,7 @@ def test_grid_rows_and_failing_point(pitl, tmp_path, summary_rows):
         if r["pilot.params.Kp"] == "0.04":
             assert r["status"] == "completed"
         else:
-            assert r["status"] == "diverged" and r["reason"]
+            assert r["status"] == "diverged" and r["reason"].startswith("envelope exceeded: "), r["reason"]
     pade = {
         int(r["order"]): float(r["max_abs_dtheta_deg"])
         for r in rows
@@ -113,8 +100,7 @@ def test_grid_rows_and_failing_point(pitl, tmp_path, summary_rows):
 
 @pytest.mark.jsbsim
 @pytest.mark.slow
-def test_dead_worker_survived(pitl, tmp_path, summary_rows, user_module):
-    env = user_module("crashmod", CRASH_PILOT)
+def test_dead_worker_survived(pitl, tmp_path, summary_rows, crash_pilot):
     out = tmp_path / "sw"
     res = pitl(
         "sweep",
@@ -133,7 +119,7 @@ def test_dead_worker_survived(pitl, tmp_path, summary_rows, user_module):
         "2",
         "--out",
         out,
-        env=env,
+        env=crash_pilot,
     )
     assert res.returncode == 1, res.stderr
     rows = summary_rows(out)
@@ -250,8 +236,7 @@ def test_sweep_file(pitl, tmp_path, summary_rows):
 
 @pytest.mark.jsbsim
 @pytest.mark.slow
-def test_dask_dead_worker_recorded(pitl, tmp_path, summary_rows, user_module):
-    env = user_module("crashmod", CRASH_PILOT)
+def test_dask_dead_worker_recorded(pitl, tmp_path, summary_rows, crash_pilot):
     res = pitl(
         "sweep",
         "pitch_step",
@@ -269,7 +254,7 @@ def test_dask_dead_worker_recorded(pitl, tmp_path, summary_rows, user_module):
         "2",
         "--out",
         tmp_path / "sw",
-        env=env,
+        env=crash_pilot,
     )
     assert res.returncode == 1, res.stderr
     rows = summary_rows(tmp_path / "sw")
@@ -340,7 +325,7 @@ def test_pade_runs_of_a_failed_baseline_say_so_and_are_not_retried(pitl, tmp_pat
     base = [r for r in rows if r["delay"] == "exact"]
     pade = [r for r in rows if r["delay"] != "exact"]
     # baselines first: the run that died was the baseline, its Padé runs flew after it
-    assert len(base) == 1 and base[0]["status"] == "worker_died" and rows[0] is not None
+    assert len(base) == 1 and base[0]["status"] == "worker_died"
     assert rows[0]["run_id"] == base[0]["run_id"]
     for r in pade:
         assert r["status"] == "completed" and r["max_abs_dtheta_deg"] == ""

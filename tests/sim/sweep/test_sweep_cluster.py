@@ -10,7 +10,6 @@ import os
 import pwd
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -25,14 +24,7 @@ from sim.studies.compare import deviation
 
 FOREIGN_USER = "pitlsweep"
 HERE = Path(__file__).resolve().parent
-DASK = Path(sys.executable).with_name("dask")
 QUIET = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _stop(*procs: subprocess.Popen) -> None:
@@ -64,7 +56,7 @@ def _wait_workers(address: str, n: int, timeout: float = 60.0) -> None:
 def _foreign_user() -> pwd.struct_passwd:
     """The test's own Unix user (created once, no home, no login)."""
     if os.geteuid() != 0 or shutil.which("useradd") is None:
-        pytest.skip("needs root and useradd to create a second Unix user")
+        pytest.skip("this machine lets the test create no second Unix user (needs root and useradd)")
     try:
         return pwd.getpwnam(FOREIGN_USER)
     except KeyError:
@@ -76,9 +68,10 @@ def _foreign_user() -> pwd.struct_passwd:
 
 
 @pytest.fixture
-def scheduler():
-    port = _free_port()
-    proc = subprocess.Popen([str(DASK), "scheduler", "--port", str(port), "--no-dashboard"], **QUIET)
+def scheduler(dask_cli, free_port):
+    """A ``dask scheduler`` process on a free port; yields its address."""
+    port = free_port()
+    proc = subprocess.Popen([dask_cli, "scheduler", "--port", str(port), "--no-dashboard"], **QUIET)
     yield f"tcp://127.0.0.1:{port}"
     _stop(proc)
 
@@ -123,7 +116,7 @@ def test_worker_of_another_user_returns_every_log(pitl, tmp_path, summary_rows, 
 
 @pytest.mark.jsbsim
 @pytest.mark.slow
-def test_worker_of_another_pitl_version_is_named(pitl, tmp_path, scheduler):
+def test_worker_of_another_pitl_version_is_named(pitl, one_line_exit_2, tmp_path, scheduler, dask_cli):
     """A worker whose installed pitl says another version is refused by address and version."""
     fake = tmp_path / "site"
     dist = fake / "pitl-9.9.9.dist-info"
@@ -131,7 +124,7 @@ def test_worker_of_another_pitl_version_is_named(pitl, tmp_path, scheduler):
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: pitl\nVersion: 9.9.9\n")
     env = {**os.environ, "PYTHONPATH": str(fake)}
     worker = subprocess.Popen(
-        [str(DASK), "worker", scheduler, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
+        [dask_cli, "worker", scheduler, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
         env=env,
         **QUIET,
     )
@@ -143,9 +136,7 @@ def test_worker_of_another_pitl_version_is_named(pitl, tmp_path, scheduler):
         )  # fmt: skip
     finally:
         _stop(worker)
-    assert res.returncode == 2, res.stderr
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and "pitl 9.9.9" in lines[0] and "tcp://" in lines[0], res.stderr
+    one_line_exit_2(res, "pitl 9.9.9", "tcp://")
     assert not (tmp_path / "sw" / "summary.csv").exists()
 
 
@@ -162,7 +153,7 @@ def _site_without_pitl(folder: Path) -> Path:
 
 @pytest.mark.jsbsim
 @pytest.mark.slow
-def test_worker_without_pitl_is_named(pitl, tmp_path, scheduler):
+def test_worker_without_pitl_is_named(pitl, one_line_exit_2, tmp_path, scheduler):
     """A real worker process whose Python has Dask but no pitl (no site-packages of its own)."""
     site = _site_without_pitl(tmp_path / "site")
     env = {**os.environ, "PYTHONPATH": str(site)}
@@ -183,13 +174,11 @@ def test_worker_without_pitl_is_named(pitl, tmp_path, scheduler):
         )  # fmt: skip
     finally:
         _stop(worker)
-    assert res.returncode == 2, res.stderr
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and "pitl is not installed" in lines[0] and "tcp://" in lines[0], res.stderr
+    one_line_exit_2(res, "pitl is not installed", "tcp://")
 
 
 @pytest.mark.jsbsim
-def test_scheduler_without_workers_is_one_line(pitl, tmp_path, scheduler):
+def test_scheduler_without_workers_is_one_line(pitl, one_line_exit_2, tmp_path, scheduler):
     from sim.sweep.pool import probe_scheduler
 
     deadline = time.monotonic() + 30
@@ -204,33 +193,17 @@ def test_scheduler_without_workers_is_one_line(pitl, tmp_path, scheduler):
         "sweep", "pitch_step", "--orders", "1", "--taus", "0.2", "--duration", "0.1",
         "--scheduler", scheduler, "--out", tmp_path / "sw", timeout=60,
     )  # fmt: skip
-    assert res.returncode == 2, res.stderr
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and "has no Dask workers" in lines[0], res.stderr
-
-
-CRASH_PILOT = """
-import os
-class Pilot:
-    def __init__(self, dt, Kp=0.04, die=0):
-        self.Kp, self.die = Kp, die
-    def reset(self):
-        if self.die:
-            os._exit(3)
-    def step(self, error):
-        return self.Kp * error
-"""
+    one_line_exit_2(res, "has no Dask workers")
 
 
 @pytest.mark.jsbsim
 @pytest.mark.slow
-def test_dask_batch_with_a_killer_run_loses_only_that_run(user_module, monkeypatch):
+def test_dask_batch_with_a_killer_run_loses_only_that_run(crash_pilot, monkeypatch):
     from sim.sweep.grid import build_points
     from sim.sweep.pool import DaskPool
     from sim.sweep.worker import make_task
 
-    env = user_module("crashmod", CRASH_PILOT)
-    monkeypatch.setenv("PYTHONPATH", env["PYTHONPATH"])  # the LocalCluster's workers import it
+    monkeypatch.setenv("PYTHONPATH", crash_pilot["PYTHONPATH"])  # the LocalCluster's workers import it
     points = build_points(
         "pitch_step",
         [1],

@@ -1,6 +1,8 @@
 """Local workers with long runs: a Padé task carries its baseline's time, θ and δe (~350 kB
 for 120 s at 120 Hz), more than a pipe holds, while the worker is sending its rows."""
 
+import math
+
 import pytest
 
 pytestmark = pytest.mark.jsbsim
@@ -16,4 +18,5 @@ def test_a_sweep_of_long_runs_on_local_workers_completes(pitl, tmp_path, summary
     assert res.returncode == 0, res.stderr
     rows = summary_rows(tmp_path / "sw")
     assert len(rows) == 18 and {r["status"] for r in rows} == {"completed"}
-    assert all(r["max_abs_dtheta_deg"] for r in rows if r["order"])
+    deviations = [float(r["max_abs_dtheta_deg"]) for r in rows if r["order"]]
+    assert len(deviations) == 16 and all(0 < d < math.inf for d in deviations), deviations

@@ -10,7 +10,6 @@ import os
 import signal
 import socket
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -38,14 +37,7 @@ class Pilot:
 """
 
 
-def one_line_error(res) -> str:
-    assert res.returncode == 2, (res.returncode, res.stdout, res.stderr)
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
-    return lines[0]
-
-
-# -- item 5: ranges are counted before they are expanded --------------------------------
+# -- ranges are counted before they are expanded -----------------------------------------
 @pytest.mark.parametrize(
     "extra, words",
     [
@@ -71,12 +63,11 @@ def one_line_error(res) -> str:
     ],
 )
 @pytest.mark.jsbsim
-def test_huge_ranges_refused_at_once(pitl, tmp_path, extra, words):
+def test_huge_ranges_refused_at_once(pitl, one_line_exit_2, tmp_path, extra, words):
     t0 = time.monotonic()
     res = pitl("sweep", "pitch_step", *extra, "--out", tmp_path / "sw", timeout=30)
-    line = one_line_error(res)
+    one_line_exit_2(res, *words)
     assert time.monotonic() - t0 < 10
-    assert all(w in line for w in words), line
 
 
 def test_grid_ranges_expand_like_taus():
@@ -88,7 +79,7 @@ def test_grid_ranges_expand_like_taus():
     assert sorted({p.grid["pilot.params.Kp"] for p in points}) == ["0.04", "0.05"]
 
 
-# -- item 7: --scheduler addresses ------------------------------------------------------
+# -- --scheduler addresses -----------------------------------------------------------------
 class _NotDask:
     """A TCP server on a free port: ``http`` answers an HTTP response, ``silent`` never speaks."""
 
@@ -130,7 +121,7 @@ class _NotDask:
     ],
 )
 @pytest.mark.jsbsim
-def test_bad_scheduler_is_one_line_exit_2_within_seconds(pitl, tmp_path, address, words):
+def test_bad_scheduler_is_one_line_exit_2_within_seconds(pitl, one_line_exit_2, tmp_path, address, words):
     server = None
     if address in ("http", "silent"):
         server = _NotDask(address)
@@ -142,27 +133,19 @@ def test_bad_scheduler_is_one_line_exit_2_within_seconds(pitl, tmp_path, address
     finally:
         if server:
             server.close()
-    line = one_line_error(res)
-    assert all(w in line for w in words), line
+    one_line_exit_2(res, *words)
     assert elapsed < 10, elapsed
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.mark.jsbsim
 @pytest.mark.slow
-def test_real_dask_scheduler_passes_the_probe(pitl, tmp_path, summary_rows):
-    dask = Path(sys.executable).with_name("dask")
-    port = _free_port()
+def test_real_dask_scheduler_passes_the_probe(pitl, tmp_path, summary_rows, dask_cli, free_port):
+    port = free_port()
     address = f"tcp://127.0.0.1:{port}"
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
-    scheduler = subprocess.Popen([str(dask), "scheduler", "--port", str(port), "--no-dashboard"], **quiet)
+    scheduler = subprocess.Popen([dask_cli, "scheduler", "--port", str(port), "--no-dashboard"], **quiet)
     worker = subprocess.Popen(
-        [str(dask), "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"], **quiet
+        [dask_cli, "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"], **quiet
     )
     try:
         from sim.sweep.pool import probe_scheduler
@@ -189,13 +172,13 @@ def test_real_dask_scheduler_passes_the_probe(pitl, tmp_path, summary_rows):
                 p.wait()
 
 
-# -- item 7: busy folder, kill -9 of the parent, resume ---------------------------------
+# -- busy folder, kill -9 of the parent, resume ------------------------------------------
 
 
 @pytest.mark.jsbsim
 @pytest.mark.slow
 def test_locked_folder_kill9_parent_takes_workers_and_resume_runs_each_once(
-    pitl, tmp_path, summary_rows, pitl_script, user_module
+    pitl, one_line_exit_2, tmp_path, summary_rows, pitl_script, user_module
 ):
     fast = user_module("slowmod", SLOW_PILOT)
     fast.pop("PITL_TEST_SLOW", None)
@@ -237,8 +220,7 @@ def test_locked_folder_kill9_parent_takes_workers_and_resume_runs_each_once(
         # a second sweep on the folder is refused at once, with or without --resume
         for extra in ([], ["--resume"]):
             t0 = time.monotonic()
-            line = one_line_error(pitl(*args, *extra, env=fast))
-            assert "another pitl sweep" in line and f"pid {proc.pid}" in line, line
+            one_line_exit_2(pitl(*args, *extra, env=fast), "another pitl sweep", f"pid {proc.pid}")
             assert time.monotonic() - t0 < 10
         before = len(summary_rows(out))
         assert before < 8  # the slow runs (slow=1) are still flying
@@ -268,7 +250,7 @@ def test_locked_folder_kill9_parent_takes_workers_and_resume_runs_each_once(
     assert not list((out / "runs").glob("*.partial"))
 
 
-# -- item 7: --resume refuses another sweep's folder; a malformed last row is torn -------
+# -- --resume refuses another sweep's folder; a malformed last row is torn ----------------
 @pytest.mark.parametrize(
     "change, word",
     [
@@ -279,7 +261,7 @@ def test_locked_folder_kill9_parent_takes_workers_and_resume_runs_each_once(
 )
 @pytest.mark.jsbsim
 @pytest.mark.slow
-def test_resume_refuses_a_folder_of_another_sweep(pitl, tmp_path, change, word):
+def test_resume_refuses_a_folder_of_another_sweep(pitl, one_line_exit_2, tmp_path, change, word):
     out = tmp_path / "sw"
     assert pitl("sweep", *SHORT, "--workers", "1", "--out", out).returncode == 0
     before = (out / "summary.csv").read_bytes()
@@ -289,18 +271,18 @@ def test_resume_refuses_a_folder_of_another_sweep(pitl, tmp_path, change, word):
         args[args.index(flag) + 1] = change[1]
     else:
         args += change
-    line = one_line_error(pitl("sweep", *args, "--workers", "1", "--out", out, "--resume"))
-    assert "belongs to another sweep" in line and word in line, line
+    res = pitl("sweep", *args, "--workers", "1", "--out", out, "--resume")
+    one_line_exit_2(res, "belongs to another sweep", word)
     assert (out / "summary.csv").read_bytes() == before
 
 
 @pytest.mark.jsbsim
 @pytest.mark.slow
-def test_resume_without_record_refuses_foreign_rows(pitl, tmp_path):
+def test_resume_without_record_refuses_foreign_rows(pitl, one_line_exit_2, tmp_path):
     out = tmp_path / "sw"
     assert pitl("sweep", *SHORT, "--workers", "1", "--out", out).returncode == 0
     (out / "sweep.json").unlink()  # a folder from before sweep.json: its rows still tell
-    line = one_line_error(
+    one_line_exit_2(
         pitl(
             "sweep",
             "pitch_step",
@@ -315,9 +297,9 @@ def test_resume_without_record_refuses_foreign_rows(pitl, tmp_path):
             "--out",
             out,
             "--resume",
-        )
+        ),
+        "runs of another sweep",
     )
-    assert "runs of another sweep" in line, line
 
 
 @pytest.mark.jsbsim

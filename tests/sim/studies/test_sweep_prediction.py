@@ -1,4 +1,4 @@
-"""min_order.csv's predicted order (issue 18, item 5) against the orders the sweep measured."""
+"""min_order.csv's predicted order (sim.studies.sweep_prediction) against the orders the sweep measured."""
 
 import csv
 
@@ -15,7 +15,7 @@ def _cells(path):
 def test_predicted_min_order_matches_the_measured_one(pitl, tmp_path):
     """The prediction (one exact baseline and one linearisation per cell, no Padé run) equals
     the smallest order the sweep's own Padé runs needed, wherever one of orders 1-8 sufficed;
-    the issue's own numbers (c172p, τ = 0.3 s) need more than 8 for 0.001°, and so does the
+    c172p at τ = 0.3 s needs more than 8 for 0.001° (docs/convergence.md), and so does the
     prediction."""
     out = tmp_path / "sw"
     res = pitl(
