@@ -24,12 +24,13 @@ import csv
 import itertools
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -345,6 +346,58 @@ def wait_until_listening(port: int, process: subprocess.Popen, timeout: float = 
 def listening() -> Callable[..., None]:
     """:func:`wait_until_listening`: ``listening(port, process, timeout=20.0)``."""
     return wait_until_listening
+
+
+def end_processes(*processes: subprocess.Popen) -> None:
+    """SIGINT to each process still running, then wait for each (15 s; then SIGKILL).
+
+    Parameters
+    ----------
+    *processes : subprocess.Popen
+        Servers and workers a test started.
+    """
+    for p in processes:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in processes:
+        try:
+            p.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+@pytest.fixture
+def stop_processes() -> Callable[..., None]:
+    """:func:`end_processes`: ``stop_processes(*processes)``, SIGINT, then SIGKILL after 15 s."""
+    return end_processes
+
+
+@pytest.fixture
+def dask_scheduler(dask_cli: Path, free_port: Callable[[], int]) -> Iterator[str]:
+    """A ``dask scheduler`` process on a free port; its address (``tcp://127.0.0.1:P``) once it answers.
+
+    No workers: start them against the address. Stopped (:func:`end_processes`) after the test.
+    """
+    from pilots.errors import SweepError
+    from sim.sweep.pool import probe_scheduler
+
+    address = f"tcp://127.0.0.1:{(port := free_port())}"
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    process = subprocess.Popen([dask_cli, "scheduler", "--port", str(port), "--no-dashboard"], **quiet)
+    try:
+        deadline = time.monotonic() + 30
+        while True:
+            try:
+                probe_scheduler(address, 1.0)
+                break
+            except SweepError:
+                assert process.poll() is None, f"dask scheduler ended with exit code {process.returncode}"
+                assert time.monotonic() < deadline, "dask scheduler did not answer within 30 s"
+                time.sleep(0.2)
+        yield address
+    finally:
+        end_processes(process)
 
 
 def check_one_line_exit_2(res: subprocess.CompletedProcess, *shown: str) -> str:

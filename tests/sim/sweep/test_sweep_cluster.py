@@ -9,7 +9,6 @@ from __future__ import annotations
 import os
 import pwd
 import shutil
-import signal
 import subprocess
 import sys
 import time
@@ -18,25 +17,12 @@ from pathlib import Path
 import psutil
 import pytest
 
-from pilots.errors import SweepError
 from sim.logs.run_log import load_run
 from sim.studies.compare import deviation
 
 FOREIGN_USER = "pitlsweep"
 HERE = Path(__file__).resolve().parent
 QUIET = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
-
-
-def _stop(*procs: subprocess.Popen) -> None:
-    for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    for p in procs:
-        try:
-            p.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
 
 
 def _wait_workers(address: str, n: int, timeout: float = 60.0) -> None:
@@ -67,38 +53,31 @@ def _foreign_user() -> pwd.struct_passwd:
         return pwd.getpwnam(FOREIGN_USER)
 
 
-@pytest.fixture
-def scheduler(dask_cli, free_port):
-    """A ``dask scheduler`` process on a free port; yields its address."""
-    port = free_port()
-    proc = subprocess.Popen([dask_cli, "scheduler", "--port", str(port), "--no-dashboard"], **QUIET)
-    yield f"tcp://127.0.0.1:{port}"
-    _stop(proc)
-
-
 @pytest.mark.jsbsim
 @pytest.mark.slow
-def test_worker_of_another_user_returns_every_log(pitl, tmp_path, summary_rows, scheduler):
+def test_worker_of_another_user_returns_every_log(
+    pitl, tmp_path, summary_rows, dask_scheduler, stop_processes
+):
     account = _foreign_user()
     out = tmp_path / "private" / "sw"
     out.parent.mkdir(mode=0o700)
     worker = subprocess.Popen(
-        [sys.executable, str(HERE / "foreign_worker.py"), FOREIGN_USER, scheduler], **QUIET
+        [sys.executable, str(HERE / "foreign_worker.py"), FOREIGN_USER, dask_scheduler], **QUIET
     )
     try:
-        _wait_workers(scheduler, 1)
+        _wait_workers(dask_scheduler, 1)
         assert psutil.Process(worker.pid).uids().real == account.pw_uid
         from distributed import Client
 
-        with Client(scheduler, timeout=5) as client:  # the worker cannot see the sweep folder
+        with Client(dask_scheduler, timeout=5) as client:  # the worker cannot see the sweep folder
             assert list(client.run(os.access, str(out.parent), os.R_OK).values()) == [False]
             assert list(client.run(os.access, str(out.parent), os.W_OK).values()) == [False]
         res = pitl(
             "sweep", "pitch_step", "--orders", "1-3", "--taus", "0.2,0.3", "--duration", "0.5",
-            "--scheduler", scheduler, "--out", out, timeout=120,
+            "--scheduler", dask_scheduler, "--out", out, timeout=120,
         )  # fmt: skip
     finally:
-        _stop(worker)
+        stop_processes(worker)
     assert res.returncode == 0, res.stderr
     rows = summary_rows(out)
     assert len(rows) == 8 and len({r["run_id"] for r in rows}) == 8
@@ -116,7 +95,9 @@ def test_worker_of_another_user_returns_every_log(pitl, tmp_path, summary_rows, 
 
 @pytest.mark.jsbsim
 @pytest.mark.slow
-def test_worker_of_another_pitl_version_is_named(pitl, one_line_exit_2, tmp_path, scheduler, dask_cli):
+def test_worker_of_another_pitl_version_is_named(
+    pitl, one_line_exit_2, tmp_path, dask_scheduler, dask_cli, stop_processes
+):
     """A worker whose installed pitl says another version is refused by address and version."""
     fake = tmp_path / "site"
     dist = fake / "pitl-9.9.9.dist-info"
@@ -124,18 +105,18 @@ def test_worker_of_another_pitl_version_is_named(pitl, one_line_exit_2, tmp_path
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: pitl\nVersion: 9.9.9\n")
     env = {**os.environ, "PYTHONPATH": str(fake)}
     worker = subprocess.Popen(
-        [dask_cli, "worker", scheduler, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
+        [dask_cli, "worker", dask_scheduler, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
         env=env,
         **QUIET,
     )
     try:
-        _wait_workers(scheduler, 1)
+        _wait_workers(dask_scheduler, 1)
         res = pitl(
             "sweep", "pitch_step", "--orders", "1", "--taus", "0.2", "--duration", "0.1",
-            "--scheduler", scheduler, "--out", tmp_path / "sw", timeout=60,
+            "--scheduler", dask_scheduler, "--out", tmp_path / "sw", timeout=60,
         )  # fmt: skip
     finally:
-        _stop(worker)
+        stop_processes(worker)
     one_line_exit_2(res, "pitl 9.9.9", "tcp://")
     assert not (tmp_path / "sw" / "summary.csv").exists()
 
@@ -153,7 +134,7 @@ def _site_without_pitl(folder: Path) -> Path:
 
 @pytest.mark.jsbsim
 @pytest.mark.slow
-def test_worker_without_pitl_is_named(pitl, one_line_exit_2, tmp_path, scheduler):
+def test_worker_without_pitl_is_named(pitl, one_line_exit_2, tmp_path, dask_scheduler, stop_processes):
     """A real worker process whose Python has Dask but no pitl (no site-packages of its own)."""
     site = _site_without_pitl(tmp_path / "site")
     env = {**os.environ, "PYTHONPATH": str(site)}
@@ -163,35 +144,26 @@ def test_worker_without_pitl_is_named(pitl, one_line_exit_2, tmp_path, scheduler
     )  # fmt: skip
     assert probe.stdout.strip() == "None"
     worker = subprocess.Popen(
-        [sys.executable, "-S", "-m", "distributed.cli.dask_worker", scheduler, "--nthreads", "1", "--no-dashboard"],
+        [sys.executable, "-S", "-m", "distributed.cli.dask_worker", dask_scheduler, "--nthreads", "1", "--no-dashboard"],
         env=env, cwd=tmp_path, **QUIET,
     )  # fmt: skip
     try:
-        _wait_workers(scheduler, 1)
+        _wait_workers(dask_scheduler, 1)
         res = pitl(
             "sweep", "pitch_step", "--orders", "1", "--taus", "0.2", "--duration", "0.1",
-            "--scheduler", scheduler, "--out", tmp_path / "sw", timeout=60,
+            "--scheduler", dask_scheduler, "--out", tmp_path / "sw", timeout=60,
         )  # fmt: skip
     finally:
-        _stop(worker)
+        stop_processes(worker)
     one_line_exit_2(res, "pitl is not installed", "tcp://")
 
 
 @pytest.mark.jsbsim
-def test_scheduler_without_workers_is_one_line(pitl, one_line_exit_2, tmp_path, scheduler):
-    from sim.sweep.pool import probe_scheduler
-
-    deadline = time.monotonic() + 30
-    while True:
-        try:
-            probe_scheduler(scheduler, 1.0)
-            break
-        except SweepError:
-            assert time.monotonic() < deadline
-            time.sleep(0.2)
+def test_scheduler_without_workers_is_one_line(pitl, one_line_exit_2, tmp_path, dask_scheduler):
+    # the fixture's scheduler answers (sim.sweep.pool.probe_scheduler) and has no workers
     res = pitl(
         "sweep", "pitch_step", "--orders", "1", "--taus", "0.2", "--duration", "0.1",
-        "--scheduler", scheduler, "--out", tmp_path / "sw", timeout=60,
+        "--scheduler", dask_scheduler, "--out", tmp_path / "sw", timeout=60,
     )  # fmt: skip
     one_line_exit_2(res, "has no Dask workers")
 

@@ -139,37 +139,20 @@ def test_bad_scheduler_is_one_line_exit_2_within_seconds(pitl, one_line_exit_2, 
 
 @pytest.mark.jsbsim
 @pytest.mark.slow
-def test_real_dask_scheduler_passes_the_probe(pitl, tmp_path, summary_rows, dask_cli, free_port):
-    port = free_port()
-    address = f"tcp://127.0.0.1:{port}"
+def test_real_dask_scheduler_passes_the_probe(
+    pitl, tmp_path, summary_rows, dask_cli, dask_scheduler, stop_processes
+):
+    # the fixture waited until sim.sweep.pool.probe_scheduler accepted the real scheduler
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
-    scheduler = subprocess.Popen([dask_cli, "scheduler", "--port", str(port), "--no-dashboard"], **quiet)
     worker = subprocess.Popen(
-        [dask_cli, "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"], **quiet
+        [dask_cli, "worker", dask_scheduler, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"], **quiet
     )
     try:
-        from sim.sweep.pool import probe_scheduler
-
-        deadline = time.monotonic() + 30
-        while True:
-            try:
-                probe_scheduler(address, 1.0)
-                break
-            except SweepError:
-                assert time.monotonic() < deadline, "scheduler did not come up"
-                time.sleep(0.3)
-        res = pitl("sweep", *SHORT, "--scheduler", address, "--out", tmp_path / "sw")
+        res = pitl("sweep", *SHORT, "--scheduler", dask_scheduler, "--out", tmp_path / "sw")
         assert res.returncode == 0, res.stderr
         assert len(summary_rows(tmp_path / "sw")) == 3
     finally:
-        for p in (worker, scheduler):
-            p.send_signal(signal.SIGINT)
-        for p in (worker, scheduler):
-            try:
-                p.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        stop_processes(worker)
 
 
 # -- busy folder, kill -9 of the parent, resume ------------------------------------------
