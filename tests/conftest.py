@@ -164,7 +164,7 @@ def _check_flying_marked(request: pytest.FixtureRequest, args: tuple) -> None:
 @pytest.fixture
 def pitl(request: pytest.FixtureRequest) -> Callable[..., subprocess.CompletedProcess]:
     """Callable running the ``pitl`` console script (see :func:`run_pitl`); returns CompletedProcess."""
-    assert PITL.exists(), f"console script missing: {PITL} (install the project first)"
+    _executable(PITL)
 
     def call(*args, **kwargs) -> subprocess.CompletedProcess:
         _check_flying_marked(request, args)
@@ -205,8 +205,7 @@ def pitl_main(
 @pytest.fixture
 def pitl_script() -> Path:
     """Path of the installed ``pitl`` console script, for tests that start it with ``Popen``."""
-    assert PITL.exists(), f"console script missing: {PITL} (install the project first)"
-    return PITL
+    return _executable(PITL)
 
 
 @pytest.fixture(scope="session")
@@ -286,6 +285,7 @@ def crash_pilot(user_module: Callable[[str, str], dict]) -> dict:
 
 
 def _executable(path: Path) -> Path:
+    """``path``, or fail the test: the executable is not installed next to this interpreter."""
     assert path.exists(), f"missing: {path} (install the project with its test dependencies)"
     return path
 
