@@ -13,8 +13,7 @@ from functools import partial
 import numpy as np
 
 from bench.common import best_time, once, table
-from pilots import PadeDelay, pade_poles
-from pilots import pade as pade_module
+from pilots import PadeDelay, clear_caches
 
 TAU = 0.5
 DT = 1 / 120
@@ -45,8 +44,7 @@ def dense_stepper(A, B, C, D):
 
 
 def cold_build(order: int, method: str = "foh") -> PadeDelay:
-    pade_poles._poles.cache_clear()
-    pade_module._scaled_cascade.cache_clear()
+    clear_caches()
     return PadeDelay(TAU, order, DT, method)
 
 

@@ -28,7 +28,7 @@ from bench.common import table
 from sim.sweep.grid import build_points
 from sim.sweep.plots import plot_deviation, plot_heatmap, write_min_order
 from sim.sweep.pool import DaskPool, LocalPool
-from sim.sweep.runner import _write_manifest, manifest, run_sweep
+from sim.sweep.runner import manifest, run_sweep, write_manifest
 from sim.sweep.summary import columns, read_rows
 
 SHORT_S = 0.05
@@ -95,7 +95,7 @@ def synthetic_resume(tmp: Path) -> dict[str, float]:
             log = f"{out}/runs/{p.run_id}.mcap"
             tail = ["completed", "done", dev, "", "", p.baseline_id or "", "0.0100", log, "{}"]
             w.writerow([p.run_id, delay, p.order or "", p.tau, *p.grid.values(), *tail])
-    _write_manifest(out, manifest(points, {}))
+    write_manifest(out, manifest(points, {}))
 
     class Idle:  # nothing is left to fly: the pool is never asked
         writes_logs, capacity, busy = True, 1, 0

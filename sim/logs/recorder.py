@@ -70,7 +70,15 @@ except ImportError:  # pragma: no cover - depends on the build
 
 # -- the recorder ---------------------------------------------------------------------------
 def run_facts(spec: RunSpec, engine: str = "") -> dict[str, str]:
-    """Key facts of a RunSpec (and the executor that flies it) as MCAP metadata (all strings)."""
+    """Key facts of a RunSpec (and the executor that flies it) as MCAP metadata (all strings).
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run.
+    engine : str
+        The executor that flies it (``compiled`` or ``python``; empty: not known yet).
+    """
     from sim import __version__
     from sim.engine.remnant import remnant_config, resolved_remnant_rms
 
@@ -103,7 +111,13 @@ def run_facts(spec: RunSpec, engine: str = "") -> dict[str, str]:
 
 
 def log_name(spec: RunSpec) -> str:
-    """Default file stem of a run's log: ``<scenario>_<aircraft>_<delay>`` (e.g. ``pade4``)."""
+    """Default file stem of a run's log: ``<scenario>_<aircraft>_<delay>`` (e.g. ``pade4``).
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run.
+    """
     return f"{spec.name}_{spec.config['aircraft']}_{spec.delay.label.replace(':', '')}"
 
 

@@ -294,6 +294,11 @@ def find_logs(paths: list[str | os.PathLike]) -> list[Path]:
     A directory contributes its ``*.mcap`` files and the ``*.mcap.partial`` files left
     by killed writers (unless the finished file exists too).
 
+    Parameters
+    ----------
+    paths : list of str or path
+        Log files and folders, as the user gave them.
+
     Raises
     ------
     LogError

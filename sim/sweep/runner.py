@@ -142,7 +142,18 @@ def manifest(points: Sequence[SweepPoint], settings: Mapping[str, Any] | None = 
     return {"settings": dict(settings or {}), "run_ids": sorted(p.run_id for p in points)}
 
 
-def _write_manifest(out: Path, wanted: dict) -> None:
+def write_manifest(out: Path, wanted: dict) -> None:
+    """Write ``wanted`` as the folder's manifest (``sweep.json``) unless it has one already.
+
+    Written to a temporary file and renamed, so a kill leaves either no manifest or a whole one.
+
+    Parameters
+    ----------
+    out : Path
+        The sweep folder.
+    wanted : dict
+        What :func:`manifest` returned.
+    """
     path = out / MANIFEST_NAME
     if not path.exists():
         tmp = path.with_suffix(".json.tmp")
@@ -397,7 +408,7 @@ def _run_locked(
 ) -> list[dict]:
     from sim.sweep.worker import make_task
 
-    _write_manifest(out, manifest(points, settings))
+    write_manifest(out, manifest(points, settings))
     runs_dir = out / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
     path = out / "summary.csv"

@@ -23,24 +23,11 @@ def test_the_compiled_executor_is_built():
     assert COMPILED_AVAILABLE
 
 
-def assert_same_run(compiled, python, atol=1e-12):
-    assert (compiled.engine, python.engine) == ("compiled", "python")
-    assert (compiled.status, compiled.reason, compiled.t_end) == (python.status, python.reason, python.t_end)
-    assert compiled.signals.keys() == python.signals.keys()
-    for name in compiled.signals:
-        np.testing.assert_allclose(
-            compiled.signals[name], python.signals[name], rtol=0, atol=atol, err_msg=name
-        )
+def same_runs(both_executors, spec, tmp_path, logged=False):
+    """Both executors' runs of ``spec`` (signals within 1e-12: ``both_executors``), metrics equal."""
+    compiled, python = both_executors(spec, tmp_path, logged=logged)
     assert compiled.metrics == python.metrics
-
-
-def both(spec, tmp_path, logged=False):
-    if not logged:
-        return run(spec, tmp_path), run(spec, tmp_path, engine="python")
-    return (
-        run(spec, tmp_path, McapRecorder(tmp_path / "compiled.mcap")),
-        run(spec, tmp_path, McapRecorder(tmp_path / "python.mcap"), engine="python"),
-    )
+    return compiled, python
 
 
 PITCH_CASES = {
@@ -57,12 +44,13 @@ PITCH_CASES = {
 
 
 @pytest.mark.parametrize("case", PITCH_CASES)
-def test_pitch_runs_agree(tmp_path, case):
+def test_pitch_runs_agree(both_executors, tmp_path, case):
     overrides, delay, duration = PITCH_CASES[case]
-    compiled, python = both(
-        RunSpec.from_scenario("pitch_step", overrides, delay=delay, duration=duration), tmp_path
+    compiled, _ = same_runs(
+        both_executors,
+        RunSpec.from_scenario("pitch_step", overrides, delay=delay, duration=duration),
+        tmp_path,
     )
-    assert_same_run(compiled, python)
     expected = {"PIO divergence": "diverged", "crash": "crashed"}.get(case, "completed")
     assert compiled.status == expected, compiled.reason
     if case == "saturation":
@@ -82,32 +70,29 @@ PILOTS = {
 
 
 @pytest.mark.parametrize("kind", PILOTS)
-def test_every_pilot_kind_agrees_with_logged_states(tmp_path, kind):
+def test_every_pilot_kind_agrees_with_logged_states(both_executors, tmp_path, kind):
     overrides = [f'pilot.kind="{kind.split("-gain")[0]}"', f"pilot.params={PILOTS[kind]}"]
     spec = RunSpec.from_scenario("pitch_step", overrides, delay="exact", duration=3)
-    compiled, python = both(spec, tmp_path, logged=True)
-    assert_same_run(compiled, python)
+    compiled, _ = same_runs(both_executors, spec, tmp_path, logged=True)
     assert "pilot_state_37" in compiled.signals  # the ring buffer (38 samples) is logged, both ways
 
 
 @pytest.mark.parametrize("scenario, delay", [("glide_path_c172p", None), ("glide_path_737", "pade:4")])
-def test_glide_path_runs_agree_down_to_100_ft(tmp_path, scenario, delay):
-    compiled, python = both(RunSpec.from_scenario(scenario, delay=delay), tmp_path)
-    assert_same_run(compiled, python)
+def test_glide_path_runs_agree_down_to_100_ft(both_executors, tmp_path, scenario, delay):
+    compiled, _ = same_runs(both_executors, RunSpec.from_scenario(scenario, delay=delay), tmp_path)
     assert compiled.status == "completed" and "100 ft AGL" in compiled.reason, compiled.reason
 
 
-def test_glide_path_below_decision_height_agrees(tmp_path):
+def test_glide_path_below_decision_height_agrees(both_executors, tmp_path):
     lazy = ["task.outer_pilot.params.Kp=0.005", "task.outer_pilot.ki=0.0", "task.max_dev_below_dh_ft=5.0"]
-    compiled, python = both(RunSpec.from_scenario("glide_path_c172p", lazy, delay="pade:3"), tmp_path)
-    assert_same_run(compiled, python)
+    spec = RunSpec.from_scenario("glide_path_c172p", lazy, delay="pade:3")
+    compiled, _ = same_runs(both_executors, spec, tmp_path)
     assert compiled.status == "crashed" and "below decision height" in compiled.reason
 
 
-def test_turbulence_runs_agree_logged(tmp_path):
+def test_turbulence_runs_agree_logged(both_executors, tmp_path):
     spec = RunSpec.from_scenario("pitch_sum_of_sines_turbulence", delay="pade:5", duration=8)
-    compiled, python = both(spec, tmp_path, logged=True)
-    assert_same_run(compiled, python)
+    compiled, _ = same_runs(both_executors, spec, tmp_path, logged=True)
     assert "pilot_state_4" in compiled.signals
 
 

@@ -27,23 +27,10 @@ def spec_with(remnant, *overrides, scenario="pitch_step", delay="exact", duratio
     )
 
 
-def both(spec, tmp_path):
-    compiled = run(spec, tmp_path, McapRecorder(tmp_path / "compiled.mcap"))
-    python = run(spec, tmp_path, McapRecorder(tmp_path / "python.mcap"), engine="python")
-    assert (compiled.engine, python.engine) == ("compiled", "python")
-    assert (compiled.status, compiled.reason) == (python.status, python.reason)
-    assert compiled.signals.keys() == python.signals.keys()
-    for name in compiled.signals:
-        np.testing.assert_allclose(
-            compiled.signals[name], python.signals[name], rtol=0, atol=1e-12, err_msg=name
-        )
-    return compiled
-
-
 @pytest.mark.parametrize("tau", [0.3, 0.3037])
-def test_the_remnant_is_added_after_the_delay(tmp_path, tau):
+def test_the_remnant_is_added_after_the_delay(both_executors, tmp_path, tau):
     spec = spec_with("{rms=0.01, Tn=0.1}", f"pilot.delay.tau={tau}", "seed=5")
-    result = both(spec, tmp_path)
+    result, _ = both_executors(spec, tmp_path, logged=True)
     m, f = delay_samples(tau, spec.dt)
     e = GAIN * np.concatenate([np.zeros(m + 1), result.signals["error"]])
     n = result.signals["time"].size
@@ -57,9 +44,9 @@ def test_the_remnant_is_added_after_the_delay(tmp_path, tau):
     assert np.ptp(about_trim) < 1e-15
 
 
-def test_it_is_held_over_a_pilot_period_and_logged(tmp_path):
+def test_it_is_held_over_a_pilot_period_and_logged(both_executors, tmp_path):
     spec = spec_with("{rms=0.02, Tn=0.2}", "pilot_divisor=3", "seed=11")
-    result = both(spec, tmp_path)
+    result, _ = both_executors(spec, tmp_path, logged=True)
     n = result.signals["time"].size
     held = np.repeat(remnant_sequence(3 * 40 + 1, spec.pilot_dt, 0.2, 0.02, 11), 3)[:n]
     np.testing.assert_array_equal(result.signals["remnant"], held)
@@ -69,9 +56,9 @@ def test_it_is_held_over_a_pilot_period_and_logged(tmp_path):
     assert RunSpec.from_config(log.spec).config["pilot"]["remnant"] == {"rms": 0.02, "Tn": 0.2}
 
 
-def test_a_glide_path_with_remnant_agrees(tmp_path):
+def test_a_glide_path_with_remnant_agrees(both_executors, tmp_path):
     spec = spec_with("{rms=0.005, Tn=0.1}", scenario="glide_path_c172p", delay="pade:4", duration=20)
-    result = both(spec, tmp_path)
+    result, _ = both_executors(spec, tmp_path, logged=True)
     assert np.std(result.signals["remnant"]) > 0.002
 
 

@@ -7,7 +7,6 @@ import warnings
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-from mcap.writer import Writer
 
 from sim.engine.spec import RunSpec
 from sim.logs.recorder import run_logged
@@ -58,29 +57,19 @@ def test_truncated_file_recovers_complete_chunks(logged, tmp_path, keep):
     assert log.name == "cut" and log.spec == logged.spec.to_dict()
 
 
-def _foreign(path):
-    with open(path, "wb") as f:
-        w = Writer(f)
-        w.start(profile="", library="someone-else/1.0")
-        sid = w.register_schema("x", "jsonschema", b"{}")
-        ch = w.register_channel("/x", "json", sid)
-        w.add_message(ch, 0, b"{}", 0)
-        w.finish()
-
-
 @pytest.mark.parametrize(
     "make, message",
     [
         (lambda p: None, "no such file"),
         (lambda p: p.write_bytes(b""), "empty file"),
         (lambda p: p.write_text("hello, not an mcap\n"), "not an MCAP file"),
-        (_foreign, "another program"),
+        ("foreign", "another program"),
         (lambda p: p.write_bytes(b"\x89MCAP0\r\n"), "cut before its header"),
     ],
 )
-def test_bad_files_raise_value_error(tmp_path, make, message):
+def test_bad_files_raise_value_error(tmp_path, foreign_mcap, make, message):
     path = tmp_path / "bad.mcap"
-    make(path)
+    (foreign_mcap if make == "foreign" else make)(path)
     with pytest.raises(ValueError, match=message):
         load_run(path)
 

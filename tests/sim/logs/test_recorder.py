@@ -29,8 +29,6 @@ from sim.logs.encoding import (
 from sim.logs.recorder import McapRecorder, run_logged
 from sim.logs.run_log import TruncatedLogWarning, load_run
 
-RERUN = Path(sys.executable).with_name("rerun")  # rerun-sdk's CLI, a dependency
-
 
 @pytest.fixture(scope="module")
 def logged(tmp_path_factory):
@@ -111,10 +109,9 @@ def test_mcap_reader_summary_schema_and_protobuf_decoding(logged):
 
 
 @pytest.mark.jsbsim
-def test_rerun_mcap_check_passes(logged):
-    assert RERUN.exists(), f"rerun CLI missing: {RERUN}"
+def test_rerun_mcap_check_passes(logged, rerun_cli):
     out = subprocess.run(
-        [str(RERUN), "mcap", "check", str(logged.log_path)],
+        [str(rerun_cli), "mcap", "check", str(logged.log_path)],
         capture_output=True,
         text=True,
         timeout=120,
