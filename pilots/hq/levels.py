@@ -6,17 +6,17 @@ MIL-F-8785C / MIL-STD-1797A (1: satisfactory, 2: acceptable, 3: controllable);
 :data:`BEYOND_LEVEL_3` (4) marks a value outside the Level 3 boundary where a source
 gives one.
 
-**Verification status.** The sources are standards and reports that are not freely
-searchable here. Each table says what was checked against what:
+**Verification status.** The sources are standards and reports that were not at hand
+in print. Each table says what was checked against what:
 
 * *checked*: the same numbers appear in two independent third-party implementations
   (E. A. Morelli's SIDPAC ``milstd.m``, NASA LaRC, 1998: ζ_sp 0.35-1.30 / 0.25-2.00 /
   0.15, ω_sp ≥ 1.0 / 0.6, τ_e 0.10 / 0.20 / 0.25 s; C. Regan's ``ShortPeriodCrit.m``
   (2006), which cites MIL-STD-1797A Appendix A 4.2.1.2 and encodes the CAP boundaries of
-  Category A) and in /work/shared/NOTES.md;
-* *unverified*: numbers seen only in third-party scripts (NOTES.md) or recalled from the
-  literature; they are marked as such below and must be checked against the printed
-  figure before a sign-off.
+  Category A);
+* *unverified*: numbers seen only in third-party scripts or recalled from the cited
+  literature, not verified against a printed chart; they are marked as such below and
+  must be checked against the printed figure before a sign-off.
 """
 
 from __future__ import annotations
@@ -78,10 +78,11 @@ BANDWIDTH_PHASE_DEG = -135.0
 
 # -- bandwidth and phase delay (Hoh; MIL-STD-1797A 4.2.1.2, Appendix A figure of the
 # pitch attitude bandwidth requirement). UNVERIFIED: the rectangular boundaries
-# (omega_BW at least, tau_p at most) are the numbers of NOTES.md ("seen in third-party
-# scripts"); the printed chart's Level 1 boundary is not rectangular (tau_p rising with
-# omega_BW beyond about 6.5 rad/s in Regan's BandwidthCrit.m, which itself is marked
-# "TODO: check these values"). Category B: no boundary stored.
+# (omega_BW at least, tau_p at most) are numbers seen in third-party scripts, not
+# verified against a printed chart; the printed chart's Level 1 boundary is not
+# rectangular (tau_p rising with omega_BW beyond about 6.5 rad/s in Regan's
+# BandwidthCrit.m, which itself is marked "TODO: check these values"). Category B: no
+# boundary stored.
 BANDWIDTH: Final[dict[str, tuple[tuple[int, float, float], ...]]] = {
     "A": ((1, 6.5, 0.12), (2, 4.5, 0.20)),
     "C": ((1, 2.5, 0.12), (2, 1.5, 0.20)),
@@ -99,7 +100,7 @@ ZETA_SP: Final[dict[str, tuple[tuple[int, float, float], ...]]] = {
 """category -> ((level, minimum ζ_sp, maximum ζ_sp), ...); outside all: Level 4."""
 
 # -- equivalent time delay (MIL-F-8785C 3.5.3 "allowable delay"; MIL-STD-1797A 4.2.1.2),
-# checked (Morelli's milstd.m; NOTES.md). The same for every category.
+# checked (Morelli's milstd.m). The same for every category.
 TAU_E: Final[tuple[tuple[int, float], ...]] = ((1, 0.10), (2, 0.20), (3, 0.25))
 """((level, maximum τ_e s), ...); above the last: Level 4."""
 
@@ -118,17 +119,17 @@ anything else Level 3."""
 
 # -- Gibson's dropback (Gibson, "Piloted handling qualities design criteria for high
 # order flight control systems", AGARD-CP-333, 1982; Gibson 1995). UNVERIFIED: the box
-# is the NOTES.md numbers; Gibson's chart has regions (satisfactory, "sluggish",
-# "abrupt bobble/PIO"), not Levels: inside the box is reported as Level 1, outside as
-# Level 2 ("not satisfactory"), never Level 3.
+# is numbers seen in third-party scripts, not verified against Gibson's chart. That chart
+# has regions (satisfactory, "sluggish", "abrupt bobble/PIO"), not Levels: inside the
+# box is reported as Level 1, outside as Level 2 ("not satisfactory"), never Level 3.
 DROPBACK: Final[DropbackBox] = {"db_qss_s": (0.0, 0.25), "qpk_qss_max": 3.0}
 
 # -- Smith-Geddes (Smith & Geddes, AFFDL-TR-78-154, 1979): criterion frequency
 # omega_c = 6 + 0.24 S rad/s, S the average slope of |theta/delta| in dB/octave over
-# 1-6 rad/s (the formula is in NOTES.md and in the issue). The phase boundaries at
-# omega_c are as recalled from the literature (Mitchell, Hoh et al., "Proposed
-# incorporation of mission-oriented flying qualities into MIL-STD-1797A", 1994):
-# UNVERIFIED.
+# 1-6 rad/s (the formula as seen in third-party scripts, not verified against the printed
+# report). The phase boundaries at omega_c are as recalled from the literature (Mitchell,
+# Hoh et al., "Proposed incorporation of mission-oriented flying qualities into
+# MIL-STD-1797A", 1994): UNVERIFIED.
 SMITH_GEDDES: Final[SmithGeddesTable] = {
     "w_c": (6.0, 0.24),  # omega_c = a + b * S
     "slope_band_rad_s": (1.0, 6.0),
@@ -137,11 +138,12 @@ SMITH_GEDDES: Final[SmithGeddesTable] = {
 }
 
 # -- Neal-Smith (Neal & Smith, AFFDL-TR-70-74, 1970; MIL-STD-1797A 4.2.1.2 Appendix A):
-# pilot delay 0.3 s and droop -3 dB are in NOTES.md and the issue; the closed-loop
-# bandwidths per category (A 3.5 rad/s from the issue; B 2.5, C 2.5 as recalled) and
-# the chart boundaries are UNVERIFIED: the printed chart's regions are curved; here they
-# are rectangles (Level 1: resonance <= 3 dB with compensation in [-10, 25] deg; Level 2:
-# <= 9 dB with [-20, 60] deg), placeholders to be replaced by the digitised chart.
+# the pilot delay 0.3 s and droop -3 dB are numbers seen in third-party scripts; they,
+# the closed-loop bandwidths per category (A 3.5, B 2.5, C 2.5 rad/s, as recalled) and
+# the chart boundaries are UNVERIFIED against the printed report: the printed chart's
+# regions are curved; here they are rectangles (Level 1: resonance <= 3 dB with
+# compensation in [-10, 25] deg; Level 2: <= 9 dB with [-20, 60] deg), placeholders to
+# be replaced by the digitised chart.
 NEAL_SMITH: Final[NealSmithTable] = {
     "bandwidth_rad_s": {"A": 3.5, "B": 2.5, "C": 2.5},
     "droop_db": -3.0,
