@@ -309,7 +309,8 @@ def broken_pade(monkeypatch):
     return install
 
 
-@pytest.mark.parametrize("exc", [TypeError, ValueError, KeyError])
+# an OSError naming no path is pitl's own failure (a socket, a pipe, a worker), not the user's
+@pytest.mark.parametrize("exc", [TypeError, ValueError, KeyError, OSError, ConnectionResetError])
 def test_internal_errors_are_a_traceback_and_exit_3(pitl_main, broken_pade, exc):
     out = pitl_main(*broken_pade(exc))
     assert out.returncode == 3, out.stderr
@@ -322,6 +323,31 @@ def test_internal_errors_are_a_traceback_and_exit_3(pitl_main, broken_pade, exc)
 def test_a_pitl_error_from_inside_a_command_stays_exit_2(pitl_main, broken_pade):
     out = pitl_main(*broken_pade(ConfigError))
     assert out.returncode == 2 and out.stderr == f"pitl: error: {INJECTED}\n"
+
+
+def test_an_os_error_on_a_path_is_exit_2_naming_it(pitl_main, broken_pade, tmp_path):
+    """The user's file or folder (``filename`` set): one line with the path and the reason."""
+    missing = tmp_path / "nowhere" / "input.csv"
+
+    def not_found(_message: str) -> OSError:
+        return FileNotFoundError(2, "No such file or directory", str(missing))
+
+    out = pitl_main(*broken_pade(not_found))  # type: ignore[arg-type]
+    assert out.returncode == 2 and out.stdout == ""
+    assert out.stderr == f"pitl: error: {str(missing)!r}: No such file or directory\n"
+
+    def renamed(_message: str) -> OSError:
+        return IsADirectoryError(21, "Is a directory", "a.partial", None, str(tmp_path))
+
+    out = pitl_main(*broken_pade(renamed))  # type: ignore[arg-type]
+    assert out.returncode == 2
+    assert out.stderr == f"pitl: error: 'a.partial' -> {str(tmp_path)!r}: Is a directory\n"
+
+
+def test_a_missing_input_file_is_one_line_naming_it(pitl_main, tmp_path):
+    missing = tmp_path / "nowhere" / "run.csv"
+    out = pitl_main("identify", missing, "--model", "P-TD", "--no-plots")
+    assert_one_line_exit_2(out, str(missing), "no such file")
 
 
 # -- the API checks too -----------------------------------------------------------------------
@@ -435,14 +461,18 @@ def test_every_numeric_scenario_key_has_a_stated_range():
 
 
 def test_a_broken_pipe_elsewhere_is_not_taken_for_a_closed_stdout(broken_pade, capfd):
-    """Only a stdout nobody reads exits 141 quietly; another pipe's EPIPE is reported.
+    """Only a stdout nobody reads exits 141 quietly; another pipe's EPIPE (a worker, a socket:
+    no path of the user's) is a bug of pitl's: traceback and exit 3, not bad input.
 
     ``capfd``: stdout is a real file descriptor (a file someone reads), as in a process.
     """
     from sim.cli import main
 
-    assert main(broken_pade(BrokenPipeError)) == 2
-    assert capfd.readouterr().err == f"pitl: error: {INJECTED}\n"
+    assert main(broken_pade(BrokenPipeError)) == 3
+    err = capfd.readouterr().err
+    assert "Traceback (most recent call last)" in err and f"BrokenPipeError: {INJECTED}" in err
+    assert err.strip().splitlines()[-1].startswith("pitl: internal error (a bug)")
+    assert "pitl: error:" not in err
 
 
 def test_a_bare_shipped_name_wins_over_a_folder_of_that_name(tmp_path):

@@ -8,10 +8,12 @@ Exit codes:
 2    bad input: one line on stderr naming the key or flag, what is allowed and the
      value given, no traceback. These are pitl's own errors
      (:class:`pilots.errors.PitlError`: usage, configuration, trim, property, log,
-     sweep errors) and ``OSError`` (the operating system refused: a file or folder
-     in the way, no permission, an unreachable scheduler, ...; the path is named).
+     sweep errors) and an ``OSError`` that names a path (``filename`` set: the user's
+     file or folder is missing, in the way or not permitted; the line names it).
 3    internal error: any other exception is a bug in pitl; its traceback is
-     printed, followed by one line asking to report it.
+     printed, followed by one line asking to report it. So is an ``OSError`` that
+     names no path (a socket, a pipe, a worker gone): pitl's to handle, not the user's,
+     and a ``BrokenPipeError`` on anything but stdout.
 130  interrupted (SIGINT/SIGTERM), with a finished, readable log
 141  stdout was closed early (e.g. ``pitl ... --json | head -c 10``): pitl stops
      quietly, as a program killed by SIGPIPE would (128 + 13)
@@ -26,7 +28,7 @@ import os
 import select
 import sys
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 from pilots.errors import PitlError
 from sim.cli.common import UsageError
@@ -55,24 +57,16 @@ COMMANDS = {
 
 
 class _Parser(argparse.ArgumentParser):
-    """ArgumentParser whose usage errors are one line and exit code 2.
+    """ArgumentParser whose usage errors are one line and exit code 2; no abbreviated flags.
 
-    A subcommand whose options need a heavy import (``review``: Rerun's) adds them with
-    :meth:`defer_arguments`, so that only a command line using it pays for the import.
+    ``allow_abbrev=False``: a flag is spelt out, so that an abbreviation of one flag cannot
+    stand for another (``--pilot`` is the pilot kind in ``run``, never a prefix of a longer
+    flag elsewhere).
     """
 
     def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
-        self._deferred: list[Callable[[argparse.ArgumentParser], None]] = []
-
-    def defer_arguments(self, add: Callable[[argparse.ArgumentParser], None]) -> None:
-        """Call ``add(self)`` just before this parser first parses (or prints its help)."""
-        self._deferred.append(add)
-
-    def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
-        while self._deferred:
-            self._deferred.pop(0)(self)
-        return super().parse_known_args(args, namespace)
 
     def error(self, message: str) -> None:  # type: ignore[override]
         raise UsageError(f"{self.prog}: {message}")
@@ -102,11 +96,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError as exc:
         if _stdout_is_closed():
             return _stdout_closed()
-        return _bad_input(_os_error_line(exc))  # another pipe (a worker, a socket) went away
+        return _os_error(exc)  # another pipe (a worker, a socket) went away
     except PitlError as exc:
         return _bad_input(str(exc))
-    except OSError as exc:  # the file system or network refused: not a bug of pitl's
-        return _bad_input(_os_error_line(exc))
+    except OSError as exc:
+        return _os_error(exc)
     except KeyboardInterrupt:
         print("pitl: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -119,11 +113,19 @@ def _bad_input(message: str) -> int:
     return EXIT_BAD_INPUT
 
 
+def _os_error(exc: OSError) -> int:
+    """Exit 2 for an OSError on a path (the user's file or folder), else a bug (exit 3).
+
+    Call it from the ``except`` clause that caught ``exc`` (a bug prints its traceback).
+    """
+    if exc.filename is None:
+        return _bug()
+    return _bad_input(_os_error_line(exc))
+
+
 def _os_error_line(exc: OSError) -> str:
     """``'path': reason`` (and the second path of a rename/link) for a file-system error."""
     reason = exc.strerror or str(exc) or type(exc).__name__
-    if exc.filename is None:
-        return reason
     if exc.filename2 is not None:
         return f"{str(exc.filename)!r} -> {str(exc.filename2)!r}: {reason}"
     return f"{str(exc.filename)!r}: {reason}"

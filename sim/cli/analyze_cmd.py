@@ -12,8 +12,12 @@ import numpy as np
 import aircraft as catalogue
 from pilots import KINDS, DelaySpec, PilotSpec
 from pilots.analysis import DEFAULT_ORDERS, LoopAnalysis, OpenLoop, analyze, as_plant, gain_for_crossover
-from scenarios import parse_override
-from sim.cli.arguments import add_orders_argument, add_override_argument, add_plant_arguments
+from sim.cli.arguments import (
+    add_orders_argument,
+    add_override_argument,
+    add_plant_arguments,
+    parameter_values,
+)
 from sim.cli.common import UsageError, format_table, print_json, usage_checked, writable_dir
 
 
@@ -49,21 +53,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=handle)
 
 
-def _params(items: list[str]) -> dict[str, object]:
-    """``NAME=VALUE`` items -> {NAME: VALUE} (integers as floats: they are gains and times)."""
-    out: dict[str, object] = {}
-    for item in items:
-        keys, value = parse_override(item)
-        number = isinstance(value, int) and not isinstance(value, bool)
-        out[".".join(keys)] = float(value) if number else value
-    return out
-
-
 def _setup(args: argparse.Namespace) -> tuple[PilotSpec, object, str, dict]:
     """(pilot spec, plant, name, plant description) from the arguments."""
     if args.tau is not None and not args.tau > 0:
         raise UsageError(f"--tau must be a number > 0 s, got {args.tau:g}")
-    params = _params(args.param)
+    params = parameter_values(args.param)
     if (args.num is None) != (args.den is None):
         raise UsageError("--num and --den go together")
     if args.num is not None:

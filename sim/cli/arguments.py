@@ -1,15 +1,24 @@
 """The spellings every ``pitl`` subcommand shares: one argparse ``type=`` per kind of value.
 
 * polynomials (``--num``/``--den``): ``--den 0.4 1`` or ``--den 0.4,1``, highest power
-  first (:func:`coefficients`);
+  first (:func:`coefficients`); other lists (``--tolerances``, ``--rates``, ``--methods``)
+  the same way (:func:`add_list_argument`);
 * Padé orders (``--orders``): ``1-8``, ``1,2,4`` or ``1-3,8``
   (:func:`sim.sweep.grid.parse_orders`);
 * delays in s (``--taus``): ``0.1:0.5:0.05`` (stop included) or ``0.2,0.3``
-  (:func:`sim.sweep.grid.parse_taus`);
+  (:func:`sim.sweep.grid.parse_taus`); one delay (``hq --tau``) in pitl's stated range
+  (:func:`delay_s`);
 * delay models (``--delay``, ``--compare``): ``exact``, ``none``, ``pade:N``, and comma
   lists of them (:meth:`pilots.DelaySpec.parse`, :func:`sim.studies.compare.parse_variants`);
-* overrides (``--set``, ``--param``): ``key.sub=VALUE``, VALUE a TOML literal (bare words
-  are strings), repeatable (:func:`scenarios.parse_override`).
+* overrides (``--set``, ``--param``, ``identify --fix``): ``key.sub=VALUE``, VALUE a TOML
+  literal (bare words are strings), repeatable (:func:`scenarios.parse_override`);
+* sweep grid keys (``sweep --grid``): ``key=V1,V2`` or ``key=START:STOP:STEP``
+  (:func:`sim.sweep.grid.parse_grid`);
+* review selectors and viewer addresses (``--select``, ``--url``)
+  (:func:`sim.review.recording.parse_selectors`, :func:`sim.review.recording.check_viewer_url`);
+* live streams (``--live``): ``spawn``, ``connect[:URL]``, ``serve[:PORT]``, ``none``
+  (:func:`sim.realtime.live.parse_live`); input devices (``fly --input``)
+  (:func:`sim.realtime.devices.parse_device`).
 
 The ``type=`` functions only check and convert; the parsers they wrap are the library's
 (one implementation each). A bad value is reported by argparse as one line naming the
@@ -31,7 +40,7 @@ T = TypeVar("T")
 _FLAG_PREFIX = re.compile(r"^--[\w-]+:?\s+")
 
 
-def _library(parse: Callable[[str], T], text: str) -> T:
+def _library(parse: Callable[[Any], T], text: Any) -> T:
     """``parse(text)``; its PitlError becomes an argparse error (argparse names the flag)."""
     try:
         return parse(text)
@@ -97,11 +106,83 @@ def coefficients(text: str) -> list[float]:
     )
 
 
+def tolerances_deg(text: str) -> list[float]:
+    """One ``--tolerances`` word -> max|Δθ| tolerances in deg (each > 0).
+
+    Parameters
+    ----------
+    text : str
+        One command-line word: numbers separated by commas or spaces.
+
+    Returns
+    -------
+    list of float
+    """
+    return number_list(
+        text, "tolerance", "give tolerances in deg, e.g. --tolerances 0.01 0.001 or 0.01,0.001", positive=True
+    )
+
+
+def rates_hz(text: str) -> list[float]:
+    """One ``--rates`` word -> JSBSim rates in Hz (each > 0; the scenario's range judges them further).
+
+    Parameters
+    ----------
+    text : str
+        One command-line word: numbers separated by commas or spaces.
+
+    Returns
+    -------
+    list of float
+    """
+    return number_list(text, "rate", "give rates in Hz, e.g. --rates 60 120 or --rates 60,120", positive=True)
+
+
 class _Concatenate(argparse.Action):
     """Store the words' lists as one list (``nargs="+"`` with a list-valued ``type``)."""
 
     def __call__(self, parser, namespace, values, option_string=None) -> None:  # type: ignore[override]
         setattr(namespace, self.dest, [v for word in values for v in word])
+
+
+def hold_methods(text: str) -> list[str]:
+    """One ``--methods`` word (``foh,zoh`` or ``foh zoh``), checked by :func:`sim.studies.convergence.check_methods`.
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    list of str
+        The methods, repeats dropped.
+    """
+    from sim.studies.convergence import check_methods
+
+    return _library(check_methods, text.replace(",", " ").split())
+
+
+def add_list_argument(
+    parser: argparse.ArgumentParser,
+    flag: str,
+    parse: Callable[[str], list[Any]],
+    help: str,
+    **kwargs: Any,
+) -> None:
+    """``FLAG X [X ...]``: a list as words or comma lists (``0.4 1``, ``0.4,1``, mixed), one list.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+    flag : str
+    parse : callable
+        One word -> its items (:func:`coefficients`, :func:`tolerances_deg`, :func:`rates_hz`,
+        :func:`hold_methods`).
+    help : str
+    **kwargs
+        Passed on to ``add_argument`` (``default``, ``required``, ``metavar``).
+    """
+    parser.add_argument(flag, nargs="+", type=parse, action=_Concatenate, help=help, **kwargs)
 
 
 def add_plant_arguments(parser: argparse.ArgumentParser, *, required: bool = False, what: str = "G") -> None:
@@ -116,14 +197,13 @@ def add_plant_arguments(parser: argparse.ArgumentParser, *, required: bool = Fal
         How the help names the transfer function.
     """
     for flag, example, name in (("--num", "10", "numerator"), ("--den", "0.4 1 or 0.4,1", "denominator")):
-        parser.add_argument(
+        add_list_argument(
+            parser,
             flag,
-            nargs="+",
-            type=coefficients,
-            action=_Concatenate,
+            coefficients,
+            f"{name} coefficients of {what}, highest power first, spaces or commas (e.g. {example})",
             required=required,
             metavar="C",
-            help=f"{name} coefficients of {what}, highest power first, spaces or commas (e.g. {example})",
         )
 
 
@@ -161,6 +241,30 @@ def add_orders_argument(parser: argparse.ArgumentParser, default: Sequence[int] 
         metavar="ORDERS",
         help=f"Padé orders: a range 1-8, a list 1,2,4 or both 1-3,8{shown}",
     )
+
+
+def delay_s(text: str) -> float:
+    """One delay τ in s, inside pitl's stated range (:func:`pilots.check_range`).
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        Not a number (argparse: ``invalid delay_s value``).
+    argparse.ArgumentTypeError
+        Outside [:data:`pilots.MIN_DELAY_S`, :data:`pilots.MAX_DELAY_S`] (NaN too).
+    """
+    from pilots import MAX_DELAY_S, MIN_DELAY_S, check_range
+
+    value = float(text)
+    return _library(lambda v: check_range(v, "the delay", MIN_DELAY_S, MAX_DELAY_S, " s"), value)
 
 
 def delays_s(text: str) -> list[float]:
@@ -234,6 +338,120 @@ def override(text: str) -> str:
     from scenarios import parse_override
 
     _library(parse_override, text)
+    return text
+
+
+def parameter_values(items: Sequence[str]) -> dict[str, object]:
+    """``NAME=VALUE`` items (checked by :func:`override`) -> {NAME: VALUE}.
+
+    Integers become floats: pilot parameters are gains and times.
+
+    Parameters
+    ----------
+    items : sequence of str
+        ``--param`` or ``--fix`` items, e.g. ``Kp=0.04``, ``element=rate``.
+
+    Returns
+    -------
+    dict
+        A dotted key stays dotted (``a.b=1`` -> ``{"a.b": 1.0}``).
+    """
+    from scenarios import parse_override
+
+    out: dict[str, object] = {}
+    for item in items:
+        keys, value = parse_override(item)
+        number = isinstance(value, int) and not isinstance(value, bool)
+        out[".".join(keys)] = float(value) if number else value
+    return out
+
+
+# -- grids, selectors, viewers, live streams, devices ----------------------------------------
+def grid_item(text: str) -> str:
+    """``key=V1,V2`` or ``key=START:STOP:STEP``, checked by :func:`sim.sweep.grid.parse_grid`.
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    str
+        ``text`` (the sweep parses its items together: a key given twice, the product's size).
+    """
+    from sim.sweep.grid import parse_grid
+
+    _library(lambda t: parse_grid([t]), text)
+    return text
+
+
+def selector(text: str) -> str:
+    """``key=VALUE[,VALUE...]`` of ``review --select``, checked by :func:`sim.review.recording.parse_selectors`.
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    str
+        ``text`` (the review parses its selectors with the aliases of what it reads).
+    """
+    from sim.review.recording import parse_selectors
+
+    _library(lambda t: parse_selectors([t]), text)
+    return text
+
+
+def viewer_url(text: str) -> str:
+    """A Rerun viewer's address (``review --url``), checked by :func:`sim.review.recording.check_viewer_url`.
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    str
+    """
+    from sim.review.recording import check_viewer_url
+
+    return _library(lambda t: check_viewer_url(t, "--url"), text)
+
+
+def live_mode(text: str) -> str:
+    """``spawn``, ``connect[:URL]``, ``serve[:PORT]`` or ``none``, checked by :func:`sim.realtime.live.parse_live`.
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    str
+        ``text`` (:func:`sim.realtime.live.open_stream` opens it).
+    """
+    from sim.realtime.live import parse_live
+
+    _library(parse_live, text)
+    return text
+
+
+def input_device(text: str) -> str:
+    """``joystick[:N]``, ``gamepad[:N]``, ``keyboard`` or ``replay:FILE``, checked by :func:`sim.realtime.devices.parse_device`.
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    str
+        ``text`` (the device is looked for when the run starts).
+    """
+    from sim.realtime.devices import parse_device
+
+    _library(parse_device, text)
     return text
 
 

@@ -6,60 +6,22 @@ Exit codes: 0 every run completed; 1 a run did not complete (its row says so); 2
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from typing import Any
 
-from sim.cli.arguments import add_orders_argument, add_override_argument, delays_s
+import aircraft as catalogue
+from sim.cli.arguments import (
+    add_list_argument,
+    add_orders_argument,
+    add_override_argument,
+    delays_s,
+    hold_methods,
+    rates_hz,
+    tolerances_deg,
+)
 from sim.cli.common import format_table, print_json, tty_progress, usage_checked, writable_dir
 
 EXIT_FAILED = 1
-
-
-def _word_list(text: str) -> list[str]:
-    words = [w.strip() for w in text.split(",") if w.strip()]
-    if not words:
-        raise argparse.ArgumentTypeError(f"give a comma list, got {text!r}")
-    return words
-
-
-def methods(text: str) -> list[str]:
-    """``foh,zoh,tustin`` -> the hold methods (each checked, repeats dropped).
-
-    Parameters
-    ----------
-    text : str
-        One command-line word.
-    """
-    from pilots.blocks import DISCRETISATION_METHODS
-
-    words = _word_list(text)
-    for w in words:
-        if w not in DISCRETISATION_METHODS:
-            raise argparse.ArgumentTypeError(
-                f"each method must be one of {', '.join(DISCRETISATION_METHODS)}, got {w!r}"
-            )
-    return list(dict.fromkeys(words))
-
-
-def positive_numbers(text: str) -> list[float]:
-    """``60,120,240`` -> finite numbers > 0 (the scenario's ranges judge them further).
-
-    Parameters
-    ----------
-    text : str
-        One command-line word.
-    """
-    values = []
-    for w in _word_list(text):
-        try:
-            value = float(w)
-        except ValueError:
-            value = math.nan
-        if not (math.isfinite(value) and value > 0):
-            raise argparse.ArgumentTypeError(f"each value must be a finite number > 0, got {w!r}")
-        values.append(value)
-    return values
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -78,20 +40,32 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--taus", type=delays_s, help="pilot delays in s: 0.2,0.3 or 0.1:0.5:0.1 (default: the scenario's)"
     )
-    p.add_argument(
-        "--methods", type=methods, default=["foh"], help="hold methods: foh,zoh,tustin (default foh)"
+    add_list_argument(
+        p,
+        "--methods",
+        hold_methods,
+        "hold methods, spaces or commas: foh zoh tustin (default foh)",
+        default=["foh"],
+        metavar="METHOD",
     )
-    p.add_argument(
-        "--rates", type=positive_numbers, help="JSBSim rates in Hz: 60,120,240 (default: the scenario's)"
+    add_list_argument(
+        p,
+        "--rates",
+        rates_hz,
+        "JSBSim rates in Hz, spaces or commas: 60 120 240 (default: the scenario's)",
+        metavar="HZ",
     )
-    p.add_argument(
+    add_list_argument(
+        p,
         "--tolerances",
-        type=positive_numbers,
+        tolerances_deg,
+        "max|Δθ| tolerances in deg, spaces or commas "
+        f"(default {' '.join(f'{t:g}' for t in DEFAULT_TOLERANCES_DEG)})",
         default=list(DEFAULT_TOLERANCES_DEG),
-        help="max|Δθ| tolerances in deg (default 0.01,0.001)",
+        metavar="DEG",
     )
     p.add_argument("--duration", type=float, help="simulated duration in s (default: the scenario's)")
-    p.add_argument("--aircraft", help="catalogue aircraft")
+    p.add_argument("--aircraft", choices=catalogue.names(), help="catalogue aircraft (see `pitl aircraft`)")
     add_override_argument(p)
     p.add_argument("--no-linear", action="store_true", help="skip the linearised closed loop")
     p.add_argument("--json", action="store_true", help="print JSON")

@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 import aircraft as catalogue
-from sim.cli.arguments import add_override_argument
+from sim.cli.arguments import add_override_argument, input_device, live_mode
 from sim.cli.common import UsageError, usage_checked, writable_dir
 from sim.engine.interrupts import interrupts_as_keyboard_interrupt
 from sim.engine.run import InterruptedAfterRun
@@ -34,6 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--input",
         required=True,
+        type=input_device,
         metavar="DEVICE",
         help="joystick[:N] | gamepad[:N] | keyboard | replay:FILE (a CSV with columns time,stick)",
     )
@@ -54,10 +55,16 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def add_live_argument(p: argparse.ArgumentParser) -> None:
-    """``--live spawn|connect[:URL]|serve|none`` (checked when the command runs)."""
+    """``--live spawn|connect[:URL]|serve[:PORT]|none`` (checked by :func:`sim.cli.arguments.live_mode`).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+    """
     p.add_argument(
         "--live",
         default="none",
+        type=live_mode,
         metavar="MODE",
         help="stream the run to Rerun: spawn (a local viewer), connect[:URL] (a running viewer), "
         "serve[:PORT] (gRPC + web viewer), none (default)",
@@ -85,9 +92,8 @@ def _toml_string(text: str) -> str:
 
 def open_live(mode: str):
     """The Rerun stream of ``--live`` (a ``LiveStream``); a one-line note on stderr where it goes."""
-    from sim.realtime.live import describe, open_stream, parse_live
+    from sim.realtime.live import describe, open_stream
 
-    usage_checked(parse_live, mode)
     live = usage_checked(open_stream, mode)
     if live.stream is not None:
         print(describe(mode, live.url), file=sys.stderr)

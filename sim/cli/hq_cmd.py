@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import argparse
 
+import aircraft as catalogue
 from pilots.hq.evaluate import COMPARED
 from pilots.hq.levels import CATEGORIES
-from sim.cli.arguments import add_orders_argument, add_override_argument, add_plant_arguments
+from sim.cli.arguments import add_orders_argument, add_override_argument, add_plant_arguments, delay_s
 from sim.cli.common import UsageError, format_table, print_json, usage_checked, writable_dir
 
 CRITERIA = ("bandwidth", "loes", "cap", "dropback", "neal_smith", "smith_geddes")
@@ -20,10 +21,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Pitch handling-qualities criteria of JSBSim's theta/elevator linearisation at a "
         "scenario's trim point (or of --num/--den), with the exact delays and with each Padé order "
         "standing in for both; the smallest order that keeps each criterion's Level and numbers "
-        "(within 1 %%). Definitions and sources: docs/handling_qualities.md.",
+        "(within 1 %). Definitions and sources: docs/handling_qualities.md.",
     )
     p.add_argument("scenario", nargs="?", help="scenario file or shipped name (e.g. pitch_step)")
-    p.add_argument("--aircraft", help="catalogue aircraft (scenario mode)")
+    p.add_argument(
+        "--aircraft",
+        choices=catalogue.names(),
+        help="catalogue aircraft (scenario mode; see `pitl aircraft`)",
+    )
     add_override_argument(p, help="override a scenario key (scenario mode, repeatable)")
     add_plant_arguments(p, what="theta/delta or theta/Fs (instead of a SCENARIO)")
     p.add_argument("--n-alpha", type=float, help="n_alpha in g/rad for CAP (with --num/--den)")
@@ -38,7 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--fcs-delay", type=float, default=0.0, help="aircraft-side transport delay in s (default 0)"
     )
-    p.add_argument("--pilot-delay", type=float, default=0.3, help="Neal-Smith pilot delay in s (default 0.3)")
+    p.add_argument("--tau", type=delay_s, default=0.3, help="Neal-Smith pilot delay τ in s (default 0.3)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--out", default="out", help="folder for the PNGs (default: out)")
     p.add_argument("--no-plots", action="store_true", help="do not write PNGs")
@@ -56,7 +61,7 @@ def _compute(args: argparse.Namespace):
         "orders": args.orders,
         "category": args.category,
         "fcs_delay": args.fcs_delay,
-        "pilot_delay": args.pilot_delay,
+        "pilot_delay": args.tau,
     }
     from sim.studies.hq import hq_for_scenario, hq_for_transfer_function
 

@@ -9,8 +9,12 @@ from pathlib import Path
 import numpy as np
 
 from pilots import KINDS
-from sim.cli.arguments import number_list
-from sim.cli.common import UsageError, format_table, print_json, usage_checked, writable_dir
+from pilots.identification.model import NMS_SUFFIX
+from sim.cli.arguments import add_override_argument, number_list, parameter_values
+from sim.cli.common import format_table, print_json, usage_checked, writable_dir
+
+MODELS = (*KINDS, *(kind + NMS_SUFFIX for kind in KINDS))
+"""What ``--model`` takes: a pilot kind, or one with the neuromuscular mode (``+nms``)."""
 
 
 def _frequencies(text: str) -> list[float]:
@@ -34,19 +38,6 @@ def _window(text: str) -> tuple[float, float]:
     return lo, hi
 
 
-def _fixed(items: list[str]) -> dict[str, object]:
-    out: dict[str, object] = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        if not sep or not name.strip() or not value.strip():
-            raise UsageError(f"--fix takes NAME=VALUE (e.g. Tf=0.01 or element=rate), got {item!r}")
-        try:
-            out[name.strip()] = float(value)
-        except ValueError:
-            out[name.strip()] = value.strip()
-    return out
-
-
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "identify",
@@ -62,7 +53,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--model",
-        help=f"KIND or KIND+nms, KIND one of {', '.join(KINDS)} (default: the logs' pilot kind)",
+        choices=MODELS,
+        help=f"a pilot kind, or KIND{NMS_SUFFIX} with the neuromuscular mode (default: the logs' pilot kind)",
     )
     p.add_argument(
         "--free",
@@ -72,12 +64,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="NAME",
         help="also fit these parameters with defaults (e.g. Tf)",
     )
-    p.add_argument(
-        "--fix",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="hold a parameter at a value (repeatable; crossover needs element=...)",
+    add_override_argument(
+        p, "--fix", help="hold a parameter at a value, e.g. Tf=0.01 (repeatable; crossover needs element=...)"
     )
     p.add_argument("--time", help="CSV: the time column (s)")
     p.add_argument("--error", help="CSV: the error column (pilot input); logs: default 'error'")
@@ -124,7 +112,7 @@ def handle(args: argparse.Namespace) -> int:
         sources,
         args.model,
         args.free,
-        _fixed(args.fix),
+        parameter_values(args.fix),
         window_s=args.window,
         skip_periods=args.skip_periods,
     )

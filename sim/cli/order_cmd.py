@@ -6,7 +6,7 @@ import argparse
 import math
 import sys
 
-from pilots._checks import MAX_PADE_ORDER
+from pilots import MAX_PADE_ORDER
 from pilots.order import CRITERIA, DEFAULT_W_MAX, GRIDS, OrderResult, minimum_order
 from sim.cli.arguments import add_plant_arguments
 from sim.cli.common import UsageError, format_table, print_json, usage_checked

@@ -1,10 +1,11 @@
 """``pitl review``: MCAP run logs, or a sweep folder, → one Rerun recording with an embedded layout.
 
-Where the recording goes are Rerun's own script options (``rr.script_add_args``:
-``--save PATH``, ``--connect`` / ``--url URL``, ``--serve``, ``--stdout``, ``--headless``)
-plus ``--spawn`` (a new viewer) and ``-o PATH`` (the short form of ``--save``); with none
-of them the recording is saved to ``review.rrd``. ``rr.script_setup`` opens the output
-and ``rr.script_teardown`` keeps a ``--serve`` server up until Ctrl-C.
+Where the recording goes: one of ``-o/--save PATH``, ``--spawn`` (a new viewer),
+``--connect`` / ``--url URL``, ``--serve``, ``--stdout``; with none of them it is saved to
+``review.rrd``. These are the options ``rr.script_setup`` reads (Rerun's script options,
+``rr.script_add_args``, but for its ``--headless``: saving a file is the default here, and
+``--spawn`` asks for a viewer). ``rr.script_setup`` opens the output and
+``rr.script_teardown`` keeps a ``--serve`` server up until Ctrl-C.
 """
 
 from __future__ import annotations
@@ -17,14 +18,15 @@ import sys
 import uuid
 from pathlib import Path
 
-from sim.cli.common import UsageError, usage_checked, writable_file
+from sim.cli.arguments import selector, viewer_url
+from sim.cli.common import UsageError, writable_file
 
 DEFAULT_SAVE = "review.rrd"
 _OUTPUTS = ("--save", "--spawn", "--connect/--url", "--serve", "--stdout")
 
 
-class _SaveShort(argparse.Action):
-    """``-o PATH``: ``--save PATH``, remembering which spelling named the file (for messages)."""
+class _Save(argparse.Action):
+    """``-o/--save PATH``, remembering which spelling named the file (for messages)."""
 
     def __call__(self, parser, namespace, values, option_string=None) -> None:  # type: ignore[override]
         namespace.save = values
@@ -48,36 +50,61 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--select",
         action="append",
         default=[],
+        type=selector,
         metavar="KEY=VALUE",
         help="keep runs whose metadata match (repeatable; VALUE may be a,b): "
         "e.g. order=4, delay=pade:4, aircraft=c172p, status=completed; for a sweep "
         "folder, summary.csv columns choose the full-rate runs",
     )
-    p.defer_arguments(add_output_arguments)  # imports rerun: only when `pitl review` runs
+    add_output_arguments(p)
     p.set_defaults(handler=handle, save_flag="--save")
 
 
 def add_output_arguments(parser: argparse.ArgumentParser) -> None:
-    """Rerun's script options (``rr.script_add_args``), ``-o`` for ``--save`` and ``--spawn``.
+    """Where the recording goes: the attributes ``rr.script_setup`` reads, at most one given.
 
-    Rerun's own log lines are off (``RUST_LOG=off`` unless set): pitl reports what failed
-    in one line, e.g. a ``--connect`` URL where no viewer listens.
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
     """
-    os.environ.setdefault("RUST_LOG", "off")  # read when rerun is first imported
-    import rerun as rr
-
-    rr.script_add_args(parser)  # --headless --connect --serve --url --save --stdout
     parser.add_argument(
-        "-o", dest="save", action=_SaveShort, metavar="PATH", help=f"same as --save (default {DEFAULT_SAVE})"
+        "-o",
+        "--save",
+        action=_Save,
+        metavar="PATH",
+        help=f"save the recording to the .rrd file PATH (default {DEFAULT_SAVE})",
     )
-    parser.add_argument("--spawn", action="store_true", help="stream to a new Rerun viewer instead of a file")
+    parser.add_argument("--spawn", action="store_true", help="stream to a new Rerun viewer")
+    parser.add_argument(
+        "--connect", action="store_true", help="stream to a running Rerun viewer (default address)"
+    )
+    parser.add_argument(
+        "--url",
+        type=viewer_url,
+        metavar="URL",
+        help="stream to the running Rerun viewer at URL (--connect to it)",
+    )
+    parser.add_argument(
+        "--serve",
+        action="store_true",
+        help="serve the recording to a web viewer from this process until Ctrl-C",
+    )
+    parser.add_argument(
+        "--stdout",
+        action="store_true",
+        help="write the recording to stdout (e.g. | rerun -); pitl's lines go to stderr",
+    )
 
 
 def choose_output(args: argparse.Namespace) -> None:
     """Settle ``args`` for ``rr.script_setup``: one output, a .rrd file if none was chosen.
 
     ``--url URL`` means ``--connect`` to it; ``--spawn`` is script_setup's fallback
-    (no other output, not headless).
+    (no other output, not ``headless``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
 
     Raises
     ------
@@ -85,22 +112,21 @@ def choose_output(args: argparse.Namespace) -> None:
         More than one output given.
     """
     if args.url is not None:
-        from sim.review.recording import check_viewer_url
-
-        usage_checked(check_viewer_url, args.url, "--url")
         args.connect = True
     given = (args.save is not None, args.spawn, args.connect, args.serve, args.stdout)
     names = (args.save_flag, *_OUTPUTS[1:])
     chosen = [flag for flag, on in zip(names, given, strict=True) if on]
     if len(chosen) > 1:
         raise UsageError(f"give one output of {', '.join(_OUTPUTS)}, got {' and '.join(chosen)}")
-    if args.spawn:
-        args.headless = False
-    elif not chosen:
+    args.headless = not args.spawn
+    if not chosen:
         args.save = DEFAULT_SAVE
 
 
 def handle(args: argparse.Namespace) -> int:
+    # Rerun's own log lines are off: pitl reports what failed in one line (e.g. no viewer
+    # at a --connect URL); RUST_LOG is read when rerun is first imported
+    os.environ.setdefault("RUST_LOG", "off")
     import rerun as rr
 
     from sim.logs.run_log import find_logs, read_logs

@@ -9,7 +9,14 @@ import sys
 import time
 from pathlib import Path
 
-from sim.cli.arguments import add_orders_argument, add_override_argument, delays_s
+from sim.cli.arguments import (
+    add_list_argument,
+    add_orders_argument,
+    add_override_argument,
+    delays_s,
+    grid_item,
+    tolerances_deg,
+)
 from sim.cli.common import UsageError, usage_checked, writable_dir
 from sim.engine.interrupts import interrupts_as_keyboard_interrupt
 from sim.sweep.grid import build_points, parse_grid, parse_orders, parse_taus
@@ -40,20 +47,23 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--taus", type=delays_s, metavar="TAUS", help="delays in s: 0.1:0.5:0.05 (stop included) or 0.2,0.3"
     )
     p.add_argument(
-        "--exact", action="store_true", help="run the exact-delay baselines (always on: deviations need them)"
-    )
-    p.add_argument(
         "--grid",
         action="append",
         default=[],
+        type=grid_item,
         metavar="KEY=V1,V2",
         help="also sweep a scenario key, e.g. pilot.params.Kp=0.04,0.08 or "
         "=0.02:0.1:0.02 (start:stop:step, stop included; repeatable)",
     )
     add_override_argument(p, help="fixed scenario override, e.g. pilot.params.Kp=0.05 (repeatable)")
     p.add_argument("--duration", type=float, help="run length in s")
-    p.add_argument(
-        "--tolerances", help="max|Δθ| tolerances in deg for min_order.csv (default 0.1,0.01,0.001)"
+    add_list_argument(
+        p,
+        "--tolerances",
+        tolerances_deg,
+        "max|Δθ| tolerances in deg for min_order.csv, spaces or commas "
+        f"(default {' '.join(f'{t:g}' for t in DEFAULT_TOLERANCES)})",
+        metavar="DEG",
     )
     p.add_argument(
         "--no-predict",
@@ -74,16 +84,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--resume", action="store_true", help="run only the runs missing from summary.csv (same sweep only)"
     )
     p.set_defaults(handler=handle)
-
-
-def _tolerances(text: str) -> list[float]:
-    try:
-        tols = [float(t) for t in text.split(",") if t.strip()]
-    except ValueError:
-        raise UsageError(f"--tolerances must be a comma list of numbers, got {text!r}") from None
-    if not tols or any(not t > 0 for t in tols):
-        raise UsageError(f"--tolerances must be > 0 deg, got {text!r}")
-    return tols
 
 
 def _pool(args: argparse.Namespace):
@@ -135,13 +135,14 @@ def _apply_sweep_file(args: argparse.Namespace) -> None:
     if settings is not None:
         if "scenario" not in settings:
             raise UsageError(f"{args.scenario}: [sweep] table has no scenario")
-        args.scenario = settings["scenario"]
+        sweep_file, args.scenario = args.scenario, settings["scenario"]
         for name, parse in (("orders", parse_orders), ("taus", parse_taus)):
             if getattr(args, name) is None and name in settings:
                 setattr(args, name, usage_checked(parse, settings[name]))
-        for name in ("duration", "tolerances"):
-            if getattr(args, name) is None and name in settings:
-                setattr(args, name, settings[name])
+        if args.duration is None and "duration" in settings:
+            args.duration = settings["duration"]
+        if args.tolerances is None and "tolerances" in settings:
+            args.tolerances = _file_tolerances(sweep_file, settings["tolerances"])
         args.set = settings.get("set", []) + args.set
         file_grid = [
             g
@@ -153,7 +154,15 @@ def _apply_sweep_file(args: argparse.Namespace) -> None:
         if getattr(args, name) is None:
             raise UsageError(f"--{name} is required (or set {name} in a sweep file's [sweep] table)")
     if args.tolerances is None:
-        args.tolerances = ",".join(f"{t:g}" for t in DEFAULT_TOLERANCES)
+        args.tolerances = list(DEFAULT_TOLERANCES)
+
+
+def _file_tolerances(path: str, text: str) -> list[float]:
+    """A sweep file's ``tolerances``, spelt and checked as ``--tolerances``."""
+    try:
+        return tolerances_deg(text)
+    except argparse.ArgumentTypeError as exc:
+        raise UsageError(f"{path}: [sweep] tolerances: {exc}") from None
 
 
 def _settings(
@@ -175,7 +184,7 @@ def handle(args: argparse.Namespace) -> int:
     _apply_sweep_file(args)
     orders, taus = args.orders, args.taus
     grid = usage_checked(parse_grid, args.grid)
-    tolerances = _tolerances(args.tolerances)
+    tolerances = args.tolerances
     if args.duration is not None and not args.duration > 0:
         raise UsageError(f"--duration must be > 0 s, got {args.duration:g}")
     points = usage_checked(

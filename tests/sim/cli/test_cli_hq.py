@@ -57,17 +57,21 @@ def test_no_phase_crossing_is_null_with_a_note(pitl_main):
         (["--num", "1,0,0", "--den", "1,1"], "improper"),
         (["--num", "1", "--den", "1,0", "--category", "D"], "--category"),
         (["--num", "1", "--den", "1,0", "--fcs-delay", "-0.1"], "--fcs-delay"),
-        (["--num", "1", "--den", "1,0", "--pilot-delay", "-1"], "--pilot-delay"),
+        (["--num", "1", "--den", "1,0", "--tau", "-1"], "argument --tau: the delay must be"),
         # inside 0..10 s but below pitl's stated delay range: a subnormal delay overflowed
         (
-            ["--num", "1", "--den", "1,0", "--pilot-delay", "1e-310"],
-            "--pilot-delay must be a number in [0.0001, 10] s",
+            ["--num", "1", "--den", "1,0", "--tau", "1e-310"],
+            "argument --tau: the delay must be a number in [0.0001, 10] s, got 1e-310",
         ),
         (
             ["--num", "1", "--den", "1,0", "--fcs-delay", "1e-320"],
             "--fcs-delay must be a number in [0.0001, 10] s",
         ),
-        (["--num", "1", "--den", "1,0", "--pilot-delay", "nan"], "--pilot-delay"),
+        (["--num", "1", "--den", "1,0", "--tau", "nan"], "argument --tau: the delay must be"),
+        # a flag is spelt out: --pilot is no abbreviation of the Neal-Smith delay --tau (was --pilot-delay)
+        (["--num", "1", "--den", "1,0", "--pilot", "0.2"], "unrecognized arguments: --pilot"),
+        (["--num", "1", "--den", "1,0", "--pilot-delay", "0.2"], "unrecognized arguments: --pilot-delay"),
+        (["pitch_step", "--aircraft", "nosuch"], "argument --aircraft: invalid choice: 'nosuch'"),
         (["--num", "1", "--den", "1,0", "--orders", "0"], "--orders"),
         pytest.param(
             ["pitch_step", "--set", "trim_overrides.speed_kts=25.0"], "trim", marks=pytest.mark.jsbsim

@@ -100,7 +100,12 @@ def test_a_csv_with_given_frequencies_and_a_fixed_parameter(pitl_main, tmp_path)
             ["--frequencies", "0.314159265359,0.471238898038", "--model", "PD-1O-TD"],
             "forcing lines",
         ),
-        ("unknown model", ["--forcing", "f", "--model", "PID"], "--model must be a pilot kind"),
+        ("unknown model", ["--forcing", "f", "--model", "PID"], "argument --model: invalid choice: 'PID'"),
+        (
+            "bad --fix",
+            ["--forcing", "f", "--model", "P-TD", "--fix", "tau"],
+            "argument --fix: override 'tau'",
+        ),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(pitl_main, tmp_path, case, extra, expected):
@@ -115,6 +120,21 @@ def test_bad_input_is_one_line_and_exit_2(pitl_main, tmp_path, case, extra, expe
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("pitl: error:"), proc.stderr
     assert expected in lines[0]
+
+
+@pytest.mark.parametrize(
+    "extra, expected",
+    [
+        (["--model", "PID"], "argument --model: invalid choice: 'PID'"),
+        (["--model", "P-TD+nm"], "argument --model: invalid choice: 'P-TD+nm'"),
+        (["--fix", "Tf"], "argument --fix: override 'Tf' must look like key=value"),
+    ],
+)
+def test_model_and_fix_are_checked_before_the_inputs_are_read(pitl_main, tmp_path, extra, expected):
+    proc = pitl_main("identify", tmp_path / "missing.csv", *extra, "--no-plots")
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.count("\n") == 1 and expected in proc.stderr, proc.stderr
+    assert "missing.csv" not in proc.stderr
 
 
 def test_nan_in_a_column_is_refused(pitl_main, tmp_path):
