@@ -137,16 +137,22 @@ def test_hostile_set_overrides(pitl_main, tmp_path, scenario, overrides, shown):
 FLAG_CASES = [
     (["run", "pitch_step", "--duration", "inf"], ["'duration_s'", "(0, 3600] s", "got inf"]),
     (["run", "pitch_step", "--duration", "1e400"], ["'duration_s'", "got inf"]),
-    (["run", "pitch_step", "--tau", "1e9"], ["'pilot.delay.tau'", "[0.0001, 10] s", "got 1000000000.0"]),
-    (["run", "pitch_step", "--tau", "abc"], ["--tau", "invalid float value: 'abc'"]),
+    (
+        ["run", "pitch_step", "--tau", "1e9"],
+        ["argument --tau: the delay must be a number in [0.0001, 10] s", "got 1000000000.0"],
+    ),
+    (["run", "pitch_step", "--tau", "abc"], ["argument --tau: 'abc' is not a number"]),
     (["run", "pitch_step", "--delay", "pade:0"], ["'pade:0'", "1..500", "got '0'"]),
     (["run", "pitch_step", "--delay", "pade:1e9"], ["'pade:1e9'", "1..500", "got '1e9'"]),
-    (["pade", "--tau", "1e-310", "--order", "2", "--json"], ["tau", "[0.0001, 10] s", "got 1e-310"]),
+    (
+        ["pade", "--tau", "1e-310", "--order", "2", "--json"],
+        ["argument --tau: the delay must be a number in [0.0001, 10] s", "got 1e-310"],
+    ),
     (["pade", "--tau", "0.5", "--order", "2", "--dt", "1e-300"], ["dt", "[1e-06, 10] s", "got 1e-300"]),
     (["pade", "--tau", "0.5", "--order", "2", "--dt", "inf"], ["dt", "[1e-06, 10] s", "got inf"]),
     (
         ["order", "--num", "1", "--den", "1", "1", "--tau", "1e-310", "--delta", "0.01"],
-        ["tau", "[0.0001, 10] s", "got 1e-310"],
+        ["argument --tau: the delay must be a number in [0.0001, 10] s", "got 1e-310"],
     ),
     # below 1e-12 the order search never ends (the error is rounding noise): stated range instead
     (

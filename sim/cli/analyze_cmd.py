@@ -16,6 +16,7 @@ from sim.cli.arguments import (
     add_orders_argument,
     add_override_argument,
     add_plant_arguments,
+    delay_s,
     parameter_values,
 )
 from sim.cli.common import UsageError, format_table, print_json, usage_checked, writable_dir
@@ -40,7 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_override_argument(
         p, "--param", help="pilot parameter, e.g. Kp=0.04 (repeatable; with a SCENARIO: pilot.params.Kp=0.04)"
     )
-    p.add_argument("--tau", type=float, help="pilot reaction delay in s (default: the scenario's, or 0.3)")
+    p.add_argument("--tau", type=delay_s, help="pilot reaction delay in s (default: the scenario's, or 0.3)")
     p.add_argument("--aircraft", choices=catalogue.names(), help="catalogue aircraft (scenario mode)")
     add_override_argument(p, help="override a scenario key (scenario mode, repeatable)")
     add_orders_argument(p, DEFAULT_ORDERS)
@@ -55,8 +56,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _setup(args: argparse.Namespace) -> tuple[PilotSpec, object, str, dict]:
     """(pilot spec, plant, name, plant description) from the arguments."""
-    if args.tau is not None and not args.tau > 0:
-        raise UsageError(f"--tau must be a number > 0 s, got {args.tau:g}")
     params = parameter_values(args.param)
     if (args.num is None) != (args.den is None):
         raise UsageError("--num and --den go together")

@@ -33,6 +33,7 @@ import re
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
+from pilots import MAX_DELAY_S, MIN_DELAY_S, check_range
 from pilots.errors import PitlError
 
 T = TypeVar("T")
@@ -243,6 +244,10 @@ def add_orders_argument(parser: argparse.ArgumentParser, default: Sequence[int] 
     )
 
 
+DELAY_RANGE = f"{MIN_DELAY_S:g} to {MAX_DELAY_S:g} s"
+"""The delays pitl takes (:data:`pilots.MIN_DELAY_S`, :data:`pilots.MAX_DELAY_S`), for the help."""
+
+
 def delay_s(text: str) -> float:
     """One delay τ in s, inside pitl's stated range (:func:`pilots.check_range`).
 
@@ -256,14 +261,15 @@ def delay_s(text: str) -> float:
 
     Raises
     ------
-    ValueError
-        Not a number (argparse: ``invalid delay_s value``).
     argparse.ArgumentTypeError
-        Outside [:data:`pilots.MIN_DELAY_S`, :data:`pilots.MAX_DELAY_S`] (NaN too).
+        Not a number, or outside [:data:`pilots.MIN_DELAY_S`, :data:`pilots.MAX_DELAY_S`] (NaN too).
     """
-    from pilots import MAX_DELAY_S, MIN_DELAY_S, check_range
-
-    value = float(text)
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a number; give a delay in s ({DELAY_RANGE})"
+        ) from None
     return _library(lambda v: check_range(v, "the delay", MIN_DELAY_S, MAX_DELAY_S, " s"), value)
 
 

@@ -8,7 +8,7 @@ import sys
 
 from pilots import MAX_PADE_ORDER
 from pilots.order import CRITERIA, DEFAULT_W_MAX, GRIDS, OrderResult, minimum_order
-from sim.cli.arguments import add_plant_arguments
+from sim.cli.arguments import DELAY_RANGE, add_plant_arguments, delay_s
 from sim.cli.common import UsageError, format_table, print_json, usage_checked
 
 
@@ -23,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "Section 2.1 algorithm over [0, ω_x]; may demand thousands).",
     )
     add_plant_arguments(p, required=True, what="G0")
-    p.add_argument("--tau", type=float, required=True, help="delay in s (> 0)")
+    p.add_argument("--tau", type=delay_s, required=True, help=f"delay in s ({DELAY_RANGE})")
     p.add_argument("--delta", type=float, required=True, help="tolerance δ (> 0)")
     p.add_argument(
         "--w-max",
@@ -73,7 +73,7 @@ def _progress(stream):
 
 def handle(args: argparse.Namespace) -> int:
     num, den = args.num, args.den
-    for option, value in (("--tau", args.tau), ("--delta", args.delta), ("--w-max", args.w_max)):
+    for option, value in (("--delta", args.delta), ("--w-max", args.w_max)):
         if not (math.isfinite(value) and value > 0):
             raise UsageError(f"{option} must be a finite number > 0, got {value:g}")
     progress = _progress(sys.stderr)

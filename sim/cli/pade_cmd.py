@@ -7,6 +7,7 @@ import argparse
 import numpy as np
 
 from pilots import PadeApproximant, PadeDelay
+from sim.cli.arguments import DELAY_RANGE, delay_s
 from sim.cli.common import format_table, print_json, usage_checked
 
 ACCURACY = 1e-9
@@ -18,7 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="poles and accuracy of a Padé delay approximant",
         description=f"Poles (rad/s), all-pass check and the band where |exp(-jωτ) - P_n(jω)| < {ACCURACY:g}.",
     )
-    p.add_argument("--tau", type=float, required=True, help="delay in s (> 0)")
+    p.add_argument("--tau", type=delay_s, required=True, help=f"delay in s ({DELAY_RANGE})")
     p.add_argument("--order", type=int, required=True, help="Padé order, 1..500")
     p.add_argument(
         "--dt", type=float, default=None, help="also discretise at this sample time (s) and check stability"

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import aircraft as catalogue
 from pilots.errors import PitlError
-from sim.cli.arguments import add_override_argument, delay, delay_list
+from sim.cli.arguments import DELAY_RANGE, add_override_argument, delay, delay_list, delay_s
 from sim.cli.common import UsageError, format_table, print_json, tty_progress, usage_checked, writable_dir
 from sim.cli.fly_cmd import add_live_argument, fly_and_report
 from sim.engine.interrupts import interrupts_as_keyboard_interrupt
@@ -51,7 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--aircraft", choices=catalogue.names(), help="catalogue aircraft (see `pitl aircraft`)")
     p.add_argument("--pilot", help="pilot kind, e.g. P-TD, PD-1O-TD, or package.module:Class")
     p.add_argument("--delay", type=delay, metavar="DELAY", help="exact | none | pade:N")
-    p.add_argument("--tau", type=float, help="pilot reaction delay in s")
+    p.add_argument("--tau", type=delay_s, help=f"pilot reaction delay in s ({DELAY_RANGE})")
     add_override_argument(p)
     p.add_argument("--duration", type=float, help="run length in s")
     p.add_argument("--out", default="out", help="output folder (default: out)")
@@ -76,8 +76,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _spec(args: argparse.Namespace) -> RunSpec:
     if args.duration is not None and not args.duration > 0:
         raise UsageError(f"--duration must be > 0 s, got {args.duration:g}")
-    if args.tau is not None and not args.tau > 0:
-        raise UsageError(f"--tau must be > 0 s, got {args.tau:g}")
     return usage_checked(
         RunSpec.from_scenario,
         args.scenario,

@@ -147,8 +147,14 @@ def test_crossover_tuning(pitl_main, tmp_path):
         (["--num", "1,0,0", "--den", "1,0"], "improper"),
         (["--num", "", "--den", "1,0"], "argument --num: no coefficient in ''"),
         (["--num", "1", "--den", "0"], "denominator is zero"),
-        (["--num", "1", "--den", "1,0", "--tau", "0"], "--tau must be a number > 0"),
-        (["--num", "1", "--den", "1,0", "--tau", "-0.2"], "--tau must be a number > 0"),
+        (
+            ["--num", "1", "--den", "1,0", "--tau", "0"],
+            "argument --tau: the delay must be a number in [0.0001, 10] s",
+        ),
+        (
+            ["--num", "1", "--den", "1,0", "--tau", "-0.2"],
+            "argument --tau: the delay must be a number in [0.0001, 10] s",
+        ),
         (
             ["--num", "1", "--den", "1,0", "--pilot", "XX", "--param", "Kp=1"],
             "argument --pilot: invalid choice: 'XX'",
@@ -160,7 +166,7 @@ def test_crossover_tuning(pitl_main, tmp_path):
         (["--num", "1", "--den", "1,0"], "needs parameter 'Kp'"),
         (["nosuch_scenario"], "not found"),
         ([], "give a SCENARIO"),
-        (["pitch_step", "--tau", "0"], "--tau must be a number > 0"),
+        (["pitch_step", "--tau", "0"], "argument --tau: the delay must be a number in [0.0001, 10] s"),
         (["pitch_step", "--pilot", "YY"], "argument --pilot: invalid choice: 'YY'"),
     ],
 )
