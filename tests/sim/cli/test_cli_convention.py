@@ -1,5 +1,9 @@
 """One command-line convention: every subcommand takes the same spellings.
 
+The parser itself is walked (``build_parser``): every value has a ``type=`` or ``choices=``,
+one flag is one kind of value, no abbreviations. Those tests need no JSBSim; the ones that
+fly (or call a flying subcommand) carry the ``jsbsim`` marker.
+
 In this process through ``sim.cli.main`` (``pitl_main``); real `pitl` processes where only a
 process shows it (``sweep``'s workers, ``--version`` from the metadata on the path, ``review``).
 
@@ -10,6 +14,7 @@ Truth used: for L(s) = Kp·e^{-sτ}/s the gain crossover is ω_c = Kp, the phase
 
 from __future__ import annotations
 
+import argparse
 import csv
 import importlib.metadata
 import json
@@ -22,12 +27,12 @@ import pytest
 import aircraft as catalogue
 from pilots import KINDS
 from pilots.order import CRITERIA, GRIDS
+from sim.cli import build_parser
+from sim.cli.arguments import parameter_values
+from sim.cli.common import UsageError
 from sim.engine.spec import RunSpec
 from sim.logs.recorder import run_logged
 from sim.review.recording import APP_ID
-
-# most tests here fly a short run (run, sweep, review, analyze of a scenario)
-pytestmark = pytest.mark.jsbsim
 
 os.environ.setdefault("RERUN_ANALYTICS", "0")
 
@@ -62,6 +67,7 @@ def _check_order(data: dict) -> None:
     assert data["order"] == 5 and data["criterion"] == "signed"
 
 
+@pytest.mark.jsbsim
 @pytest.mark.parametrize(
     "command, spellings, check",
     [
@@ -81,6 +87,7 @@ def test_polynomial_spellings_are_the_same_everywhere(pitl_main, tmp_path, comma
 
 
 # -- Padé orders: ranges and lists ----------------------------------------------------------
+@pytest.mark.jsbsim
 @pytest.mark.parametrize("spelling", ["1-3,8", "1,2,3,8", "8,1-3", "3,2,1,8,8"])
 def test_analyze_orders_ranges_and_lists(pitl_main, tmp_path, spelling):
     args = "analyze --num 1 --den 1 0 --param Kp=2 --no-plots --json".split()
@@ -120,6 +127,7 @@ def _sweep_rows(pitl, out, orders: str) -> tuple[list[dict], dict]:
     return rows, json.loads((out / "sweep.json").read_text())["settings"]
 
 
+@pytest.mark.jsbsim
 def test_orders_ranges_and_lists_in_analyze_and_sweep(pitl, pitl_main, tmp_path):
     for i, spelling in enumerate(["1-2", "1,2"]):
         args = "analyze --num 1 --den 1,0 --param Kp=2 --no-plots --json".split()
@@ -134,6 +142,7 @@ def test_orders_ranges_and_lists_in_analyze_and_sweep(pitl, pitl_main, tmp_path)
 
 
 # -- delays: exact, none, pade:N in --delay and --compare ---------------------------------------
+@pytest.mark.jsbsim
 def test_delay_spellings_in_run_and_compare(pitl_main, tmp_path):
     common = ["--duration", "0.5", "--no-log", "--out", tmp_path, "--json"]
     for text, kind, order in (("pade:2", "pade", 2), ("exact", "exact", None), ("none", "none", None)):
@@ -146,6 +155,7 @@ def test_delay_spellings_in_run_and_compare(pitl_main, tmp_path):
 
 
 # -- key=value overrides: --set in run, sweep and analyze ---------------------------------------
+@pytest.mark.jsbsim
 def test_set_in_run_and_analyze(pitl_main, tmp_path):
     args = ["run", "pitch_step", "--set", "pilot.params.Kp=0.05", "--duration", "0.5", "--no-log", "--json"]
     run = _json(pitl_main(*args, "--out", tmp_path))
@@ -160,6 +170,7 @@ def test_set_in_run_and_analyze(pitl_main, tmp_path):
 
 # -- a bad spelling: one line naming the flag, found before anything is loaded -----------------
 # "nosuch" is no scenario: the flag's error must come first (argparse), not "not found".
+@pytest.mark.jsbsim
 @pytest.mark.parametrize(
     "args, words",
     [
@@ -197,27 +208,214 @@ def test_order_frequency_grid_is_freq_grid(pitl_main):
     assert "--grid" not in pitl_main("order", "--help").stdout
 
 
-# -- enumerations: choices=, one line, exit 2 ---------------------------------------------------
-ORDER_01 = "order --num 1 --den 1 1 --tau 0.5 --delta 0.1".split()
+# -- every value is parsed when the command line is, by a type= or choices= ----------------
+def _parsers() -> dict[str, argparse.ArgumentParser]:
+    """Every subcommand's parser (``pitl SUB``), walked from the real ``pitl`` parser."""
+    parser = build_parser()
+    (sub,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    return dict(sub.choices)
+
+
+def _value_actions(parser: argparse.ArgumentParser) -> list[argparse.Action]:
+    """The options and positionals that take a value (not flags, not --help)."""
+    return [a for a in parser._actions if a.nargs != 0 and not isinstance(a, argparse._HelpAction)]
+
+
+def _name(action: argparse.Action) -> str:
+    return action.option_strings[-1] if action.option_strings else action.dest
+
+
+# free text, judged when it is used: paths, names the inputs define, an address, an import path
+FREE_TEXT = {
+    **{(c, "scenario"): "scenario file or shipped name" for c in ("run", "analyze", "sweep", "hq")},
+    **{(c, "scenario"): "scenario file or shipped name" for c in ("convergence", "fly")},
+    ("review", "paths"): "log files and folders",
+    ("identify", "inputs"): "log and CSV files",
+    **{(c, "--out"): "output folder" for c in ("run", "demo", "paper", "analyze", "sweep", "hq")},
+    **{(c, "--out"): "output folder" for c in ("convergence", "identify", "fly")},
+    ("review", "--save"): "output file",
+    ("run", "--pilot"): "a built-in kind or package.module:Class (imported when the run starts)",
+    ("sweep", "--scheduler"): "a Dask scheduler's address (probed when the sweep starts)",
+    **{("identify", f): "a column of the CSV inputs" for f in ("--time", "--error", "--output", "--forcing")},
+    ("identify", "--free"): "parameter names of the --model",
+}
+
+
+def test_every_value_is_parsed_on_the_command_line():
+    """A flag (or positional) that takes a value has a ``type=`` or ``choices=``: its spelling is
+    refused before anything is read. A new flag without either fails here unless it is free text."""
+    unparsed = sorted(
+        (command, _name(a))
+        for command, parser in _parsers().items()
+        for a in _value_actions(parser)
+        if a.choices is None and a.type in (None, str) and (command, _name(a)) not in FREE_TEXT
+    )
+    assert unparsed == []
+    listed = {(c, _name(a)) for c, parser in _parsers().items() for a in _value_actions(parser)}
+    assert set(FREE_TEXT) <= listed  # no stale entry
+
+
+def test_a_flag_has_one_parser_in_every_subcommand():
+    """The same flag is the same kind of value everywhere (``--grid`` was a frequency grid in
+    ``order`` and scenario keys in ``sweep``; ``--tau`` is one delay parser)."""
+    seen: dict[str, dict[tuple, list[str]]] = {}
+    for command, parser in _parsers().items():
+        for a in parser._actions:
+            for flag in a.option_strings:
+                key = (a.type, None if a.choices is None else tuple(a.choices), a.nargs, type(a))
+                seen.setdefault(flag, {}).setdefault(key, []).append(command)
+    # analyze takes the built-in kinds only (it linearises them); run also a package.module:Class
+    differing = {flag: sorted(map(sorted, kinds.values())) for flag, kinds in seen.items() if len(kinds) > 1}
+    assert differing == {"--pilot": [["analyze"], ["run"]]}
+    assert set(seen["--grid"][next(iter(seen["--grid"]))]) == {"sweep"}
+
+
+CHOICES = [
+    pytest.param(command, a, id=f"{command} {_name(a)}")
+    for command, parser in _parsers().items()
+    for a in _value_actions(parser)
+    if a.choices is not None
+]
+
+
+@pytest.mark.parametrize("command, action", CHOICES)
+def test_enumerations_are_choices(command, action):
+    """Every enumeration refuses an unknown value in one line listing what is allowed, and
+    ``--help`` shows the choices (argparse's ``{a,b,c}``)."""
+    flag = _name(action)
+    with pytest.raises(UsageError) as refused:
+        build_parser().parse_args([command, flag, "nosuch"])
+    line = str(refused.value)
+    shown = "nosuch" if action.type is None else action.type("nosuch")  # hq --category: upper case
+    assert "\n" not in line and f"argument {flag}: invalid choice: '{shown}'" in line, line
+    for choice in action.choices:  # argparse quotes the choices in some Python versions only
+        assert repr(choice) in line or f" {choice}" in line, (choice, line)
+    assert "{" + ",".join(action.choices) + "}" in _parsers()[command].format_help()
+
+
+def test_the_known_enumerations_are_among_them():
+    """The audit's list: a walk that found none of these would prove nothing."""
+    found = {(c, _name(a)) for c, a in (p.values for p in CHOICES)}
+    expected = {
+        ("order", "--criterion"),
+        ("order", "--freq-grid"),
+        ("analyze", "--pilot"),
+        ("hq", "--category"),
+    }
+    expected |= {(c, "--aircraft") for c in ("run", "analyze", "hq", "convergence", "fly")}
+    expected |= {("identify", "--model")}
+    assert expected <= found
+    by_name = {(c, _name(a)): a for c, a in (p.values for p in CHOICES)}
+    assert tuple(by_name[("order", "--criterion")].choices) == CRITERIA
+    assert tuple(by_name[("order", "--freq-grid")].choices) == GRIDS
+    assert tuple(by_name[("analyze", "--pilot")].choices) == tuple(KINDS)
+    assert list(by_name[("run", "--aircraft")].choices) == list(catalogue.names())
+
+
+@pytest.mark.jsbsim  # the marker check counts every `pitl convergence` as flying; it is refused first
+def test_an_unknown_aircraft_is_refused_before_the_scenario_is_read(pitl_main, tmp_path):
+    for command in ("hq", "convergence"):
+        line = _one_line_exit_2(pitl_main(command, "pitch_step", "--aircraft", "nosuch", cwd=tmp_path))
+        assert f"pitl {command}: argument --aircraft: invalid choice: 'nosuch'" in line
+        assert "scenario" not in line
+
+
+# -- a flag is spelt out: no abbreviations ------------------------------------------------------
+def test_every_parser_refuses_abbreviations():
+    assert build_parser().allow_abbrev is False
+    assert [c for c, parser in _parsers().items() if parser.allow_abbrev] == []
 
 
 @pytest.mark.parametrize(
-    "args, flag, allowed",
+    "argv, word",
     [
-        ([*ORDER_01, "--criterion", "best"], "--criterion", CRITERIA),
-        ([*ORDER_01, "--freq-grid", "coarse"], "--freq-grid", GRIDS),
-        (["analyze", "--num", "1", "--den", "1", "0", "--pilot", "PID"], "--pilot", tuple(KINDS)),
-        (["analyze", "pitch_step", "--aircraft", "b52"], "--aircraft", tuple(catalogue.names())),
-        (["run", "pitch_step", "--aircraft", "b52"], "--aircraft", tuple(catalogue.names())),
+        # was accepted as --pilot-delay (exit 0), while --pilot is the pilot kind in run and analyze
+        (["hq", "--num", "10", "--den", "0.4", "1", "--pilot", "0.2", "--no-plots"], "--pilot"),
+        (
+            ["order", "--num", "1", "--den", "1", "1", "--tau", "0.5", "--delta", "0.1", "--crit", "abs"],
+            "--crit",
+        ),
+        (["run", "pitch_step", "--dur", "1"], "--dur"),
+        (["review", "out", "--sav", "x.rrd"], "--sav"),
     ],
 )
-def test_enumerations_are_choices(pitl_main, tmp_path, args, flag, allowed):
-    out = ["--out", tmp_path] if args[0] != "order" else []
-    line = _one_line_exit_2(pitl_main(*args, *out))
-    assert f"argument {flag}: invalid choice: '{args[-1]}'" in line
-    for choice in allowed:  # argparse quotes the choices in some Python versions only
-        assert repr(choice) in line or f" {choice}" in line, (choice, line)
-    assert "{" + ",".join(allowed) + "}" in pitl_main(args[0], "--help").stdout  # the help lists them
+def test_an_abbreviation_is_refused_with_exit_2(argv, word):
+    with pytest.raises(UsageError, match=f"unrecognized arguments: {word}"):
+        build_parser().parse_args(argv)
+
+
+def test_an_abbreviation_through_main_is_one_line_exit_2(pitl_main):
+    line = _one_line_exit_2(
+        pitl_main("hq", "--num", "10", "--den", "0.4", "1", "--pilot", "0.2", "--no-plots")
+    )
+    assert line == "pitl: error: pitl: unrecognized arguments: --pilot"  # (0.2 is taken for the SCENARIO)
+    assert pitl_main("hq", "--num", "10", "--den", "0.4", "1", "--tau", "0.2", "--no-plots").returncode == 0
+
+
+# -- lists of numbers: spaces or commas, as --num/--den -------------------------------------------
+@pytest.mark.parametrize(
+    "argv, dest, value",
+    [
+        (["convergence", "s", "--rates", "60 120"], "rates", [60.0, 120.0]),
+        (["convergence", "s", "--rates", "60,120"], "rates", [60.0, 120.0]),
+        (["convergence", "s", "--rates", "60", "120"], "rates", [60.0, 120.0]),
+        (["convergence", "s", "--tolerances", "0.01,", "0.001"], "tolerances", [0.01, 0.001]),
+        (["convergence", "s", "--methods", "foh zoh", "tustin"], "methods", ["foh", "zoh", "tustin"]),
+        (["sweep", "s", "--out", "x", "--tolerances", "0.1 0.01"], "tolerances", [0.1, 0.01]),
+        (["sweep", "s", "--out", "x", "--tolerances", "0.1", "0.01"], "tolerances", [0.1, 0.01]),
+        (["analyze", "--num", "1", "--den", "1 0"], "den", [1.0, 0.0]),
+    ],
+)
+def test_number_lists_take_spaces_or_commas_everywhere(argv, dest, value):
+    assert getattr(build_parser().parse_args(argv), dest) == value
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["convergence", "s", "--rates", "60 x"], ["argument --rates", "'x' is not a rate > 0"]),
+        (["convergence", "s", "--tolerances", "0"], ["argument --tolerances", "'0' is not a tolerance > 0"]),
+        (["sweep", "s", "--out", "x", "--tolerances", "-1"], ["argument --tolerances", "'-1'"]),
+        (["sweep", "s", "--out", "x", "--tolerances", ""], ["argument --tolerances", "no tolerance in ''"]),
+        (["convergence", "s", "--methods", "foh,abc"], ["argument --methods", "got 'abc'"]),
+        (["sweep", "s", "--out", "x", "--grid", "pilot.params.Kp"], ["argument --grid", "key=v1,v2"]),
+        (
+            ["sweep", "s", "--out", "x", "--grid", "pilot.delay.tau=0.1,0.2"],
+            ["argument --grid", "--orders/--taus"],
+        ),
+        (["sweep", "s", "--out", "x", "--exact"], ["unrecognized arguments: --exact"]),
+        (["run", "s", "--live", "spawn:1"], ["argument --live", "takes no argument"]),
+        (["fly", "s", "--input", "mouse"], ["argument --input", "joystick[:N]"]),
+        (["review", "out", "--select", "order"], ["argument --select", "key=value"]),
+        (["review", "out", "--headless"], ["unrecognized arguments: --headless"]),
+        (["identify", "in.csv", "--fix", "Tf"], ["argument --fix", "key=value"]),
+        (["identify", "in.csv", "--model", "P-TD+nmss"], ["argument --model", "invalid choice: 'P-TD+nmss'"]),
+        (["hq", "--tau", "0"], ["argument --tau", "[0.0001, 10] s"]),
+        (["pade", "--tau", "20", "--order", "2"], ["argument --tau", "[0.0001, 10] s", "got 20.0"]),
+    ],
+)
+def test_a_bad_value_is_refused_by_the_parser(argv, words):
+    with pytest.raises(UsageError) as refused:
+        build_parser().parse_args(argv)
+    for word in words:
+        assert word in str(refused.value), str(refused.value)
+
+
+def test_identify_fix_is_the_override_parser():
+    """``--fix`` reads VALUE as ``--set``/``--param`` do (a TOML literal, bare words strings)."""
+    args = build_parser().parse_args(["identify", "in.csv", "--fix", "Tf=0.01", "--fix", "element=rate"])
+    assert parameter_values(args.fix) == {"Tf": 0.01, "element": "rate"}
+    assert parameter_values(["T1=1", "on=true", 'label="1"']) == {"T1": 1.0, "on": True, "label": "1"}
+
+
+def test_review_o_is_the_short_form_of_save():
+    review = _parsers()["review"]
+    (save,) = [a for a in review._actions if a.dest == "save"]
+    assert save.option_strings == ["-o", "--save"]
+    assert "-o PATH, --save PATH" in review.format_help()
+    for flag in ("-o", "--save"):
+        args = build_parser().parse_args(["review", "out", flag, "r.rrd"])
+        assert (args.save, args.save_flag) == ("r.rrd", flag)
 
 
 # -- --version from the package metadata ------------------------------------------------------
@@ -255,6 +453,7 @@ def _runs_in(path) -> set[str]:
     return {c.entity_path.split("/")[2] for c in chunks if c.entity_path.startswith("/run/")}
 
 
+@pytest.mark.jsbsim
 def test_review_save_o_and_default_write_a_readable_rrd(pitl, logdir, tmp_path):
     for flag, name in (("--save", "sub/saved.rrd"), ("-o", "sub/short.rrd"), (None, "review.rrd")):
         args = [] if flag is None else [flag, tmp_path / name]
@@ -264,6 +463,7 @@ def test_review_save_o_and_default_write_a_readable_rrd(pitl, logdir, tmp_path):
         assert _runs_in(tmp_path / name) == RUNS
 
 
+@pytest.mark.jsbsim
 def test_review_stdout_writes_rrd_bytes_to_a_pipe(pitl_script, logdir, tmp_path):
     res = subprocess.run(
         [str(pitl_script), "review", str(logdir), "--stdout"], capture_output=True, cwd=tmp_path, timeout=120
@@ -276,6 +476,7 @@ def test_review_stdout_writes_rrd_bytes_to_a_pipe(pitl_script, logdir, tmp_path)
     assert not (tmp_path / "review.rrd").exists()
 
 
+@pytest.mark.jsbsim
 @pytest.mark.parametrize(
     "args, words",
     [
