@@ -84,7 +84,7 @@ def test_aircraft_list(pitl):
         (["--delay", "pade:x"], "'pade:x'"),
         (["--delay", "fast"], "'fast'"),
         (["--duration", "-5"], "--duration must be > 0 s, got -5"),
-        (["--tau", "0"], "--tau must be > 0 s"),
+        (["--tau", "0"], "argument --tau: the delay must be a number in [0.0001, 10] s, got 0.0"),
         (["--set", "trim_overrides.speed_kts=25"], "cannot be trimmed"),
         (["--compare", "pade:1,pade:1"], "twice"),
     ],

@@ -18,7 +18,9 @@ def test_review_url_is_checked(pitl_main, tmp_path, url):
 def test_live_connect_url_is_checked(pitl_main, tmp_path, url):
     res = pitl_main("run", "pitch_step", "--realtime", "--live", f"connect:{url}", "--out", tmp_path)
     assert res.returncode == 2, res.stderr
-    assert res.stderr.count("\n") == 1 and "--live connect:URL" in res.stderr, res.stderr
+    assert (
+        res.stderr.count("\n") == 1 and "argument --live: connect:URL needs a viewer address" in res.stderr
+    ), res.stderr
     assert not list(tmp_path.glob("*.mcap"))  # refused before anything flew
 
 
