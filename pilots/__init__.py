@@ -4,7 +4,7 @@ Pure numerics: no JSBSim, no I/O. python-control and scipy are used to *build* b
 never inside ``step()``.
 """
 
-from ._checks import MAX_DELAY_S, MAX_PADE_ORDER, MIN_DELAY_S, check_range, describe_huge
+from ._checks import MAX_DELAY_S, MAX_PADE_ORDER, MIN_DELAY_S, as_real_number, check_range, describe_huge
 from .blocks import DISCRETISATION_METHODS, DiscreteBlock, LinearBlock, Series, discretise
 from .delays import DelaySpec, ExactDelay, PadeDelay, delay_samples
 from .models import CROSSOVER_ELEMENTS, KINDS, PilotBlock, PilotSpec
@@ -28,6 +28,7 @@ __all__ = [
     "PilotBlock",
     "PilotSpec",
     "Series",
+    "as_real_number",
     "check_range",
     "clear_caches",
     "delay_samples",

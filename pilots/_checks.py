@@ -58,7 +58,7 @@ def check_order(order: object, name: str = "order") -> int:
 
 def check_positive(value: object, name: str) -> float:
     """Return ``value`` as a finite float > 0 or raise."""
-    number = _as_float(value, name)
+    number = as_real_number(value, name)
     if not (math.isfinite(number) and number > 0):
         raise ConfigError(f"{name} must be a finite number > 0, got {value!r}")
     return number
@@ -66,7 +66,7 @@ def check_positive(value: object, name: str) -> float:
 
 def check_nonnegative(value: object, name: str) -> float:
     """Return ``value`` as a finite float >= 0 or raise."""
-    number = _as_float(value, name)
+    number = as_real_number(value, name)
     if not (math.isfinite(number) and number >= 0):
         raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
     return number
@@ -74,7 +74,7 @@ def check_nonnegative(value: object, name: str) -> float:
 
 def check_finite(value: object, name: str) -> float:
     """Return ``value`` as a finite float or raise."""
-    number = _as_float(value, name)
+    number = as_real_number(value, name)
     if not math.isfinite(number):
         raise ConfigError(f"{name} must be a finite number, got {value!r}")
     return number
@@ -82,7 +82,7 @@ def check_finite(value: object, name: str) -> float:
 
 def check_range(value: object, name: str, lo: float, hi: float, unit: str = "") -> float:
     """Return ``value`` as a float in [lo, hi] (both finite) or raise naming the range."""
-    number = _as_float(value, name)
+    number = as_real_number(value, name)
     if not lo <= number <= hi:  # NaN fails too
         raise ConfigError(f"{name} must be a number in [{lo:g}, {hi:g}]{unit}, got {value!r}")
     return number
@@ -108,7 +108,23 @@ def check_delay_samples(tau: float, dt: float) -> None:
         )
 
 
-def _as_float(value: object, name: str) -> float:
+def as_real_number(value: object, name: str) -> float:
+    """``value`` as a float: any real number but a bool (ranges are the caller's to check).
+
+    Parameters
+    ----------
+    value : object
+        The value given.
+    name : str
+        Its name in the error message.
+
+    Raises
+    ------
+    ConfigTypeError
+        Not a real number (a string, a bool, None, a complex number).
+    ConfigError
+        An integer or fraction beyond the float range.
+    """
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ConfigTypeError(f"{name} must be a real number, got {value!r}")
     try:

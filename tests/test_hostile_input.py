@@ -1,7 +1,6 @@
 """Hostile input: every bad value is one line and exit 2 (or a pitl error from the API).
 
-Issue 11 items 5-6 and issue 13 item 2. Each case names the key or flag and the
-value in its message; no raw library text reaches the user. Nothing here flies
+Each case names the key or flag and the value in its message; no raw library text reaches the user. Nothing here flies
 JSBSim for more than half a second: validation happens before anything is flown.
 The commands run in this process (``pitl_main``); a closed stdout needs a real process.
 """
@@ -32,15 +31,17 @@ RAW_TEXTS = (
 )
 
 
-def assert_one_line_exit_2(out: subprocess.CompletedProcess, *shown: str) -> None:
-    """Exit 2, exactly one stderr line naming everything in ``shown``, no raw library text."""
-    lines = out.stderr.strip().splitlines()
-    assert out.returncode == 2, out.stderr[-2000:]
-    assert len(lines) == 1, out.stderr[-2000:]
-    for text in shown:
-        assert text in lines[0], (text, lines[0])
-    for raw in RAW_TEXTS:
-        assert raw not in out.stderr, (raw, out.stderr)
+@pytest.fixture
+def bad_input(one_line_exit_2):
+    """``bad_input(out, *shown)``: ``one_line_exit_2``, and no raw library text (:data:`RAW_TEXTS`)."""
+
+    def check(out: subprocess.CompletedProcess, *shown: str) -> str:
+        line = one_line_exit_2(out, *shown)
+        for raw in RAW_TEXTS:
+            assert raw not in out.stderr, (raw, out.stderr)
+        return line
+
+    return check
 
 
 # -- scenario keys overridden on the command line -------------------------------------------
@@ -124,12 +125,12 @@ SET_CASES = [
     "scenario, overrides, shown", SET_CASES, ids=[f"{s}:{' '.join(o)[:40]}" for s, o, _ in SET_CASES]
 )
 @pytest.mark.jsbsim
-def test_hostile_set_overrides(pitl_main, tmp_path, scenario, overrides, shown):
+def test_hostile_set_overrides(bad_input, pitl_main, tmp_path, scenario, overrides, shown):
     args = ["run", scenario, "--out", tmp_path, "--no-log"]
     for o in overrides:
         args += ["--set", o]
     out = pitl_main(*args)
-    assert_one_line_exit_2(out, *shown)
+    bad_input(out, *shown)
     assert not list(tmp_path.glob("**/*.mcap"))
 
 
@@ -171,10 +172,10 @@ FLAG_CASES = [
     [pytest.param(a, s, marks=[pytest.mark.jsbsim] if a[0] == "run" else []) for a, s in FLAG_CASES],
     ids=[" ".join(a)[:50] for a, _ in FLAG_CASES],
 )
-def test_hostile_flags(pitl_main, tmp_path, args, shown):
+def test_hostile_flags(bad_input, pitl_main, tmp_path, args, shown):
     if args[0] == "run":
         args = [*args, "--out", tmp_path, "--no-log"]
-    assert_one_line_exit_2(pitl_main(*args), *shown)
+    bad_input(pitl_main(*args), *shown)
 
 
 # -- scenario files written here ----------------------------------------------------------------
@@ -204,26 +205,26 @@ FILE_CASES = [
 
 @pytest.mark.parametrize("label, content, shown", FILE_CASES, ids=[c[0] for c in FILE_CASES])
 @pytest.mark.jsbsim
-def test_hostile_scenario_files(pitl_main, tmp_path, label, content, shown):
+def test_hostile_scenario_files(bad_input, pitl_main, tmp_path, label, content, shown):
     path = tmp_path / f"{label}.toml"
     path.write_bytes(content)
     out = pitl_main("run", path, "--out", tmp_path / "out", "--no-log")
-    assert_one_line_exit_2(out, str(path), *shown)
+    bad_input(out, str(path), *shown)
 
 
 @pytest.mark.jsbsim
-def test_a_missing_scenario_path_is_an_error_not_the_shipped_one(pitl_main, tmp_path):
+def test_a_missing_scenario_path_is_an_error_not_the_shipped_one(bad_input, pitl_main, tmp_path):
     missing = tmp_path / "nowhere" / "pitch_step.toml"
     out = pitl_main("run", missing, "--out", tmp_path, "--duration", "0.2", "--no-log")
-    assert_one_line_exit_2(out, f"scenario '{missing}' not found")
+    bad_input(out, f"scenario '{missing}' not found")
     out = pitl_main(
         "run", "pitch_step.toml", "--out", tmp_path, "--duration", "0.2", "--no-log", cwd=tmp_path
     )  # a path relative to the cwd, which has no such file
-    assert_one_line_exit_2(out, "scenario 'pitch_step.toml' not found")
+    bad_input(out, "scenario 'pitch_step.toml' not found")
 
 
 @pytest.mark.jsbsim
-def test_scenario_name_never_writes_outside_out(pitl_main, tmp_path):
+def test_scenario_name_never_writes_outside_out(bad_input, pitl_main, tmp_path):
     out_dir = tmp_path / "a" / "b"
     out = pitl_main(
         "run",
@@ -235,28 +236,28 @@ def test_scenario_name_never_writes_outside_out(pitl_main, tmp_path):
         "--set",
         'name="../../escaped"',
     )
-    assert_one_line_exit_2(out, "'name'", "'../../escaped'")
+    bad_input(out, "'name'", "'../../escaped'")
     assert not [p for p in tmp_path.rglob("*") if p.is_file()]
 
 
 @pytest.mark.jsbsim
-def test_default_name_from_a_hostile_file_name_is_rejected(pitl_main, tmp_path):
+def test_default_name_from_a_hostile_file_name_is_rejected(bad_input, pitl_main, tmp_path):
     path = tmp_path / (".hidden" + ".toml")
     path.write_text(STEP_TASK)
     out = pitl_main("run", path, "--out", tmp_path / "out", "--no-log")
-    assert_one_line_exit_2(out, "'name'", "defaults to the file name", "got '.hidden'")
+    bad_input(out, "'name'", "defaults to the file name", "got '.hidden'")
 
 
 # -- OS errors on outputs ------------------------------------------------------------------------
 @pytest.mark.jsbsim
-def test_outputs_in_the_way_are_one_line_naming_the_path(pitl_main, tmp_path):
+def test_outputs_in_the_way_are_one_line_naming_the_path(bad_input, pitl_main, tmp_path):
     a_file = tmp_path / "a_file"
     a_file.write_text("x")
-    assert_one_line_exit_2(
+    bad_input(
         pitl_main("run", "pitch_step", "--out", a_file, "--duration", "0.2"),
         f"--out '{a_file}' is a file, not a folder",
     )
-    assert_one_line_exit_2(
+    bad_input(
         pitl_main("run", "pitch_step", "--out", a_file / "sub", "--duration", "0.2"),
         f"'{a_file / 'sub'}'",
         "Not a directory",
@@ -264,20 +265,16 @@ def test_outputs_in_the_way_are_one_line_naming_the_path(pitl_main, tmp_path):
     out_dir = tmp_path / "out"
     (out_dir / "pitch_step_c172p_exact.mcap").mkdir(parents=True)  # a folder where the log goes
     out = pitl_main("run", "pitch_step", "--out", out_dir, "--duration", "0.2")
-    assert_one_line_exit_2(out, str(out_dir / "pitch_step_c172p_exact.mcap"), "Is a directory")
+    bad_input(out, str(out_dir / "pitch_step_c172p_exact.mcap"), "Is a directory")
 
 
 @pytest.mark.jsbsim
-def test_review_output_in_the_way(pitl_main, tmp_path):
+def test_review_output_in_the_way(bad_input, pitl_main, tmp_path):
     assert pitl_main("run", "pitch_step", "--out", tmp_path, "--duration", "0.2").returncode == 0
-    assert_one_line_exit_2(
-        pitl_main("review", tmp_path, "-o", tmp_path), f"-o '{tmp_path}' is a folder, not a file"
-    )
+    bad_input(pitl_main("review", tmp_path, "-o", tmp_path), f"-o '{tmp_path}' is a folder, not a file")
     blocker = tmp_path / "blocker"
     blocker.write_text("x")
-    assert_one_line_exit_2(
-        pitl_main("review", tmp_path, "-o", blocker / "r.rrd"), f"'{blocker}' is a file, not a folder"
-    )
+    bad_input(pitl_main("review", tmp_path, "-o", blocker / "r.rrd"), f"'{blocker}' is a file, not a folder")
 
 
 # -- closed stdout and internal errors ----------------------------------------------------------
@@ -350,10 +347,10 @@ def test_an_os_error_on_a_path_is_exit_2_naming_it(pitl_main, broken_pade, tmp_p
     assert out.stderr == f"pitl: error: 'a.partial' -> {str(tmp_path)!r}: Is a directory\n"
 
 
-def test_a_missing_input_file_is_one_line_naming_it(pitl_main, tmp_path):
+def test_a_missing_input_file_is_one_line_naming_it(bad_input, pitl_main, tmp_path):
     missing = tmp_path / "nowhere" / "run.csv"
     out = pitl_main("identify", missing, "--model", "P-TD", "--no-plots")
-    assert_one_line_exit_2(out, str(missing), "no such file")
+    bad_input(out, str(missing), "no such file")
 
 
 # -- the API checks too -----------------------------------------------------------------------
@@ -436,7 +433,7 @@ def test_runspec_from_config_checks(key, value, shown):
 def test_runspec_from_scenario_checks_the_api_numbers():
     from sim.engine.spec import RunSpec
 
-    with pytest.raises(ConfigTypeError, match="duration must be a number, got 'long'"):
+    with pytest.raises(ConfigTypeError, match="duration must be a real number, got 'long'"):
         RunSpec.from_scenario("pitch_step", duration="long")
     with pytest.raises(ConfigError, match=r"'duration_s' must be in \(0, 3600\] s, got inf"):
         RunSpec.from_scenario("pitch_step", duration=math.inf)

@@ -104,8 +104,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("pitl: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except Exception:
-        return _bug()
+    except Exception as exc:
+        return _bug(exc)
 
 
 def _bad_input(message: str) -> int:
@@ -119,7 +119,7 @@ def _os_error(exc: OSError) -> int:
     Call it from the ``except`` clause that caught ``exc`` (a bug prints its traceback).
     """
     if exc.filename is None:
-        return _bug()
+        return _bug(exc)
     return _bad_input(_os_error_line(exc))
 
 
@@ -131,9 +131,23 @@ def _os_error_line(exc: OSError) -> str:
     return f"{str(exc.filename)!r}: {reason}"
 
 
-def _bug() -> int:
+def _bug(exc: BaseException) -> int:
+    """An exception that is nobody's bad input: the traceback, a one-line hint, exit 3.
+
+    The hint blames pitl unless the exception came out of a custom pilot's constructor
+    (:func:`sim.engine.custom_pilot.failed_pilot_kind`): then it names that class.
+    """
+    from sim.engine.custom_pilot import failed_pilot_kind
+
     traceback.print_exc()
-    print(BUG_HINT, file=sys.stderr)
+    kind = failed_pilot_kind(exc)
+    if kind is None:
+        print(BUG_HINT, file=sys.stderr)
+    else:
+        print(
+            f"pitl: custom pilot {kind!r} raised in its constructor (see the traceback above)",
+            file=sys.stderr,
+        )
     return EXIT_BUG
 
 

@@ -123,6 +123,23 @@ def choose_output(args: argparse.Namespace) -> None:
         args.save = DEFAULT_SAVE
 
 
+def _spawn_viewer(args: argparse.Namespace) -> None:
+    """``--spawn``: start the viewer and wait until it listens, then stream to it (``--connect``).
+
+    Rerun's own spawn looks for the viewer on ``PATH`` only, and when the viewer cannot open
+    a window (no display) the recording waits for it for ever, deaf to Ctrl-C and SIGTERM;
+    pitl's start finds the viewer next to this interpreter and fails in one line instead.
+    """
+    if not args.spawn:
+        return
+    from sim.realtime.live import DEFAULT_URL, SERVE_PORT, spawn_viewer
+
+    spawn_viewer(
+        SERVE_PORT, flag="--spawn", instead="use --save PATH and open it with rerun PATH, or --serve"
+    )
+    args.spawn, args.connect, args.url = False, True, DEFAULT_URL
+
+
 def handle(args: argparse.Namespace) -> int:
     # Rerun's own log lines are off: pitl reports what failed in one line (e.g. no viewer
     # at a --connect URL); RUST_LOG is read when rerun is first imported
@@ -165,6 +182,7 @@ def handle(args: argparse.Namespace) -> int:
     if args.save is not None:
         writable_file(args.save, args.save_flag)
     blueprint = make_blueprint(chosen, run_names(chosen))
+    _spawn_viewer(args)
     rec = rr.script_setup(args, APP_ID, recording_id=recording_id(chosen), default_blueprint=blueprint)
     log_runs(rec, chosen)
     _flush(rec, args)
@@ -231,6 +249,7 @@ def _review_sweep(args: argparse.Namespace, say) -> int:
     states = bool(args.select)  # the pilot states only for runs picked by name
     blueprint = blueprint_for(rows, grid_keys, logs, full_ids, states)
     rid = str(uuid.UUID(hashlib.sha256(str(folder.resolve()).encode()).hexdigest()[:32]))
+    _spawn_viewer(args)
     rec = rr.script_setup(args, APP_ID, recording_id=rid, default_blueprint=blueprint)
     log_sweep(rec, rows, grid_keys, logs, full_ids, _min_order_markdown(folder / "min_order.csv"), states)
     _flush(rec, args)

@@ -8,14 +8,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import numbers
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import aircraft as catalogue
 import scenarios
-from pilots import DelaySpec, PilotSpec, describe_huge
+from pilots import DelaySpec, PilotSpec, as_real_number
 from pilots.errors import ConfigError, ConfigTypeError
 
 HUMAN_KIND = "human"
@@ -24,17 +23,6 @@ HUMAN_KIND = "human"
 
 def _frozen(value: Any) -> Any:
     return json.loads(json.dumps(value))
-
-
-def _number(value: Any, name: str) -> float:
-    """``value`` as a float (any real number: the scenario's ranges judge it), or a ConfigTypeError."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ConfigTypeError(f"{name} must be a number, got {value!r}")
-    try:
-        return float(value)
-    except OverflowError:  # only an int too large for a float overflows
-        whole = int(value)  # type: ignore[call-overload]  # typeshed's numbers.Real lacks __int__
-        raise ConfigError(f"{name} must be a finite number, got {describe_huge(whole)}") from None
 
 
 def _checked_pilot(key: str, source: str, build: Callable[[], object]) -> None:
@@ -120,9 +108,9 @@ class RunSpec:
         if pilot is not None:
             extra.insert(0, f'pilot.kind="{pilot}"')
         if duration is not None:
-            extra.append(f"duration_s={_number(duration, 'duration')!r}")
+            extra.append(f"duration_s={as_real_number(duration, 'duration')!r}")
         if tau is not None:
-            extra.append(f"pilot.delay.tau={_number(tau, 'tau')!r}")
+            extra.append(f"pilot.delay.tau={as_real_number(tau, 'tau')!r}")
         config = scenarios.load(scenario, extra)
         if delay is not None:
             parsed = DelaySpec.parse(

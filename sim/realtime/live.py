@@ -163,8 +163,17 @@ def _listening(port: int) -> bool:
     return True
 
 
-def spawn_viewer(port: int, timeout: float = 15.0) -> subprocess.Popen | None:
+def spawn_viewer(
+    port: int,
+    timeout: float = 15.0,
+    flag: str = "--live spawn",
+    instead: str = "use --live serve and a browser, or --live connect:URL",
+) -> subprocess.Popen | None:
     """Start the native Rerun viewer listening on ``port`` (None if something listens there already).
+
+    The viewer is rerun-sdk's ``rerun`` executable (on ``PATH``, else next to this
+    interpreter); it is started in a session of its own, so Ctrl-C in the terminal stops
+    pitl and not the viewer.
 
     Parameters
     ----------
@@ -172,6 +181,10 @@ def spawn_viewer(port: int, timeout: float = 15.0) -> subprocess.Popen | None:
         The viewer's gRPC port.
     timeout : float
         Seconds to wait for it to listen.
+    flag : str
+        The option that asked for the viewer, named in the error.
+    instead : str
+        What to use instead, said in the error.
 
     Raises
     ------
@@ -194,8 +207,7 @@ def spawn_viewer(port: int, timeout: float = 15.0) -> subprocess.Popen | None:
             if viewer.poll() is None:
                 viewer.kill()
             raise ConfigError(
-                f"--live spawn: the Rerun viewer did not start (exit {viewer.poll()}; no display?): "
-                "use --live serve and a browser, or --live connect:URL"
+                f"{flag}: the Rerun viewer did not start (exit {viewer.poll()}; no display?): {instead}"
             )
         time.sleep(0.05)
     return viewer

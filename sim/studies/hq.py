@@ -36,7 +36,7 @@ def _check_delays(fcs_delay: float, pilot_delay: float) -> tuple[float, float]:
     """The FCS delay (0, or a delay in pitl's stated range) and the pilot delay (in the range)."""
     if fcs_delay != 0:
         fcs_delay = check_range(fcs_delay, "--fcs-delay", MIN_DELAY_S, MAX_DELAY_S, " s (or 0: none)")
-    return float(fcs_delay), check_range(pilot_delay, "--pilot-delay", MIN_DELAY_S, MAX_DELAY_S, " s")
+    return float(fcs_delay), check_range(pilot_delay, "--tau", MIN_DELAY_S, MAX_DELAY_S, " s")
 
 
 def _evaluate(plant, orders, category, fcs_delay, pilot_delay, **extra) -> dict:

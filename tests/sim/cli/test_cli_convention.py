@@ -30,8 +30,6 @@ from pilots.order import CRITERIA, GRIDS
 from sim.cli import build_parser
 from sim.cli.arguments import parameter_values
 from sim.cli.common import UsageError
-from sim.engine.spec import RunSpec
-from sim.logs.recorder import run_logged
 from sim.review.recording import APP_ID
 
 os.environ.setdefault("RERUN_ANALYTICS", "0")
@@ -40,14 +38,6 @@ os.environ.setdefault("RERUN_ANALYTICS", "0")
 def _json(res: subprocess.CompletedProcess) -> dict:
     assert res.returncode == 0, res.stderr
     return json.loads(res.stdout)
-
-
-def _one_line_exit_2(res: subprocess.CompletedProcess) -> str:
-    assert res.returncode == 2, res.stdout + res.stderr
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("pitl: error:"), res.stderr
-    assert "Traceback" not in res.stderr and res.stdout == ""
-    return lines[0]
 
 
 # -- polynomials: --num 10 --den 0.4 1 and --den 0.4,1 ------------------------------------
@@ -95,9 +85,9 @@ def test_analyze_orders_ranges_and_lists(pitl_main, tmp_path, spelling):
     assert list(data["orders"]) == ["1", "2", "3", "8"]
 
 
-def _refused(pitl_main, tmp_path, args, *words) -> None:
+def _refused(one_line_exit_2, pitl_main, tmp_path, args, *words) -> None:
     """``pitl ARGS`` is one line naming the words, exit 2, before a (missing) scenario is read."""
-    line = _one_line_exit_2(pitl_main(*args, cwd=tmp_path))
+    line = one_line_exit_2(pitl_main(*args, cwd=tmp_path))
     for word in words:
         assert word in line, line
     assert "not found" not in line
@@ -128,7 +118,7 @@ def _sweep_rows(pitl, out, orders: str) -> tuple[list[dict], dict]:
 
 
 @pytest.mark.jsbsim
-def test_orders_ranges_and_lists_in_analyze_and_sweep(pitl, pitl_main, tmp_path):
+def test_orders_ranges_and_lists_in_analyze_and_sweep(one_line_exit_2, pitl, pitl_main, tmp_path):
     for i, spelling in enumerate(["1-2", "1,2"]):
         args = "analyze --num 1 --den 1,0 --param Kp=2 --no-plots --json".split()
         data = _json(pitl_main(*args, "--orders", spelling, cwd=tmp_path))
@@ -137,13 +127,20 @@ def test_orders_ranges_and_lists_in_analyze_and_sweep(pitl, pitl_main, tmp_path)
         assert sorted(r["order"] for r in rows) == ["", "1", "2"]  # the exact baseline has no order
         assert settings["orders"] == [1, 2] and settings["set"] == ["pilot.params.Kp=0.05"]
     for command in (["analyze", "nosuch"], ["sweep", "nosuch", "--out", "x"]):
-        _refused(pitl_main, tmp_path, [*command, "--orders", "2-1"], "argument --orders", "'2-1' is reversed")
+        _refused(
+            one_line_exit_2,
+            pitl_main,
+            tmp_path,
+            [*command, "--orders", "2-1"],
+            "argument --orders",
+            "'2-1' is reversed",
+        )
     assert not (tmp_path / "x").exists()
 
 
 # -- delays: exact, none, pade:N in --delay and --compare ---------------------------------------
 @pytest.mark.jsbsim
-def test_delay_spellings_in_run_and_compare(pitl_main, tmp_path):
+def test_delay_spellings_in_run_and_compare(one_line_exit_2, pitl_main, tmp_path):
     common = ["--duration", "0.5", "--no-log", "--out", tmp_path, "--json"]
     for text, kind, order in (("pade:2", "pade", 2), ("exact", "exact", None), ("none", "none", None)):
         delay = _json(pitl_main("run", "pitch_step", "--delay", text, *common))["spec"]["pilot"]["delay"]
@@ -151,12 +148,19 @@ def test_delay_spellings_in_run_and_compare(pitl_main, tmp_path):
     data = _json(pitl_main("run", "pitch_step", "--compare", "pade:1,none", *common))
     assert data["baseline"] == "exact" and [r["delay"] for r in data["runs"]] == ["pade:1", "none"]
     for flag in ("--delay", "--compare"):
-        _refused(pitl_main, tmp_path, ["run", "nosuch", flag, "pade:x"], f"argument {flag}", "'pade:x'")
+        _refused(
+            one_line_exit_2,
+            pitl_main,
+            tmp_path,
+            ["run", "nosuch", flag, "pade:x"],
+            f"argument {flag}",
+            "'pade:x'",
+        )
 
 
 # -- key=value overrides: --set in run, sweep and analyze ---------------------------------------
 @pytest.mark.jsbsim
-def test_set_in_run_and_analyze(pitl_main, tmp_path):
+def test_set_in_run_and_analyze(one_line_exit_2, pitl_main, tmp_path):
     args = ["run", "pitch_step", "--set", "pilot.params.Kp=0.05", "--duration", "0.5", "--no-log", "--json"]
     run = _json(pitl_main(*args, "--out", tmp_path))
     assert run["spec"]["pilot"]["params"]["Kp"] == 0.05
@@ -164,7 +168,14 @@ def test_set_in_run_and_analyze(pitl_main, tmp_path):
     analysis = _json(pitl_main(*args, cwd=tmp_path))
     assert analysis["pilot"]["params"]["Kp"] == 0.05
     for command in (["run", "nosuch"], ["analyze", "nosuch"], ["sweep", "nosuch", "--out", "x"]):
-        _refused(pitl_main, tmp_path, [*command, "--set", "pilot.params.Kp"], "argument --set", "key=value")
+        _refused(
+            one_line_exit_2,
+            pitl_main,
+            tmp_path,
+            [*command, "--set", "pilot.params.Kp"],
+            "argument --set",
+            "key=value",
+        )
     assert not (tmp_path / "x").exists()
 
 
@@ -189,8 +200,8 @@ def test_set_in_run_and_analyze(pitl_main, tmp_path):
         (["analyze", "nosuch", "--num", "nan", "--den", "1"], ["argument --num", "'nan'"]),
     ],
 )
-def test_bad_spelling_names_the_flag_before_the_scenario(pitl_main, tmp_path, args, words):
-    line = _one_line_exit_2(pitl_main(*args, cwd=tmp_path))
+def test_bad_spelling_names_the_flag_before_the_scenario(one_line_exit_2, pitl_main, tmp_path, args, words):
+    line = one_line_exit_2(pitl_main(*args, cwd=tmp_path))
     for word in words:
         assert word in line, line
     assert "not found" not in line
@@ -198,12 +209,12 @@ def test_bad_spelling_names_the_flag_before_the_scenario(pitl_main, tmp_path, ar
 
 
 # -- renamed flag: order's frequency grid is --freq-grid, --grid is the sweep's -----------------
-def test_order_frequency_grid_is_freq_grid(pitl_main):
+def test_order_frequency_grid_is_freq_grid(one_line_exit_2, pitl_main):
     base = "order --num 10 --den 0.4 1 --tau 0.5 --delta 0.002 --criterion signed".split()
     data = _json(pitl_main(*base, "--freq-grid", "paper", "--json"))
     assert data["order"] == 5 and data["grid"] == "paper"
     assert data["dP"][0] == pytest.approx(4.764223, rel=1e-6)  # the paper's Table 1, n = 1
-    line = _one_line_exit_2(pitl_main(*base, "--grid", "paper"))
+    line = one_line_exit_2(pitl_main(*base, "--grid", "paper"))
     assert "unrecognized arguments: --grid paper" in line
     assert "--grid" not in pitl_main("order", "--help").stdout
 
@@ -313,9 +324,9 @@ def test_the_known_enumerations_are_among_them():
 
 
 @pytest.mark.jsbsim  # the marker check counts every `pitl convergence` as flying; it is refused first
-def test_an_unknown_aircraft_is_refused_before_the_scenario_is_read(pitl_main, tmp_path):
+def test_an_unknown_aircraft_is_refused_before_the_scenario_is_read(one_line_exit_2, pitl_main, tmp_path):
     for command in ("hq", "convergence"):
-        line = _one_line_exit_2(pitl_main(command, "pitch_step", "--aircraft", "nosuch", cwd=tmp_path))
+        line = one_line_exit_2(pitl_main(command, "pitch_step", "--aircraft", "nosuch", cwd=tmp_path))
         assert f"pitl {command}: argument --aircraft: invalid choice: 'nosuch'" in line
         assert "scenario" not in line
 
@@ -344,8 +355,8 @@ def test_an_abbreviation_is_refused_with_exit_2(argv, word):
         build_parser().parse_args(argv)
 
 
-def test_an_abbreviation_through_main_is_one_line_exit_2(pitl_main):
-    line = _one_line_exit_2(
+def test_an_abbreviation_through_main_is_one_line_exit_2(one_line_exit_2, pitl_main):
+    line = one_line_exit_2(
         pitl_main("hq", "--num", "10", "--den", "0.4", "1", "--pilot", "0.2", "--no-plots")
     )
     assert line == "pitl: error: pitl: unrecognized arguments: --pilot"  # (0.2 is taken for the SCENARIO)
@@ -431,15 +442,7 @@ def test_version_is_the_installed_metadata(pitl, tmp_path):
 
 
 # -- review: Rerun's output options -------------------------------------------------------------
-@pytest.fixture(scope="module")
-def logdir(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("logs")
-    for delay in ("exact", "pade:2"):
-        run_logged(RunSpec.from_scenario("pitch_step", delay=delay, duration=1.0), folder)
-    return folder
-
-
-RUNS = {"pitch_step_c172p_exact", "pitch_step_c172p_pade2"}
+RUNS = {"pitch_step_c172p_exact", "pitch_step_c172p_pade2", "pitch_step_c172p_pade4"}  # pitch_step_logs
 
 
 def _runs_in(path) -> set[str]:
@@ -454,19 +457,22 @@ def _runs_in(path) -> set[str]:
 
 
 @pytest.mark.jsbsim
-def test_review_save_o_and_default_write_a_readable_rrd(pitl, logdir, tmp_path):
+def test_review_save_o_and_default_write_a_readable_rrd(pitl, pitch_step_logs, tmp_path):
     for flag, name in (("--save", "sub/saved.rrd"), ("-o", "sub/short.rrd"), (None, "review.rrd")):
         args = [] if flag is None else [flag, tmp_path / name]
-        res = pitl("review", logdir, *args, cwd=tmp_path, timeout=120)
+        res = pitl("review", pitch_step_logs, *args, cwd=tmp_path, timeout=120)
         assert res.returncode == 0, res.stderr
         assert f"wrote {name if flag is None else tmp_path / name}" in res.stdout
         assert _runs_in(tmp_path / name) == RUNS
 
 
 @pytest.mark.jsbsim
-def test_review_stdout_writes_rrd_bytes_to_a_pipe(pitl_script, logdir, tmp_path):
+def test_review_stdout_writes_rrd_bytes_to_a_pipe(pitl_script, pitch_step_logs, tmp_path):
     res = subprocess.run(
-        [str(pitl_script), "review", str(logdir), "--stdout"], capture_output=True, cwd=tmp_path, timeout=120
+        [str(pitl_script), "review", str(pitch_step_logs), "--stdout"],
+        capture_output=True,
+        cwd=tmp_path,
+        timeout=120,
     )
     assert res.returncode == 0, res.stderr
     assert res.stdout[:4] == b"RRF2"  # an .rrd stream, and nothing of pitl's own text in it
@@ -485,8 +491,8 @@ def test_review_stdout_writes_rrd_bytes_to_a_pipe(pitl_script, logdir, tmp_path)
         (["--stdout", "--url", "rerun+http://127.0.0.1:1/proxy"], ["--connect/--url and --stdout"]),
     ],
 )
-def test_review_one_output_only(pitl, logdir, tmp_path, args, words):
-    line = _one_line_exit_2(pitl("review", logdir, *args, cwd=tmp_path, timeout=120))
+def test_review_one_output_only(one_line_exit_2, pitl, pitch_step_logs, tmp_path, args, words):
+    line = one_line_exit_2(pitl("review", pitch_step_logs, *args, cwd=tmp_path, timeout=120))
     for word in words:
         assert word in line
     assert not list(tmp_path.iterdir())

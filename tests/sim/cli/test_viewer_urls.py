@@ -29,3 +29,20 @@ def test_good_viewer_addresses_pass():
 
     for url in ("rerun+http://127.0.0.1:9876/proxy", "rerun://h:1/proxy", "rerun+https://[::1]:9876/proxy"):
         assert check_viewer_url(url, "--url") == url
+
+
+@pytest.mark.jsbsim
+def test_spawn_without_a_display_is_one_line_and_quick(pitl, pitch_step_logs, one_line_exit_2):
+    """``--spawn`` where no window can open: Rerun's own spawn waited for the viewer for ever
+    (deaf to SIGTERM) and needed ``rerun`` on PATH; pitl starts the viewer next to its
+    interpreter and fails in one line when it exits."""
+    import os
+    import time
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET")}
+    env["PATH"] = "/usr/bin:/bin"  # no rerun on PATH: the one next to the interpreter is used
+    start = time.monotonic()
+    res = pitl("review", pitch_step_logs, "--spawn", env=env, timeout=60)
+    assert time.monotonic() - start < 30
+    line = one_line_exit_2(res, "--spawn: the Rerun viewer did not start", "no display?")
+    assert "--save PATH" in line

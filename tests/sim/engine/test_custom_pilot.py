@@ -101,6 +101,11 @@ def test_a_constructor_that_raises_is_exit_3_with_its_traceback_and_a_mismatch_e
     assert out.returncode == 3, out.stderr
     assert out.stderr.startswith("Traceback (most recent call last):")
     assert 'self.gain = "k" + k' in out.stderr and "custom pilot 'user_pilots:Picky'" in out.stderr
+    # the last line blames the class, not pitl
+    last = out.stderr.strip().splitlines()[-1]
+    assert (
+        last == "pitl: custom pilot 'user_pilots:Picky' raised in its constructor (see the traceback above)"
+    )
     out = pitl_main(
         "run",
         "pitch_step",
