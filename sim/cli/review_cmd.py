@@ -123,6 +123,9 @@ def choose_output(args: argparse.Namespace) -> None:
         args.save = DEFAULT_SAVE
 
 
+_SPAWN_INSTEAD = "use --save PATH and open it with rerun PATH, or --serve"
+
+
 def _spawn_viewer(args: argparse.Namespace) -> None:
     """``--spawn``: start the viewer and wait until it listens, then stream to it (``--connect``).
 
@@ -134,9 +137,7 @@ def _spawn_viewer(args: argparse.Namespace) -> None:
         return
     from sim.realtime.live import DEFAULT_URL, SERVE_PORT, spawn_viewer
 
-    spawn_viewer(
-        SERVE_PORT, flag="--spawn", instead="use --save PATH and open it with rerun PATH, or --serve"
-    )
+    args.viewer = spawn_viewer(SERVE_PORT, flag="--spawn", instead=_SPAWN_INSTEAD)
     args.spawn, args.connect, args.url = False, True, DEFAULT_URL
 
 
@@ -282,6 +283,11 @@ def _flush(rec, args: argparse.Namespace) -> None:
     try:
         rec.flush(timeout_sec=CONNECT_TIMEOUT_S)
     except RuntimeError as exc:  # rerun's flush: the gRPC sink could not deliver
+        viewer = getattr(args, "viewer", None)
+        if viewer is not None and viewer.poll() is not None:  # it listened, then could not open a window
+            raise UsageError(
+                f"--spawn: the Rerun viewer did not start (exit {viewer.poll()}; no display?): {_SPAWN_INSTEAD}"
+            ) from None
         flag = "--connect (default address)" if args.url is None else f"--url {args.url}"
         raise UsageError(
             f"{flag}: no Rerun viewer took the recording within {CONNECT_TIMEOUT_S:g} s ({exc})"

@@ -45,7 +45,7 @@ class Pilot:
         (["--orders", "1-1000000000", "--taus", "0.3"], ["--orders", "1000000000", "500"]),
         (
             ["--orders", "1", "--taus", "0.3", "--grid", "pilot.params.Kp=0:1e9:1"],
-            ["--grid pilot.params.Kp", "1000000001", "100000"],
+            ["argument --grid: pilot.params.Kp", "1000000001", "100000"],
         ),
         (
             [
