@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import importlib.util
 import itertools
 import os
 import shutil
@@ -39,7 +40,7 @@ from threadpoolctl import threadpool_limits
 
 ROOT = Path(__file__).resolve().parent.parent
 PITL = Path(sys.executable).with_name("pitl")
-RERUN = Path(sys.executable).with_name("rerun")  # rerun-sdk's CLI, a dependency
+RERUN = Path(importlib.util.find_spec("rerun_cli").origin).with_name("rerun")  # rerun-sdk's viewer binary
 DASK = Path(sys.executable).with_name("dask")  # dask's CLI, a test dependency
 CHILD_HOOK = Path(__file__).resolve().parent / "child_hook"  # counts FDMs in child processes
 

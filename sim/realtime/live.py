@@ -25,7 +25,8 @@ reports a late step while the view took a good part of that budget, the view kee
 
 from __future__ import annotations
 
-import shutil
+import contextlib
+import os
 import socket
 import subprocess
 import sys
@@ -163,6 +164,21 @@ def _listening(port: int) -> bool:
     return True
 
 
+def viewer_executable() -> Path:
+    """The Rerun viewer binary that rerun-sdk ships (``rerun_cli/rerun``).
+
+    Not the ``rerun`` console script: that is a Python wrapper which runs the binary as a
+    child, so stopping the wrapper would leave the viewer running. ``RERUN_CLI_PATH``
+    overrides it, as for the wrapper.
+    """
+    override = os.environ.get("RERUN_CLI_PATH")
+    if override:
+        return Path(override)
+    import rerun_cli
+
+    return Path(rerun_cli.__file__).with_name("rerun.exe" if sys.platform == "win32" else "rerun")
+
+
 def spawn_viewer(
     port: int,
     timeout: float = 15.0,
@@ -193,7 +209,7 @@ def spawn_viewer(
     """
     if _listening(port):
         return None
-    exe = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+    exe = str(viewer_executable())
     viewer = subprocess.Popen(
         [exe, "--port", str(port), "--hide-welcome-screen"],
         stdin=subprocess.DEVNULL,
@@ -407,12 +423,15 @@ class LiveRecorder:
         metrics["live_view"] = self.stats()
         if self.inner is not None:
             self.inner.end(status, reason, t_end, metrics)
+        if self.viewer is not None and self.viewer.poll() is not None:
+            return  # the spawned viewer was closed: nobody to tell (the log is finished)
         self.stream.log(
             f"/run/{self.name}/status",
             rr.TextDocument(f"{status}: {reason} (t = {t_end:.2f} s)"),
             static=True,
         )
-        self.stream.flush()
+        with contextlib.suppress(RuntimeError):  # rerun's gRPC sink: the viewer went away
+            self.stream.flush()
 
     # -- the view ---------------------------------------------------------------------------
     def stats(self) -> dict[str, Any]:
