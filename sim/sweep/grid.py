@@ -256,7 +256,9 @@ def build_points(
     ValueError
         Bad scenario/override values (from :meth:`RunSpec.from_scenario`).
     ConfigError
-        More than ``MAX_POINTS`` runs (counted before anything is expanded).
+        More than ``MAX_POINTS`` runs (counted before anything is expanded), or two grid
+        points that are the same run (``--grid k=0,0.0``: one run would be flown twice, by
+        two workers writing one log).
     """
     grid = dict(grid or {})
     keys = list(grid)
@@ -270,6 +272,7 @@ def build_points(
         )
     combos = itertools.product(*(grid[k] for k in keys))
     points: list[SweepPoint] = []
+    baselines: dict[str, SweepPoint] = {}
     for combo in combos:
         values = dict(zip(keys, combo, strict=True))
         extra = list(overrides) + [f"{k}={v}" for k, v in values.items()]
@@ -280,11 +283,22 @@ def build_points(
             baseline = SweepPoint(
                 _with_delay(config, DelaySpec("exact", tau, None, dmethod)), None, tau, values
             )
+            first = baselines.setdefault(baseline.run_id, baseline)
+            if first is not baseline:
+                raise ConfigError(
+                    f"{_point_text(first)} and {_point_text(baseline)} are the same run: give each value once"
+                )
             points.append(baseline)
             for order in orders:
                 spec = _with_delay(config, DelaySpec("pade", tau, order, dmethod))
                 points.append(SweepPoint(spec, order, tau, values, baseline.run_id))
     return points
+
+
+def _point_text(point: SweepPoint) -> str:
+    """``--grid k=v ... --taus τ`` of a baseline point, for messages."""
+    values = " ".join(f"--grid {k}={v}" for k, v in point.grid.items())
+    return f"{values} --taus {point.tau:g}".strip()
 
 
 def _with_delay(config: Mapping, delay: DelaySpec) -> RunSpec:

@@ -108,13 +108,13 @@ def test_dead_worker_survived(pitl, tmp_path, summary_rows, crash_pilot):
         "--orders",
         "1-2",
         "--taus",
-        "0.3",
+        "0.3,0.2",
         "--duration",
         "5",
         "--set",
         'pilot.kind="crashmod:Pilot"',
         "--grid",
-        "pilot.params.die=0,1,0.0",
+        "pilot.params.die=0,1",
         "--workers",
         "2",
         "--out",
@@ -123,10 +123,10 @@ def test_dead_worker_survived(pitl, tmp_path, summary_rows, crash_pilot):
     )
     assert res.returncode == 1, res.stderr
     rows = summary_rows(out)
-    assert len(rows) == 9
+    assert len(rows) == 12 and len({r["run_id"] for r in rows}) == 12
     died = [r for r in rows if r["pilot.params.die"] == "1"]
     alive = [r for r in rows if r["pilot.params.die"] != "1"]
-    assert len(died) == 3 and all(r["status"] == "worker_died" for r in died)
+    assert len(died) == 6 and all(r["status"] == "worker_died" for r in died)
     assert "exit code 3" in died[0]["reason"]
     assert len(alive) == 6 and all(r["status"] == "completed" for r in alive)
 

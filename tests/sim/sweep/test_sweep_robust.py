@@ -315,3 +315,19 @@ def test_malformed_row_before_the_last_is_an_error(tmp_path):
     w.close()
     with pytest.raises(SweepError, match="row 3 is malformed"):
         read_rows(path)
+
+
+@pytest.mark.jsbsim  # the marker check counts every `pitl sweep` as flying; this one is refused first
+def test_two_grid_values_of_one_run_are_refused(pitl_main, one_line_exit_2, tmp_path):
+    """``Kp=0.04,0.040`` is one run twice: two workers would write one log (a race on its file)."""
+    out = tmp_path / "sw"
+    res = pitl_main(
+        "sweep", "pitch_step", "--orders", "1", "--taus", "0.3,0.2",
+        "--grid", "pilot.params.Kp=0.04,0.03,0.040", "--out", out,
+    )  # fmt: skip
+    one_line_exit_2(
+        res,
+        "--grid pilot.params.Kp=0.04 --taus 0.2 and --grid pilot.params.Kp=0.040 --taus 0.2",  # τ sorted
+        "are the same run",
+    )
+    assert not out.exists()  # refused before the folder is made
