@@ -71,7 +71,6 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.linalg import eigvals
 
 from ._checks import check_order, check_positive
 from .errors import ConfigError, ConfigTypeError
@@ -228,6 +227,8 @@ def _plant_from_ss(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray) -
     M = np.block([[A, B], [C, D]])
     N = np.zeros_like(M)
     N[:n, :n] = np.eye(n)
+    from scipy.linalg import eigvals  # here: ~0.16 s to import, and `import pilots` should stay light
+
     alpha, beta = eigvals(M, N, homogeneous_eigvals=True)
     scale = np.max(np.abs(M))
     finite = np.abs(beta) > 1e-10 * np.maximum(np.abs(alpha), 1e-300) * max(1.0, 1.0 / scale)

@@ -19,7 +19,6 @@ from collections.abc import Callable, Sequence
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike
 
 from ._checks import check_step
@@ -90,6 +89,8 @@ def discretise(
     D = _matrix(D, "D", (1, 1))
     if n == 0:
         return A.copy(), B.copy(), C.copy(), D.copy()
+    import scipy.linalg  # here: ~0.16 s to import, and `import pilots` should stay light
+
     if method == "zoh":
         M = np.zeros((n + 1, n + 1))
         M[:n, :n] = A * dt

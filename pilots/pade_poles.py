@@ -26,7 +26,6 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-import scipy.linalg
 
 from ._checks import check_order
 from .pade_coefficients import exact_coefficients
@@ -205,6 +204,8 @@ def _real_jacobian(inv: np.ndarray, z: np.ndarray, order: int) -> np.ndarray:
 
 def _symmetric_step(res: np.ndarray, factors: tuple[np.ndarray, np.ndarray], order: int) -> np.ndarray:
     """The step ``dz = [du, conj(du), dr]`` from the LU factors of :func:`_real_jacobian`."""
+    import scipy.linalg
+
     m = order // 2
     rhs = np.concatenate([res[:m].real, res[:m].imag, res[m:].real])
     sol = scipy.linalg.lu_solve(factors, rhs, check_finite=False)
@@ -226,6 +227,8 @@ def _newton(z: np.ndarray, order: int) -> np.ndarray:
     about the error it was factored at); a damped step or a slow one refactors. A solve
     with reused factors costs O(n^2) instead of O(n^3).
     """
+    import scipy.linalg  # here: ~0.16 s to import, and `import pilots` should stay light
+
     z = _symmetric_layout(z, order)
     rows = np.r_[0 : order // 2, 2 * (order // 2) : order]
     res, inv = _residual(z, order)

@@ -29,8 +29,6 @@ from typing import Protocol, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import expm
-from scipy.optimize import minimize_scalar
 
 from . import levels
 
@@ -78,6 +76,8 @@ def _hold(
     A: NDArray[np.float64], B: NDArray[np.float64], t: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(Φ, Γ) of a constant input over time t: x(t) = Φ x(0) + Γ u."""
+    from scipy.linalg import expm  # here: scipy costs ~0.3 s to import, the CLI's start needs none
+
     n = A.shape[0]
     M: NDArray[np.float64] = expm(np.block([[A, B[:, None]], [np.zeros((1, n + 1))]]) * t)
     return M[:n, :n], M[:n, n]
@@ -111,6 +111,8 @@ def dropback(t_theta2: float, zeta: float, w_sp: float) -> DropbackResult:
         q[i] = C[0] @ x
     k = int(np.argmax(q))
     lo, hi = t[max(k - 1, 0)], t[min(k + 1, t.size - 1)]
+    from scipy.optimize import minimize_scalar
+
     peak: _ScalarMinimum = minimize_scalar(
         lambda s: -q_at(s), bounds=(lo, hi), method="bounded", options={"xatol": 1e-10}
     )

@@ -43,7 +43,6 @@ from typing import NotRequired, Protocol, TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import least_squares
 
 from . import levels
 from .system import DelayedResponse
@@ -217,6 +216,8 @@ def fit_loes(g: DelayedResponse, category: str = "A") -> LoesResult:
     part = low_frequency_part(g)
     low = None if part is None else low_frequency_response(part, w)
     best: _LeastSquaresFit | None = None
+    from scipy.optimize import least_squares  # here: ~0.13 s to import, the CLI's start needs none
+
     starts, n_own = _starts(g)
     for i, w0 in enumerate(starts):
         k0 = 10 ** (np.interp(math.log(w0), np.log(w), db) / 20) * w0  # |G(jw0)| ~ K/w0 at w_sp

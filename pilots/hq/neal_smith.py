@@ -32,7 +32,6 @@ from typing import NotRequired, Protocol, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import minimize_scalar
 
 from pilots.margins import RationalDelayLoop, crossings
 
@@ -120,6 +119,8 @@ class _Loop:
         db = 20 * np.log10(np.abs(kp * h / (1 + kp * h)))
         k = int(np.argmax(db))
         lo, hi = np.log(self.w[max(k - 1, 0)]), np.log(self.w[min(k + 1, self.w.size - 1)])
+        from scipy.optimize import minimize_scalar  # here: ~0.13 s to import, the CLI's start needs none
+
         best: _ScalarMinimum = minimize_scalar(
             lambda u: -self.closed_loop_db(phi, kp, math.exp(u)),
             bounds=(lo, hi),
@@ -179,6 +180,8 @@ def neal_smith(g: DelayedResponse, category: str = "A", pilot_delay: float | Non
             break
         lo = math.radians(PHASE_GRID_DEG[max(i - 1, 0)])
         hi = math.radians(PHASE_GRID_DEG[min(i + 1, PHASE_GRID_DEG.size - 1)])
+        from scipy.optimize import minimize_scalar
+
         best: _ScalarMinimum = minimize_scalar(
             cost, bounds=(lo, hi), method="bounded", options={"xatol": 1e-7}
         )

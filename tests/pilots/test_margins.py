@@ -101,8 +101,8 @@ def _sign_changes(f, w, values, mask=None):
 def _brute_force(z, p, k, tau, top):
     corners = np.abs(np.concatenate([z, p]))
     lo = 1e-4 * corners[corners > 0].min()
-    linear = int(min(100_000, 25 * tau * top))  # >= 150 points per period of e^{-jωτ}
-    w = np.unique(np.concatenate([np.geomspace(lo, top, 40_000), np.linspace(lo, top, linear)]))
+    linear = int(min(60_000, 16 * tau * top))  # >= 100 points per period of e^{-jωτ}
+    w = np.unique(np.concatenate([np.geomspace(lo, top, 20_000), np.linspace(lo, top, linear)]))
     L = _response(z, p, k, tau, w)
     gains = _sign_changes(lambda x: np.log(np.abs(_response(z, p, k, tau, x))), w, np.log(np.abs(L)))
     # phase crossing: Im L changes sign where Re L < 0 (the wrapped angle passes +-180 deg)

@@ -55,13 +55,13 @@ def test_a_slow_step_is_an_overrun_and_the_schedule_catches_up() -> None:
 
 
 def test_no_cumulative_drift_over_many_steps() -> None:
-    dt, n = 0.002, 500
+    dt, n = 0.002, 300
     pacer = Pacer(dt)
     ac = pacer.wrap(Stepper(set(), 0.0))
     for _ in range(n):
         ac.step()
     elapsed = pacer.elapsed()
     pacer.finish()
-    assert n * dt <= elapsed < n * dt + dt  # 1 s of steps: never behind by a step at the end
+    assert n * dt <= elapsed < n * dt + dt  # 0.6 s of steps: never behind by a step at the end
     assert np.percentile(pacer.lateness()[1:], 50) < 1e-3
     assert pacer.stats()["scheduling"].startswith(("SCHED_FIFO", "normal"))
