@@ -269,7 +269,7 @@ CRASH_PILOT_SOURCE = (
     "    def __init__(self, dt, Kp=0.04, die=0):\n        self.Kp, self.die = Kp, die\n"
     "    def reset(self):\n        pass\n"
     "    def step(self, error):\n"
-    "        if self.die:\n            os._exit(3)\n"
+    "        if self.die == 1:\n            os._exit(3)\n"
     "        return self.Kp * error\n"
 )
 
@@ -278,7 +278,7 @@ CRASH_PILOT_SOURCE = (
 def crash_pilot(user_module: Callable[[str, str], dict]) -> dict:
     """A user pilot (``pilot.kind="crashmod:Pilot"``) whose process dies with ``pilot.params.die=1``.
 
-    P-TD with ``Kp`` (0.04) and no delay; with a true ``die`` its first step ends the process
+    P-TD with ``Kp`` (0.04) and no delay; with ``die`` = 1 its first step ends the process
     (``os._exit(3)``: a dead worker, no exception). Returns the environment with the module on
     ``PYTHONPATH`` (see :func:`user_module`).
     """

@@ -180,11 +180,11 @@ def test_dask_batch_with_a_killer_run_loses_only_that_run(crash_pilot, monkeypat
         "pitch_step",
         [1],
         [0.2],
-        {"pilot.params.die": ["0", "1", "0.0"]},
+        {"pilot.params.die": ["0", "1", "2"]},
         overrides=['pilot.kind="crashmod:Pilot"'],
         duration=0.1,
     )
-    baselines = [p for p in points if p.is_baseline]  # die=0, die=1, die=0.0
+    baselines = [p for p in points if p.is_baseline]  # die=0, die=1 (it dies), die=2 (it flies)
     tasks = [make_task(p.spec.to_dict(), p.run_id, None, is_baseline=True) for p in baselines]
     pool = DaskPool(local_workers=1)
     try:
