@@ -6,9 +6,12 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Mapping
-from typing import Any, Protocol, TypedDict, cast
+from typing import TYPE_CHECKING, Any, Protocol, TypedDict, cast
 
 import numpy as np
+
+if TYPE_CHECKING:  # the spec module imports the engine's plan, which imports these metrics
+    from sim.engine.spec import RunSpec
 
 SETTLING_BAND = 0.05  # of the step amplitude, around the final value
 GLIDE_GATES_FT = (1000, 500, 200, 100)
@@ -51,7 +54,7 @@ class RunMetrics(TypedDict, total=False):
     live_view: dict[str, Any]
 
 
-def compute_metrics(signals: Mapping[str, np.ndarray], spec, theta_trim: float) -> RunMetrics:
+def compute_metrics(signals: Mapping[str, np.ndarray], spec: RunSpec, theta_trim: float) -> RunMetrics:
     """All metrics of a run as a JSON-able dict (NaN -> None)."""
     t = signals["time"]
     err = signals["error"]
@@ -137,10 +140,11 @@ def detect_pio(
     return {"detected": detected, "amplitude_deg": amplitude, "period_s": period, "growth_rate_per_s": growth}
 
 
-def glide_metrics(signals: Mapping[str, np.ndarray], spec) -> dict[str, Any]:
+def glide_metrics(signals: Mapping[str, np.ndarray], spec: RunSpec) -> dict[str, Any]:
     """Deviation from the beam (ft, deg) at the AGL gates and the airspeed error."""
     agl, dev_ft, dev_deg = signals["agl"], signals["gs_dev_ft"], signals["gs_dev_deg"]
-    at_ft, at_deg = {}, {}
+    at_ft: dict[str, float | None] = {}
+    at_deg: dict[str, float | None] = {}
     for gate in GLIDE_GATES_FT:
         idx = np.nonzero(agl <= gate)[0]
         key = str(gate)

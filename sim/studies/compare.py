@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pilots import DelaySpec
 from pilots.errors import ConfigError
@@ -16,6 +17,9 @@ from scenarios.schema import shown
 from sim.engine.metrics import HasSignals
 from sim.engine.run import INTERRUPTED, RunResult, run
 from sim.engine.spec import RunSpec
+
+if TYPE_CHECKING:  # reading logs is imported where a person's log is read
+    from sim.logs.run_log import RunLog
 
 HUMAN_PREFIX = "human:"
 """A ``--compare`` item ``human:LOG`` names a person's run log."""
@@ -52,7 +56,7 @@ def split_humans(text: str) -> tuple[str, list[Path]]:
     return ",".join(delays), logs
 
 
-def load_human(path: Path, spec: RunSpec):
+def load_human(path: Path, spec: RunSpec) -> RunLog:
     """A person's run log, checked to fly ``spec``'s aircraft and task.
 
     Parameters

@@ -11,6 +11,7 @@ import itertools
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 from pilots import MAX_PADE_ORDER, DelaySpec
 from pilots.errors import ConfigError
@@ -301,7 +302,7 @@ def _point_text(point: SweepPoint) -> str:
     return f"{values} --taus {point.tau:g}".strip()
 
 
-def _with_delay(config: Mapping, delay: DelaySpec) -> RunSpec:
+def _with_delay(config: Mapping[str, Any], delay: DelaySpec) -> RunSpec:
     """``RunSpec(config).with_delay(delay)`` without its deep copy: the specs of one sweep
     share every table but ``pilot`` and ``pilot.delay`` (nothing changes a spec's config)."""
     pilot = config["pilot"]

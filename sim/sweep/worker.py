@@ -130,6 +130,8 @@ def _fly(task: SweepTask, folder: str, out: Row) -> None:
         note = f"no deviation: {task['baseline_note'] or 'no baseline'}"
         out["reason"] = f"{out['reason']}; {note}" if out["reason"] else note
     if task["runs_dir"] is None:
+        if result.log_path is None:  # run_logged always writes one
+            raise RuntimeError(f"run {task['run_id']}: run_logged returned no log")
         out["log_bytes"] = Path(result.log_path).read_bytes()
         out["log"] = ""
 
