@@ -143,6 +143,21 @@ def smallest_passing_order(passes: Callable[[int], bool], max_order: int) -> int
         if hi >= max_order:
             return None
         lo, hi = hi, min(2 * hi, max_order)
+    return bisect_passing_order(passes, lo, hi)
+
+
+def bisect_passing_order(passes: Callable[[int], bool], lo: int, hi: int) -> int:
+    """Smallest n in (lo, hi] with ``passes(n)``, by bisection, given that ``hi`` passes.
+
+    Parameters
+    ----------
+    passes : callable
+        Whether order n is enough (monotone: false, then true).
+    lo : int
+        An order known to fail (0: none).
+    hi : int
+        An order known to pass.
+    """
     while hi - lo > 1:
         mid = (lo + hi) // 2
         if passes(mid):

@@ -55,7 +55,7 @@ from pilots.blocks import DISCRETISATION_METHODS
 from pilots.delays import ExactDelay, PadeDelay
 from pilots.errors import ConfigError
 from pilots.models import equaliser_block
-from pilots.order_bound import smallest_passing_order
+from pilots.order_bound import bisect_passing_order, smallest_passing_order
 from sim.engine.metrics import HasSignals, deviation
 from sim.engine.plan import ELEVATOR_CMD, READS
 from sim.engine.run import INTERRUPTED, RunResult, run
@@ -759,13 +759,7 @@ def band_order(
     reaches = lambda n: PadeApproximant(tau, n).accurate_band(tolerance) >= omega  # noqa: E731
     if not reaches(hi):
         return None
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if reaches(mid):
-            hi = mid
-        else:
-            lo = mid
-    return hi
+    return bisect_passing_order(reaches, lo, hi)
 
 
 def handover_by_parts(rows: Sequence[Mapping[str, Any]]) -> int | None:
