@@ -51,7 +51,7 @@ import numpy as np
 
 from ._checks import DELTA_RANGE, MAX_PADE_ORDER, W_MAX_RANGE, check_delay, check_range
 from .errors import ConfigError
-from .order_bound import bound_search
+from .order_bound import bisect_passing_order, bound_search
 from .pade import pade_phase
 from .plant import MAX_GRID, StablePlant, supremum
 
@@ -416,22 +416,15 @@ def _first_possible_order(
 
     if not fails(1):
         return 1, None
-    lo, hi = 1, max_order + 1  # fails(lo); hi is the first that does not (or beyond)
-    if fails(max_order):
-        lo = max_order
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if fails(mid):
-            lo = mid
-        else:
-            hi = mid
+    # lo: the last order that fails (all up to it do)
+    lo = max_order if fails(max_order) else bisect_passing_order(lambda n: not fails(n), 1, max_order) - 1
     omega = (lo + 1) * math.pi / tau
     why = (
         f"orders 1..{lo} fail: P_n lags the delay by π below ω = (n+1)π/tau <= "
         f"{omega:.6g} rad/s, where the error is >= {factor * _min_magnitude(plant, omega):.6g}"
         f" > delta"
     )
-    return hi, why
+    return lo + 1, why
 
 
 def _bound_order(plant: StablePlant, tau: float, delta: float, w_max: float, max_order: int) -> OrderResult:

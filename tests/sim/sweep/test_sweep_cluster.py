@@ -109,16 +109,21 @@ def test_worker_of_another_pitl_version_is_named(
         env=env,
         **QUIET,
     )
+    res = _sweep_with(pitl, dask_scheduler, worker, tmp_path / "sw", stop_processes)
+    one_line_exit_2(res, "pitl 9.9.9", "tcp://")
+    assert not (tmp_path / "sw" / "summary.csv").exists()
+
+
+def _sweep_with(pitl, scheduler: str, worker: subprocess.Popen, out: Path, stop_processes):
+    """A one-run sweep on ``scheduler`` once ``worker`` has joined it; the worker is stopped after."""
     try:
-        _wait_workers(dask_scheduler, 1)
-        res = pitl(
+        _wait_workers(scheduler, 1)
+        return pitl(
             "sweep", "pitch_step", "--orders", "1", "--taus", "0.2", "--duration", "0.1",
-            "--scheduler", dask_scheduler, "--out", tmp_path / "sw", timeout=60,
+            "--scheduler", scheduler, "--out", out, timeout=60,
         )  # fmt: skip
     finally:
         stop_processes(worker)
-    one_line_exit_2(res, "pitl 9.9.9", "tcp://")
-    assert not (tmp_path / "sw" / "summary.csv").exists()
 
 
 def _site_without_pitl(folder: Path) -> Path:
@@ -147,14 +152,7 @@ def test_worker_without_pitl_is_named(pitl, one_line_exit_2, tmp_path, dask_sche
         [sys.executable, "-S", "-m", "distributed.cli.dask_worker", dask_scheduler, "--nthreads", "1", "--no-dashboard"],
         env=env, cwd=tmp_path, **QUIET,
     )  # fmt: skip
-    try:
-        _wait_workers(dask_scheduler, 1)
-        res = pitl(
-            "sweep", "pitch_step", "--orders", "1", "--taus", "0.2", "--duration", "0.1",
-            "--scheduler", dask_scheduler, "--out", tmp_path / "sw", timeout=60,
-        )  # fmt: skip
-    finally:
-        stop_processes(worker)
+    res = _sweep_with(pitl, dask_scheduler, worker, tmp_path / "sw", stop_processes)
     one_line_exit_2(res, "pitl is not installed", "tcp://")
 
 
