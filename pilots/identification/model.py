@@ -18,6 +18,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from .._checks import check_range
 from ..delays import DelaySpec
 from ..errors import ConfigError
 from ..models import KINDS, PARAM_RANGES, PilotSpec
@@ -100,6 +101,10 @@ class PilotModel:
         if extra or ("element" in fixed and self.kind != "crossover"):
             bad = extra[0] if extra else "element"
             raise ConfigError(f"model {self.label} has no parameter {bad!r}; parameters: {', '.join(names)}")
+        for name in (DELAY_PARAM, *NMS_PARAMS):  # not the equaliser's: PilotSpec does not check them
+            if name in fixed:
+                lo, hi = FIT_BOUNDS[name]
+                fixed[name] = check_range(fixed[name], f"model {self.label} parameter {name}", lo, hi)
         wanted = set(self.free)
         free = tuple(
             n

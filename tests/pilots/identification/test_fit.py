@@ -7,6 +7,8 @@ python-control's own time response for the prediction.
 
 from __future__ import annotations
 
+import re
+
 import control
 import numpy as np
 import pytest
@@ -79,6 +81,25 @@ def test_crossover_needs_its_element_and_fits_with_it():
     result = fit(df, PilotModel.parse("crossover", fixed={"element": "acceleration"}))
     assert result.params["Kp"] == pytest.approx(1.5, rel=1e-6)
     assert result.params["tau"] == pytest.approx(0.3, abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    "model, name, value, shown",
+    [
+        ("P-TD", "tau", float("inf"), "[0, 2]"),
+        ("P-TD", "tau", float("nan"), "[0, 2]"),
+        ("P-TD", "tau", -0.1, "[0, 2]"),
+        ("P-TD", "tau", "0.2", "real number"),
+        ("P-TD+nms", "wnm", 1e400, "[1, 100]"),
+        ("P-TD+nms", "zetanm", 0.0, "[0.01, 2]"),
+    ],
+)
+def test_a_fixed_delay_or_neuromuscular_value_is_checked(model, name, value, shown):
+    """The delay and the neuromuscular mode are not the equaliser's: their fixed values are
+    checked against the fit's bounds (a fixed τ = inf reached the optimiser as non-finite residuals)."""
+    with pytest.raises(ConfigError, match=f"model {re.escape(model)} parameter {name}.*{re.escape(shown)}"):
+        PilotModel.parse(model, fixed={name: value})
+    assert PilotModel.parse(model, fixed={name: 1.0}).fixed[name] == 1.0
 
 
 def test_standard_errors_cover_the_truth():
