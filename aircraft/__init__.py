@@ -16,7 +16,8 @@ from types import MappingProxyType
 from typing import Any
 
 from pilots.errors import ConfigError, ConfigTypeError
-from scenarios.schema import Field, MapOf, load_toml, number, string, validate
+from scenarios.schema import Field, MapOf, number, string, validate
+from scenarios.user_files import load_toml
 
 TRIM_SCHEMA = {
     "altitude_ft": number(),

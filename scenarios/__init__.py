@@ -25,7 +25,8 @@ from pilots import MAX_DELAY_S, MAX_PADE_ORDER, MIN_DELAY_S
 from pilots.errors import ConfigError
 
 from . import commands
-from .schema import Field, MapOf, load_toml, number, shown, string, validate
+from .schema import Field, MapOf, number, shown, string, validate
+from .user_files import load_toml
 
 TURBULENCE_TYPES = ("none", "milspec", "tustin")
 

@@ -7,10 +7,8 @@ named trim points). Errors name the key path and the file.
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from pilots import describe_huge
@@ -96,53 +94,6 @@ def string(default: Any = REQUIRED, choices: tuple[str, ...] | None = None) -> F
         The only strings allowed (None: any string).
     """
     return Field((str,), default, choices)
-
-
-MAX_TOML_BYTES = 1_000_000
-"""Largest configuration file read (the shipped ones are about 1 kB)."""
-
-
-def load_toml(path: Path) -> dict:
-    """Read a TOML file; every way it can fail becomes a :class:`ConfigError` naming the file.
-
-    Parameters
-    ----------
-    path : Path
-        The file (UTF-8 TOML, at most :data:`MAX_TOML_BYTES` bytes).
-
-    Returns
-    -------
-    dict
-        The parsed TOML document.
-
-    Raises
-    ------
-    ConfigError
-        The file is missing, unreadable, too large, not UTF-8 or not valid TOML.
-    """
-    try:
-        with open(path, "rb") as fh:
-            raw = fh.read(MAX_TOML_BYTES + 1)
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such file") from None
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot be read ({exc.strerror or type(exc).__name__})") from None
-    except ValueError:  # e.g. a NUL character in the path
-        raise ConfigError(f"{path!r}: not a usable file name") from None
-    if len(raw) > MAX_TOML_BYTES:
-        raise ConfigError(f"{path}: larger than {MAX_TOML_BYTES} bytes; not a configuration file")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{path}: not UTF-8 text (byte {exc.start}); a TOML file must be UTF-8") from None
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: invalid TOML: {exc}") from None
-    except RecursionError:
-        raise ConfigError(f"{path}: invalid TOML: tables or arrays nested too deeply") from None
-    except ValueError as exc:  # e.g. an integer literal beyond Python's digit limit
-        raise ConfigError(f"{path}: invalid TOML value ({exc})") from None
 
 
 def validate(data: Mapping[str, Any], schema: Mapping[str, Any], source: str, prefix: str = "") -> dict:
