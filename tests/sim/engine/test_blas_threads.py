@@ -3,6 +3,7 @@
 import time
 
 import pytest
+import scipy.linalg  # noqa: F401 (scipy's own OpenBLAS, loaded before the test lists the pools)
 from threadpoolctl import threadpool_info
 
 from sim.engine.blas_threads import one_blas_thread
@@ -13,8 +14,10 @@ pytestmark = pytest.mark.blas_threads
 
 
 def test_one_blas_thread_limits_and_restores():
+    # one_blas_thread loads scipy.linalg (its OpenBLAS is a second library beside numpy's); this
+    # module imports it too, so that `before` lists every pool also when the test runs alone
     before = {lib["filepath"]: lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"}
-    assert before  # numpy and scipy bring OpenBLAS
+    assert before  # numpy and scipy bring OpenBLAS (wheels: one library each)
     with one_blas_thread():
         inside = [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
         assert inside and set(inside) == {1}
