@@ -19,7 +19,7 @@ from sim.cli.arguments import (
 )
 from sim.cli.common import UsageError, usage_checked, writable_dir
 from sim.engine.interrupts import interrupts_as_keyboard_interrupt
-from sim.sweep.grid import build_points, parse_grid, parse_orders, parse_taus
+from sim.sweep.grid import build_points, parse_grid
 from sim.sweep.plots import plot_deviation, plot_heatmap, write_min_order
 from sim.sweep.runner import (
     DEFAULT_TOLERANCES,
@@ -136,9 +136,9 @@ def _apply_sweep_file(args: argparse.Namespace) -> None:
         if "scenario" not in settings:
             raise UsageError(f"{args.scenario}: [sweep] table has no scenario")
         sweep_file, args.scenario = args.scenario, settings["scenario"]
-        for name, parse in (("orders", parse_orders), ("taus", parse_taus)):
+        for name in ("orders", "taus"):  # parsed and checked by load_sweep_file
             if getattr(args, name) is None and name in settings:
-                setattr(args, name, usage_checked(parse, settings[name]))
+                setattr(args, name, settings[name])
         if args.duration is None and "duration" in settings:
             args.duration = settings["duration"]
         if args.tolerances is None and "tolerances" in settings:
@@ -162,7 +162,7 @@ def _file_tolerances(path: str, text: str) -> list[float]:
     try:
         return tolerances_deg(text)
     except argparse.ArgumentTypeError as exc:
-        raise UsageError(f"{path}: [sweep] tolerances: {exc}") from None
+        raise UsageError(f"{path}: 'sweep.tolerances': {exc}") from None
 
 
 def _settings(

@@ -11,6 +11,7 @@ study.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -33,6 +34,7 @@ from pilots.identification import (
     predict,
 )
 from pilots.identification.fitting import DEFAULT_STARTS
+from scenarios.user_files import read_text
 from sim.logs.encoding import PARTIAL_SUFFIX
 from sim.logs.run_log import identification_path
 
@@ -209,8 +211,11 @@ def csv_source(
         A column missing, a cell that is not a number, NaN, or neither lines nor forcing.
     """
     path = Path(path)
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
+    text = read_text(path, "a CSV file")
+    try:
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as exc:  # e.g. a field larger than the csv module's limit
+        raise ConfigError(f"{path}: not a CSV file ({exc})") from None
     if not rows:
         raise ConfigError(f"{path}: an empty file (a CSV file needs a header row)")
     header = [h.strip() for h in rows[0]]

@@ -12,21 +12,76 @@ Example::
 
     [sweep.grid]
     "pilot.params.Kp" = [0.04, 0.08]
+
+The file is read as a scenario file is (:func:`scenarios.user_files.load_toml`: bounded,
+UTF-8) and checked against :data:`SCHEMA` by the scenarios' own validator
+(:func:`scenarios.schema.validate`), then each list's items and each range as the option
+they stand for: every error is one :class:`~pilots.errors.ConfigError` naming the file and
+the key.
 """
 
 from __future__ import annotations
 
 import json
-import tomllib
+import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from pilots.errors import ConfigError
+from scenarios.schema import Field, number, shown, string, validate
+from scenarios.user_files import load_toml
+from sim.sweep.grid import parse_grid, parse_orders, parse_taus
 
-KEYS = {"scenario", "orders", "taus", "duration_s", "set", "tolerances", "grid"}
+A = TypeVar("A")
+T = TypeVar("T")
+
+_NUMBERS_OR_TEXT = Field((str, list), None)
+SWEEP_SCHEMA = {
+    "scenario": string(None),
+    "orders": _NUMBERS_OR_TEXT,
+    "taus": _NUMBERS_OR_TEXT,
+    "duration_s": number(None),
+    "set": Field((list,), None),
+    "tolerances": _NUMBERS_OR_TEXT,
+    "grid": Field((dict,), None),  # key -> a value or a list of them, each checked by _literal
+}
+"""What the ``[sweep]`` table may hold (:mod:`scenarios.schema`); every key is optional."""
+
+SCHEMA = {"sweep": SWEEP_SCHEMA}
+"""A sweep file: the ``[sweep]`` table and nothing else."""
+
+KEYS = set(SWEEP_SCHEMA)
 
 
-def _literal(value: Any) -> str:
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _items(source: str, key: str, values: list, ok: Callable[[Any], bool], what: str) -> list:
+    """``values`` if every item passes ``ok``; else the first that does not, named."""
+    for i, value in enumerate(values):
+        if not ok(value):
+            raise ConfigError(f"{source}: 'sweep.{key}[{i}]' must be {what}, got {shown(value)}")
+    return values
+
+
+def _list_text(source: str, key: str, value: str | list, item: Callable[[Any], bool], what: str) -> str:
+    """A string as given, or a list's items (each checked) as the option's comma list."""
+    if isinstance(value, str):
+        return value
+    return ",".join(repr(v) for v in _items(source, key, value, item, what))
+
+
+def _as_option(source: str, key: str, parse: Callable[[A], T], value: A) -> T:
+    """``parse(value)``, its error naming the file and the key instead of the option."""
+    try:
+        return parse(value)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: 'sweep.{key}': {str(exc).removeprefix(f'--{key}: ')}") from None
+
+
+def _literal(source: str, key: str, value: Any) -> str:
     """A TOML literal for a grid value (strings quoted, booleans lower case)."""
     if isinstance(value, bool):
         return "true" if value else "false"
@@ -34,15 +89,19 @@ def _literal(value: Any) -> str:
         return repr(value)
     if isinstance(value, str):
         return json.dumps(value)
-    raise ConfigError(f"sweep file: grid value {value!r} must be a number, string or boolean")
+    raise ConfigError(
+        f"{source}: 'sweep.grid.{key}' values must be numbers, strings or booleans, got {shown(value)}"
+    )
 
 
-def _list_text(value: Any, name: str) -> str:
-    if isinstance(value, str):
-        return value
-    if isinstance(value, list) and all(isinstance(v, (int, float)) for v in value):
-        return ",".join(repr(v) for v in value)
-    raise ConfigError(f"sweep file: {name} must be a string like '1-8' or a list of numbers")
+def _grid(source: str, grid: dict[str, Any]) -> list[str]:
+    """``[sweep.grid]`` as ``--grid`` items, checked as ``--grid`` checks them."""
+    items = [
+        f"{k}=" + ",".join(_literal(source, k, v) for v in (vals if isinstance(vals, list) else [vals]))
+        for k, vals in grid.items()
+    ]
+    _as_option(source, "grid", parse_grid, items)
+    return items
 
 
 def load_sweep_file(path: str | Path) -> dict[str, Any] | None:
@@ -51,56 +110,54 @@ def load_sweep_file(path: str | Path) -> dict[str, Any] | None:
     Parameters
     ----------
     path : str or Path
-        The file; one that does not exist, does not end in ``.toml`` or has no
-        ``[sweep]`` table is not a sweep file. A relative ``scenario`` path in it is
-        taken relative to the file's folder when a file is there.
+        The file; one that does not exist, does not end in ``.toml`` or has no ``sweep``
+        key is not a sweep file. A relative ``scenario`` path in it is taken relative to
+        the file's folder when a file is there.
 
     Returns
     -------
     dict or None
-        ``scenario``, ``orders`` / ``taus`` (option strings), ``grid`` (``key=v1,v2``
-        strings), ``set``, ``duration``, ``tolerances`` (comma string); absent keys omitted.
+        ``scenario``, ``orders`` (list of int), ``taus`` (list of float), ``grid``
+        (``key=v1,v2`` strings), ``set``, ``duration``, ``tolerances`` (comma string);
+        absent keys omitted.
 
     Raises
     ------
     ConfigError
-        Unknown keys or badly typed values.
+        The file is not UTF-8 TOML (see :func:`~scenarios.user_files.load_toml`), has keys
+        other than ``[sweep]``'s, or a value of the wrong type or out of range; the message
+        names the file and the key.
     """
     path = Path(path)
     if path.suffix != ".toml" or not path.is_file():
         return None
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
-    table = data.get("sweep")
-    if table is None:
+    data = load_toml(path)
+    if "sweep" not in data:
         return None
-    unknown = set(table) - KEYS
-    if unknown:
-        raise ConfigError(f"{path}: unknown [sweep] keys {sorted(unknown)} (known: {sorted(KEYS)})")
+    source = str(path)
+    if not isinstance(data["sweep"], dict):
+        raise ConfigError(f"{source}: 'sweep' must be a table ([sweep]), got {shown(data['sweep'])}")
+    table = validate(data, SCHEMA, source)["sweep"]
     out: dict[str, Any] = {}
     if "scenario" in table:
-        scenario = str(table["scenario"])
-        local = path.parent / scenario
-        out["scenario"] = str(local) if local.is_file() else scenario
-    for name in ("orders", "taus"):
-        if name in table:
-            out[name] = _list_text(table[name], name)
+        local = path.parent / table["scenario"]
+        out["scenario"] = str(local) if local.is_file() else table["scenario"]
+    integer = "an integer"
+    for key, parse, ok, what in (
+        ("orders", parse_orders, lambda v: isinstance(v, int) and not isinstance(v, bool), integer),
+        ("taus", parse_taus, _is_number, "a number"),
+    ):
+        if key in table:
+            out[key] = _as_option(source, key, parse, _list_text(source, key, table[key], ok, what))
     if "tolerances" in table:
-        out["tolerances"] = _list_text(table["tolerances"], "tolerances")
+        out["tolerances"] = _list_text(source, "tolerances", table["tolerances"], _is_number, "a number")
     if "duration_s" in table:
-        out["duration"] = float(table["duration_s"])
+        duration = table["duration_s"]
+        if not (math.isfinite(duration) and duration > 0):
+            raise ConfigError(f"{source}: 'sweep.duration_s' must be a number > 0 (s), got {duration!r}")
+        out["duration"] = duration
     if "set" in table:
-        if not isinstance(table["set"], list) or not all(isinstance(s, str) for s in table["set"]):
-            raise ConfigError(f"{path}: [sweep] set must be a list of 'key=value' strings")
-        out["set"] = list(table["set"])
+        out["set"] = _items(source, "set", table["set"], lambda s: isinstance(s, str), "a 'key=value' string")
     if "grid" in table:
-        grid = table["grid"]
-        if not isinstance(grid, dict):
-            raise ConfigError(f"{path}: [sweep.grid] must be a table of key = [values]")
-        out["grid"] = [
-            f"{k}=" + ",".join(_literal(v) for v in (vals if isinstance(vals, list) else [vals]))
-            for k, vals in grid.items()
-        ]
+        out["grid"] = _grid(source, table["grid"])
     return out
