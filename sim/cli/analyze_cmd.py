@@ -240,8 +240,7 @@ def _json_safe(value):
 
 def plot_loops(spec: PilotSpec, plant, result: LoopAnalysis, out: Path, name: str) -> list[Path]:
     """Bode, Nyquist and Nichols PNGs of the exact-delay loop and every Padé order."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from sim.figures import new_figure, save_figure
 
     freqs = [f for f in (result.exact.crossover_rad_s, result.exact.pio_freq_rad_s) if f]
     lo = min(freqs) / 30 if freqs else 1e-2
@@ -263,8 +262,7 @@ def plot_loops(spec: PilotSpec, plant, result: LoopAnalysis, out: Path, name: st
     paths = []
 
     def figure(size):
-        fig = Figure(figsize=size, dpi=110)
-        FigureCanvasAgg(fig)
+        fig = new_figure(figsize=size, dpi=110)
         return fig
 
     def style(label):
@@ -279,7 +277,7 @@ def plot_loops(spec: PilotSpec, plant, result: LoopAnalysis, out: Path, name: st
         ax.legend(fontsize=8)
         fig.tight_layout()
         paths.append(out / f"{name}_{suffix}.png")
-        fig.savefig(paths[-1])
+        save_figure(fig, paths[-1])
 
     fig = figure((9, 7))
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
@@ -298,7 +296,7 @@ def plot_loops(spec: PilotSpec, plant, result: LoopAnalysis, out: Path, name: st
         ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
     paths.append(out / f"{name}_bode.png")
-    fig.savefig(paths[-1])
+    save_figure(fig, paths[-1])
 
     fig = figure((7, 7))
     ax = fig.subplots()

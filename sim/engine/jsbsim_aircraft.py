@@ -65,6 +65,15 @@ class InitialCondition:
     gear: float = 1.0
 
 
+def _writes_files(fdm: jsbsim.FGFDMExec) -> bool:
+    """Whether the loaded model declares an output file (``get_output_filename`` is ``""`` past the last)."""
+    return any(fdm.get_output_filename(i) for i in range(_MAX_OUTPUTS))
+
+
+_MAX_OUTPUTS = 64
+"""Output directives looked at per model (the shipped aircraft declare at most one)."""
+
+
 class JSBSimAircraft:
     """One fresh JSBSim FDM for one run.
 
@@ -73,7 +82,8 @@ class JSBSimAircraft:
     model : str
         JSBSim aircraft model name (e.g. ``"c172p"``).
     output_dir : path
-        The only folder JSBSim may write to (created if missing).
+        The only folder JSBSim may write to; created only if the model writes files (some
+        aircraft declare CSV outputs), so a run of a model that writes nothing leaves no folder.
     dt : float
         Integration step in s.
     root_dir : path, optional
@@ -87,13 +97,14 @@ class JSBSimAircraft:
         self.model = model
         self.dt = dt
         self.output_dir = Path(output_dir).resolve()
-        self.output_dir.mkdir(parents=True, exist_ok=True)
         root = str(root_dir) if root_dir is not None else jsbsim.get_default_root_dir()
         fdm = jsbsim.FGFDMExec(root, None)
         fdm.set_debug_level(0)
         fdm.set_output_path(str(self.output_dir))
         if not fdm.load_model(model):
             raise ConfigError(f"JSBSim could not load aircraft model {model!r}")
+        if _writes_files(fdm):
+            self.output_dir.mkdir(parents=True, exist_ok=True)  # JSBSim opens its files in run_ic
         fdm.disable_input()
         fdm.set_dt(dt)
         self.fdm = fdm

@@ -188,11 +188,9 @@ def plot_comparison(results: Sequence[HasSignals], labels: Sequence[str], path: 
     title : str
         The figure title.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from sim.figures import new_figure, save_figure
 
-    fig = Figure(figsize=(10, 7), dpi=110)
-    FigureCanvasAgg(fig)
+    fig = new_figure(figsize=(10, 7), dpi=110)
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
     first = results[0].signals
     ax1.plot(first["time"], first["command"], color="black", lw=1.2, ls="--", label="command")
@@ -210,4 +208,4 @@ def plot_comparison(results: Sequence[HasSignals], labels: Sequence[str], path: 
     ax2.legend(loc="best", fontsize=8, ncol=3)
     ax2.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)

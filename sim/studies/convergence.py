@@ -799,11 +799,9 @@ def to_json(result: Mapping[str, Any]) -> dict[str, Any]:
 
 # -- plots -----------------------------------------------------------------------------------
 def _figure(width: float, height: float, rows: int = 1):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from sim.figures import new_figure
 
-    fig = Figure(figsize=(width, height), dpi=110)
-    FigureCanvasAgg(fig)
+    fig = new_figure(figsize=(width, height), dpi=110)
     return fig, fig.subplots(rows, 1, squeeze=False)[:, 0]
 
 
@@ -821,6 +819,8 @@ def plot_deviation(result: Mapping[str, Any], path: Path) -> Path:
     path : pathlib.Path
         The PNG to write.
     """
+    from sim.figures import save_figure
+
     fig, (ax, mid, low) = _figure(9, 12, 3)
     for case in result["cases"]:
         label = f"τ={case['tau']:g} s, {case['method']}, {case['rate_hz']:g} Hz"
@@ -856,7 +856,7 @@ def plot_deviation(result: Mapping[str, Any], path: Path) -> Path:
         axis.legend(fontsize=7, ncol=2)
         axis.grid(alpha=0.3, which="both")
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
     return path
 
 
@@ -889,6 +889,8 @@ def plot_spectrum(
     orders : sequence of int
         Orders whose bands are drawn.
     """
+    from sim.figures import save_figure
+
     pred: Prediction = result["_predictions"][0]
     case = result["cases"][0]
     ol = pred.replay
@@ -916,7 +918,7 @@ def plot_spectrum(
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
     return path
 
 

@@ -152,11 +152,9 @@ __all__ = ["hq_for_scenario", "hq_for_transfer_function", "plot_hq"]
 
 # -- plots ------------------------------------------------------------------------------
 def _figure(size):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from sim.figures import new_figure
 
-    fig = Figure(figsize=size, dpi=110)
-    FigureCanvasAgg(fig)
+    fig = new_figure(figsize=size, dpi=110)
     return fig
 
 
@@ -184,13 +182,15 @@ def plot_hq(result: dict, plant, out: Path, name: str) -> list[Path]:
     list of Path
         The PNGs written.
     """
+    from sim.figures import save_figure
+
     category = result["settings"]["category"]
     paths = []
 
     def save(fig, suffix: str) -> None:
         fig.tight_layout()
         paths.append(out / f"{name}_hq_{suffix}.png")
-        fig.savefig(paths[-1])
+        save_figure(fig, paths[-1])
 
     # bandwidth chart: tau_p against w_BW with the category's rectangles
     fig = _figure((7, 5))

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from sim.atomic_file import atomic_write
 from sim.sweep.summary import BASE_COLUMNS, TAIL_COLUMNS
 
 MAX_PANELS = 12
@@ -106,7 +107,7 @@ def write_min_order(
     """
     table = min_order_table(rows, tolerances, predict)
     header = list(table[0]) if table else ["tau", "tolerance_deg", "min_order"]
-    with open(path, "w", newline="") as f:
+    with atomic_write(path, newline="") as f:
         w = csv.DictWriter(f, header)
         w.writeheader()
         w.writerows(table)
@@ -114,14 +115,9 @@ def write_min_order(
 
 
 def _figure(n: int, width: float = 7.0, height: float = 4.5):
-    import logging
+    from sim.figures import new_figure
 
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    logging.getLogger("matplotlib.font_manager").setLevel(logging.ERROR)  # the library never prints
-    fig = Figure(figsize=(width, height * n), dpi=100)
-    FigureCanvasAgg(fig)
+    fig = new_figure(figsize=(width, height * n), dpi=100)
     axes = fig.subplots(n, 1, squeeze=False)[:, 0]
     return fig, axes
 
@@ -165,6 +161,8 @@ def plot_heatmap(rows: Sequence[dict], path: Path) -> None:
     """
     from matplotlib.colors import LogNorm
 
+    from sim.figures import save_figure
+
     panels, note = _panels(rows)
     fig, axes = _figure(len(panels))
     for i, (ax, (key, group)) in enumerate(zip(axes, panels, strict=True)):
@@ -189,7 +187,7 @@ def plot_heatmap(rows: Sequence[dict], path: Path) -> None:
         ax.set_ylabel("Padé order")
         ax.set_title(_title(key) + note.format(i=i + 1))
     _layout(fig)
-    fig.savefig(path)
+    save_figure(fig, path)
 
 
 def plot_deviation(rows: Sequence[dict], path: Path) -> None:
@@ -208,6 +206,8 @@ def plot_deviation(rows: Sequence[dict], path: Path) -> None:
     """
     from matplotlib.collections import LineCollection
     from matplotlib.colors import Normalize
+
+    from sim.figures import save_figure
 
     panels, note = _panels(rows)
     fig, axes = _figure(len(panels))
@@ -232,4 +232,4 @@ def plot_deviation(rows: Sequence[dict], path: Path) -> None:
         ax.set_title(_title(key) + note.format(i=i + 1))
         ax.grid(alpha=0.3, which="both")
     _layout(fig)
-    fig.savefig(path)
+    save_figure(fig, path)

@@ -13,11 +13,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from pilots import DelaySpec, PilotSpec
 from pilots.order import model_error
+from sim.figures import new_figure, save_figure
 from sim.studies.paper.tables import TAU, W_MAX, paper_plant
 
 DT = 1e-3
@@ -101,14 +101,12 @@ def simulate(
 
 
 def _new(rows: int = 1, cols: int = 1, size: tuple[float, float] = (8.0, 5.0)):
-    fig = Figure(figsize=size, layout="constrained")
-    FigureCanvasAgg(fig)
+    fig = new_figure(figsize=size, layout="constrained")
     return fig, fig.subplots(rows, cols, squeeze=False)
 
 
 def _save(fig: Figure, path: Path) -> Path:
-    fig.savefig(path, dpi=110)
-    return path
+    return save_figure(fig, path, dpi=110)
 
 
 def fig_orders_time(test_input: PaperInput, path: Path) -> Path:
