@@ -17,6 +17,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from sim.atomic_file import atomic_write
 from sim.studies.paper.figures import write_figures
 from sim.studies.paper.highorder import breakpoints, high_order_table
 from sim.studies.paper.report import render_report, step_stats
@@ -80,6 +81,7 @@ def write_paper(out: Path | str) -> PaperOutput:
     files.extend(timed("figures", write_figures, out))
     stats = timed("step_stats", step_stats)
     report = out / "REPORT.md"
-    report.write_text(render_report(rows1, rows_orders, rows_high, breaks, stats), encoding="utf-8")
+    with atomic_write(report) as fh:
+        fh.write(render_report(rows1, rows_orders, rows_high, breaks, stats))
     files.append(report)
     return PaperOutput(tuple(files), timings)

@@ -24,6 +24,7 @@ from pilots.order import (
     signed_maxima,
 )
 from pilots.plant import StablePlant
+from sim.atomic_file import atomic_write
 
 NUM = (10.0,)
 DEN = (0.4, 1.0)
@@ -189,7 +190,7 @@ def write_csv(path: Path, header: Sequence[str], rows: Iterable[Sequence[object]
     rows : iterable of sequence
         One sequence of values per row.
     """
-    with open(path, "w", newline="") as fh:
+    with atomic_write(path, newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(header)
         for row in rows:
