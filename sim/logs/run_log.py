@@ -7,7 +7,6 @@ chunk, with a :class:`TruncatedLogWarning`.
 
 from __future__ import annotations
 
-import json
 import os
 import warnings
 from dataclasses import dataclass, field
@@ -19,6 +18,7 @@ from mcap.opcode import Opcode
 from mcap.records import Attachment, Channel, Footer, Header, Metadata, Schema
 
 from pilots.errors import LogError
+from scenarios.user_files import MAX_JSON_BYTES, parse_json
 from sim.logs.encoding import (
     LIBRARY_PREFIX,
     PARTIAL_SUFFIX,
@@ -27,7 +27,14 @@ from sim.logs.encoding import (
     decode_rows,
     signal_record_layout,
 )
-from sim.logs.mcap_reader import TruncatedRecord, iter_records, split_messages
+from sim.logs.mcap_reader import (
+    POSE_RECORD_BYTES,
+    RecordLimits,
+    RefusedRecord,
+    TruncatedRecord,
+    iter_records,
+    split_messages,
+)
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
@@ -98,8 +105,10 @@ def load_run(path: str | os.PathLike) -> RunLog:
     Raises
     ------
     LogError
-        Missing, empty or non-MCAP file, an MCAP written by another program, or a log
-        damaged so that its header, channels or records cannot be decoded.
+        Missing, empty or non-MCAP file, an MCAP written by another program, a log
+        damaged so that its header, channels or records cannot be decoded, or one holding
+        what no pitl log holds (a record or chunk larger than pitl writes, JSON nested too
+        deep: :class:`sim.logs.mcap_reader.RefusedRecord`, read no further).
 
     Warns
     -----
@@ -117,7 +126,10 @@ def load_run(path: str | os.PathLike) -> RunLog:
             )
             raise LogError(f"{path}: {what}")
         f.seek(0)
-        state = _read_records(path, f)
+        try:
+            state = _read_records(path, f)
+        except RefusedRecord as exc:
+            raise LogError(f"{path}: refused: {exc}") from None
     library, cut = state["library"], not state["footer"]
     if library is None:
         raise LogError(
@@ -161,9 +173,10 @@ def _read_records(path: Path, f) -> dict[str, Any]:
     }
     schemas, payloads = state["schemas"], state["payloads"]
     size = None  # record size of a signals message, once the column count is known
+    limits = RecordLimits()  # what a chunk may declare, tightened once the columns are known
     f.seek(len(MCAP_MAGIC))
     try:
-        for opcode, record in iter_records(f):
+        for opcode, record in iter_records(f, limits):
             if opcode == Opcode.CHUNK:
                 for channel, data, count in split_messages(record, state["signals_channel"], size):
                     if channel == state["signals_channel"]:
@@ -186,10 +199,13 @@ def _read_records(path: Path, f) -> dict[str, Any]:
                 state["metadata"][record.name] = dict(record.metadata)
                 if record.name == "pitl.units":
                     size = signal_record_layout(len(record.metadata), 0)[0].itemsize
+                    limits.row_bytes = size + POSE_RECORD_BYTES
             elif isinstance(record, Attachment):
                 state["attachments"][record.name] = record.data
             elif isinstance(record, Footer):
                 state["footer"] = True
+    except RefusedRecord:  # not what a killed writer leaves: the log is refused
+        raise
     except (TruncatedRecord, LogError) as exc:  # truncated or corrupt tail: keep what was complete
         state["error"] = exc
     return state
@@ -243,14 +259,17 @@ def _build(path: Path, state: dict[str, Any]) -> RunLog:
 
 
 def _json_attachment(state: dict[str, Any], name: str) -> dict[str, Any]:
-    """A JSON-object attachment (``{}`` when the log has none); a LogError if it does not decode."""
+    """A JSON-object attachment (``{}`` when the log has none); a LogError if it does not decode.
+
+    Read as any JSON from outside (``scenarios.user_files.parse_json``): UTF-8, at most
+    ``MAX_JSON_BYTES`` bytes, nested at most ``MAX_JSON_DEPTH`` deep (checked before parsing).
+    """
     data = state["attachments"].get(name)
     if not data:
         return {}
-    try:
-        value = json.loads(data)
-    except ValueError as exc:  # json.JSONDecodeError, UnicodeDecodeError
-        raise LogError(f"its attachment {name!r} is not JSON ({exc})") from None
+    if len(data) > MAX_JSON_BYTES:
+        raise LogError(f"its attachment {name!r} holds {len(data)} bytes (at most {MAX_JSON_BYTES} read)")
+    value = parse_json(data, f"its attachment {name!r} is not JSON", error=LogError)
     if not isinstance(value, dict):
         raise LogError(f"its attachment {name!r} is not a JSON object (a {type(value).__name__})")
     return value
