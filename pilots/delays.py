@@ -1,14 +1,20 @@
-r"""Discrete delay blocks: the exact delay buffer and the Padé-n state-space delay.
+r"""Discrete delay blocks: the exact delay (one ring-buffer description) and the Padé-n delay.
 
-``ExactDelay(tau, dt)`` keeps the last samples in a ring buffer. With
-:math:`\tau/T = m + f` (integer m, fraction 0 <= f < 1) it outputs
+The exact delay is described once, by :class:`RingDelay` (whole samples m, fraction f,
+initial state). Its one reference step, :meth:`RingDelay.step`, is what
+:class:`ExactDelay` runs and what the Python executor runs (``sim.engine.loop``); the
+compiled executor (``sim.engine._fastloop``) implements the same recurrence in C, and a
+test drives one delay through all three and compares the bits.
+
+With :math:`\tau/T = m + f` (integer m, fraction 0 <= f < 1) it outputs
 
 .. math:: y_k = (1 - f)\,u_{k-m} + f\,u_{k-m-1},
 
 exact when f = 0 (then :math:`y_k = u_{k-m}`). For f > 0 its frequency response is
 :math:`e^{-j\omega mT}\left[(1-f) + f e^{-j\omega T}\right]` instead of
 :math:`e^{-j\omega(m+f)T}`; the error is :math:`\approx \tfrac12 f(1-f)(\omega T)^2`
-(at most :math:`(\omega T)^2/8`, e.g. 8.7e-4 at 1 Hz and 120 Hz sampling).
+(at most :math:`(\omega T)^2/8`, e.g. 8.7e-4 at 1 Hz and 120 Hz sampling). On a ramp
+the interpolation is exact: the output is the ramp delayed by :math:`(m+f)T`.
 
 ``PadeDelay(tau, order, dt, method)`` is the balanced all-pass cascade of
 :class:`pilots.pade.PadeApproximant` discretised as *one* matrix (one ``expm``).
@@ -17,6 +23,7 @@ exact when f = 0 (then :math:`y_k = u_{k-m}`). For f > 0 its frequency response 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -54,8 +61,119 @@ def delay_samples(tau: float, dt: float) -> tuple[int, float]:
     return whole, ratio - whole
 
 
+@dataclass(frozen=True)
+class RingDelay:
+    r"""The exact delay of m + f samples as a discrete system: the one description.
+
+    A discrete system with input :math:`u_k`, output :math:`y_k` and state
+    :math:`x_k \in \mathbb{R}^{m+2}`, the past inputs newest first,
+
+    .. math:: x_k = (u_{k-1},\ u_{k-2},\ \dots,\ u_{k-m-2}).
+
+    Output (with :math:`w_k = (u_k, x_k) = (u_k, u_{k-1}, \dots)`, so that m = 0 feeds
+    through):
+
+    .. math:: y_k = (1 - f)\,w_k[m] + f\,w_k[m+1] = (1 - f)\,u_{k-m} + f\,u_{k-m-1},
+
+    computed as ``y = w[m]``, then, only if f ≠ 0, ``y = (1.0 - f) * y + f * w[m + 1]``
+    (this order of operations, in every implementation).
+
+    Update (a shift; the oldest entry :math:`u_{k-m-2}` is never read):
+
+    .. math:: x_{k+1} = (u_k,\ x_k[0],\ \dots,\ x_k[m]).
+
+    Initial state: :math:`x_0 =` ``x0`` (the inputs before the first step, newest
+    first), zeros when ``x0`` is empty.
+
+    Storage: a ring ``b`` of m + 2 floats and a head h with
+    :math:`x_k[i] = b[(h - 1 - i) \bmod (m+2)]`; a step writes :math:`u_k` at ``b[h]``,
+    reads ``b[(h - m) mod (m+2)]`` and ``b[(h - m - 1) mod (m+2)]`` and moves h on by one.
+    :meth:`step` is the reference; ``sim.engine._fastloop`` does the same in C.
+
+    Parameters
+    ----------
+    samples : int
+        Whole samples m, >= 0.
+    fraction : float
+        Fraction f, in [0, 1).
+    x0 : sequence of float
+        Initial state, newest first: empty (zeros) or m + 2 values.
+
+    Examples
+    --------
+    >>> ring = RingDelay(1, 0.25)
+    >>> buffer, head = ring.initial_buffer(), 0
+    >>> out = []
+    >>> for u in (4.0, 8.0, 12.0):
+    ...     y, head = ring.step(buffer, head, u)
+    ...     out.append(y)
+    >>> out
+    [0.0, 3.0, 7.0]
+    """
+
+    samples: int
+    fraction: float
+    x0: Sequence[float] = ()
+
+    def __post_init__(self) -> None:
+        if self.samples < 0 or not 0.0 <= self.fraction < 1.0:
+            raise ConfigError(
+                f"a ring delay needs samples >= 0 and 0 <= fraction < 1, got {self.samples}, {self.fraction}"
+            )
+        if len(self.x0) not in (0, self.size):
+            raise ConfigError(f"a ring delay of {self.size} values got an initial state of {len(self.x0)}")
+        object.__setattr__(self, "x0", tuple(float(v) for v in self.x0))
+
+    @property
+    def size(self) -> int:
+        """Ring length, m + 2."""
+        return self.samples + 2
+
+    @property
+    def state_size(self) -> int:
+        """Number of state values (logged as pilot states), m + 2."""
+        return self.size
+
+    def initial_buffer(self) -> list[float]:
+        """The ring at head 0 holding the initial state :math:`x_0`."""
+        return list(self.x0[::-1]) if self.x0 else [0.0] * self.size
+
+    def step(self, buffer: list[float], head: int, u: float) -> tuple[float, int]:
+        """One step of the recurrence on ``buffer`` (changed in place): ``(y_k, next head)``.
+
+        Parameters
+        ----------
+        buffer : list of float
+            The ring, m + 2 values.
+        head : int
+            Where :math:`u_k` goes, in [0, m + 2).
+        u : float
+            Input sample :math:`u_k`.
+        """
+        size = self.samples + 2
+        buffer[head] = u
+        y = buffer[(head - self.samples) % size]
+        f = self.fraction
+        if f:
+            y = (1.0 - f) * y + f * buffer[(head - self.samples - 1) % size]
+        return y, (head + 1) % size
+
+    @staticmethod
+    def state_of(buffer: list[float], head: int) -> list[float]:
+        """The state :math:`x_k` (newest first) of a ring at ``head``: ``b[h-1], b[h-2], ...``.
+
+        Parameters
+        ----------
+        buffer : list of float
+            The ring.
+        head : int
+            Its head.
+        """
+        return buffer[head - 1 :: -1] + buffer[: head - 1 : -1] if head else buffer[::-1]
+
+
 class ExactDelay:
-    """Delay of ``tau`` seconds by a ring buffer of past input samples.
+    """Delay of ``tau`` seconds: :class:`RingDelay` of ``tau/dt`` samples, from rest.
 
     Parameters
     ----------
@@ -76,44 +194,35 @@ class ExactDelay:
         self.dt = check_step(dt, "dt")
         check_delay_samples(self.tau, self.dt)
         self.samples, self.fraction = delay_samples(self.tau, self.dt)
-        self._size = self.samples + 2
-        self._buffer = [0.0] * self._size
+        self.ring = RingDelay(self.samples, self.fraction)
+        self._buffer = self.ring.initial_buffer()
         self._head = 0
 
     @property
     def state(self) -> np.ndarray:
         """Buffered input samples, newest first (a copy)."""
-        b, h, size = self._buffer, self._head, self._size
-        return np.array([b[(h - 1 - i) % size] for i in range(size)])
+        return np.array(self.state_values())
 
     simulate = simulate
 
     def state_values(self) -> list[float]:
-        """Buffered samples, newest first, as a list."""
-        b, h = self._buffer, self._head
-        return b[h - 1 :: -1] + b[: h - 1 : -1] if h else b[::-1]
+        """Buffered samples, newest first, as a list (:meth:`RingDelay.state_of`)."""
+        return RingDelay.state_of(self._buffer, self._head)
 
     def reset(self) -> None:
-        """Fill the buffer with zeros."""
-        self._buffer = [0.0] * self._size
+        """Return to the initial state (zeros)."""
+        self._buffer = self.ring.initial_buffer()
         self._head = 0
 
     def step(self, u: float) -> float:
-        """Store ``u_k`` and return the delayed sample.
+        """Store ``u_k`` and return the delayed sample (:meth:`RingDelay.step`).
 
         Parameters
         ----------
         u : float
             Input sample u_k.
         """
-        b, size = self._buffer, self._size
-        h = self._head
-        b[h] = u
-        self._head = (h + 1) % size
-        y = b[(h - self.samples) % size]
-        f = self.fraction
-        if f:
-            y = (1.0 - f) * y + f * b[(h - self.samples - 1) % size]
+        y, self._head = self.ring.step(self._buffer, self._head, u)
         return y
 
 

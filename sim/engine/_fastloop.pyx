@@ -49,10 +49,11 @@ cdef class Chain:
                 m_at += (order + 1) * (order + 1); x_at += order + 1; lo_at += order + 1
                 widest = max(widest, order + 1)
             else:
+                # pilots.delays.RingDelay: the ring at head 0 holding its initial state
                 kind.append(RING); size.append(s.size); samples.append(s.samples)
                 fraction.append(float(s.fraction)); mat_off.append(m_at); x_off.append(x_at)
                 lo_off.append(lo_at)
-                xs.append(np.zeros(s.size)); x_at += s.size
+                xs.append(np.array(s.initial_buffer(), dtype=float)); x_at += s.size
         as_long = lambda v: np.array(v, dtype=np.int_)
         self.kind, self.size, self.mat_off = as_long(kind), as_long(size), as_long(mat_off)
         self.x_off, self.samples, self.head = as_long(x_off), as_long(samples), as_long([0] * n)
@@ -106,6 +107,7 @@ cdef class Chain:
                     x[i] = tmp[i]
                 u = tmp[n]
             else:
+                # pilots.delays.RingDelay.step, operation for operation (C's % can be negative)
                 sz = self.size[s]
                 x = &self.xs[self.x_off[s]]
                 h = self.head[s]
@@ -160,6 +162,29 @@ def _first_rows(matrix):
     first = np.where(nonzero.any(axis=0), nonzero.argmax(axis=0), w)
     padded = np.concatenate([first, np.full(3, w)])
     return np.min(np.stack([padded[i : i + w] for i in range(4)]), axis=0).astype(np.int_)
+
+
+def chain_run(stages, inputs):
+    """Step the compiled chain ``stages`` through ``inputs`` from its initial state.
+
+    Returns ``(outputs, states)``: the output of each step, and the state after it as the
+    executor logs it (one row per step). For tests: the same chain through
+    ``sim.engine.loop.chain_executor`` must give the same bits.
+    """
+    import numpy as np
+
+    cdef Chain chain = Chain(stages)
+    cdef Py_ssize_t k, n = len(inputs)
+    cdef Py_ssize_t width = sum(s.state_size for s in stages)
+    cdef double[::1] u = np.ascontiguousarray(inputs, dtype=float)
+    y = np.empty(n)
+    cdef double[::1] yv = y
+    states = np.zeros((n, width))
+    cdef double[:, ::1] sv = states
+    for k in range(n):
+        yv[k] = chain.step(u[k])
+        chain.store_state(sv, k, 0, width)
+    return y, states
 
 
 def chain_step_seconds(stages, long steps):

@@ -23,6 +23,7 @@ from typing import Protocol
 
 import numpy as np
 
+from pilots.delays import RingDelay
 from pilots.errors import RunError
 from sim.engine.interrupts import interrupts_held
 from sim.engine.plan import (
@@ -292,33 +293,22 @@ def _linear_stage(stage: LinearStage) -> tuple[StepFn, StateFn]:
     return step, lambda: cell[0][:n].tolist()
 
 
-def _ring_stage(samples: int, fraction: float) -> tuple[StepFn, StateFn]:
-    """Executor-owned ring buffer of an exact delay (:class:`pilots.delays.ExactDelay`'s sums)."""
-    size = samples + 2
-    buf = [0.0] * size
+def _ring_stage(ring: RingDelay) -> tuple[StepFn, StateFn]:
+    """Executor-owned ring buffer of an exact delay, stepped by :meth:`RingDelay.step`."""
+    buf = ring.initial_buffer()
     head = [0]
+    ring_step = ring.step
 
     def step(u: float) -> float:
-        h = head[0]
-        buf[h] = u
-        head[0] = (h + 1) % size
-        y = buf[(h - samples) % size]
-        if fraction:
-            y = (1.0 - fraction) * y + fraction * buf[(h - samples - 1) % size]
+        y, head[0] = ring_step(buf, head[0], u)
         return y
 
-    def state() -> list[float]:
-        h = head[0]
-        return [buf[(h - 1 - i) % size] for i in range(size)]
-
-    return step, state
+    return step, lambda: RingDelay.state_of(buf, head[0])
 
 
 def chain_executor(chain: Chain) -> tuple[StepFn, StateFn]:
     """A step function and a state snapshot for a chain of stages (the executor owns the state)."""
-    parts = [
-        _linear_stage(s) if isinstance(s, LinearStage) else _ring_stage(s.samples, s.fraction) for s in chain
-    ]
+    parts = [_linear_stage(s) if isinstance(s, LinearStage) else _ring_stage(s) for s in chain]
     if len(parts) == 1:
         return parts[0]
     steps = [p[0] for p in parts]

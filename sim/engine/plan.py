@@ -19,8 +19,10 @@ sequence, one value per pilot update, added to the pilot's output (after its del
 before the sign and the clip: it is part of what the pilot commands) and logged as the
 ``remnant`` column (only when the run has one, after :data:`LOGGED_COLUMNS`).
 
-Pilot blocks are data (:class:`LinearStage`, :class:`RingStage`): matrices or a delay
-length plus an initial state. The executor keeps the state vectors.
+Pilot blocks are data (:class:`LinearStage`, :class:`pilots.delays.RingDelay`): matrices or a
+delay length plus an initial state. The executor keeps the state vectors. An exact delay's
+stage is its library block's own description (``ExactDelay.ring``): the library and both
+executors step the one recurrence documented there.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from pilots import LinearBlock, PilotSpec
-from pilots.delays import ExactDelay
+from pilots.delays import ExactDelay, RingDelay
 from pilots.remnant import remnant_sequence
 from scenarios import geodesy
 
@@ -154,29 +156,7 @@ class LinearStage:
         return self.order
 
 
-@dataclass(frozen=True)
-class RingStage:
-    """An exact delay: a ring of ``samples + 2`` inputs, output ``(1-f) u_{k-m} + f u_{k-m-1}``.
-
-    The same buffer and interpolation as :class:`pilots.delays.ExactDelay`; its logged
-    state is the buffer, newest sample first.
-    """
-
-    samples: int
-    fraction: float
-
-    @property
-    def size(self) -> int:
-        """Ring length."""
-        return self.samples + 2
-
-    @property
-    def state_size(self) -> int:
-        """Number of logged state values."""
-        return self.size
-
-
-Stage = LinearStage | RingStage
+Stage = LinearStage | RingDelay
 Chain = tuple[Stage, ...]
 
 
@@ -215,7 +195,7 @@ def chain_of(block: object) -> Chain | None:
             matrix = np.ascontiguousarray(part.augmented_matrix, dtype=float)
             stages.append(LinearStage(matrix, np.zeros(part.order)))
         elif isinstance(part, ExactDelay):
-            stages.append(RingStage(part.samples, part.fraction))
+            stages.append(part.ring)
         else:
             return None
     return tuple(stages)

@@ -96,14 +96,20 @@ def test_turbulence_runs_agree_logged(both_executors, tmp_path):
     assert "pilot_state_4" in compiled.signals
 
 
-@pytest.mark.parametrize("tau", [0.3, 0.3037])
-def test_the_compiled_exact_delay_is_the_closed_form(tmp_path, tau):
+# m = 36 samples at 120 Hz, fractions 0 and three where the weights (1 - f, f) differ
+EXACT_DELAY_FRACTIONS = {0.0: 0.3, 0.1: 36.1 / 120, 0.3: 36.3 / 120, 0.77: 36.77 / 120}
+
+
+@pytest.mark.parametrize("engine", ["auto", "python"])
+@pytest.mark.parametrize("fraction", EXACT_DELAY_FRACTIONS)
+def test_the_exact_delay_in_a_run_is_the_closed_form(tmp_path, engine, fraction):
     # P-TD with an exact delay: y_k = Kp [(1 - f) e_{k-m} + f e_{k-m-1}], e = command - theta
+    tau = EXACT_DELAY_FRACTIONS[fraction]
     spec = RunSpec.from_scenario("pitch_step", [f"pilot.delay.tau={tau}"], delay="exact", duration=3)
-    result = run(spec, tmp_path, McapRecorder(tmp_path / "run.mcap"))
-    assert result.engine == "compiled"
+    result = run(spec, tmp_path, McapRecorder(tmp_path / "run.mcap"), engine=engine)
+    assert result.engine == {"auto": "compiled"}.get(engine, engine)
     m, f = delay_samples(tau, spec.dt)
-    assert (m, f != 0.0) == (36, tau != 0.3)
+    assert m == 36 and f == pytest.approx(fraction, abs=1e-9)
     gain = 0.04  # pitch_step's P-TD gain
     assert spec.config["pilot"]["params"]["Kp"] == gain
     e = gain * np.concatenate([np.zeros(m + 1), result.signals["error"]])
@@ -111,6 +117,9 @@ def test_the_compiled_exact_delay_is_the_closed_form(tmp_path, tau):
     expected = (1.0 - f) * e[1 : n + 1] + f * e[:n]
     np.testing.assert_allclose(result.signals["pilot_output"], expected, rtol=0, atol=1e-15)
     assert np.max(np.abs(expected)) > 0.01
+    if f:  # f and 1 - f swapped would be seen: the swapped output is far from the logged one
+        swapped = f * e[1 : n + 1] + (1.0 - f) * e[:n]
+        assert np.max(np.abs(swapped - result.signals["pilot_output"])) > 1e-6
     # the logged ring buffer is newest first: its first entry is this step's input
     np.testing.assert_array_equal(result.signals["pilot_state_0"], gain * result.signals["error"])
 
