@@ -15,12 +15,16 @@ naming the file and what is wrong with it, never a raw ``UnicodeDecodeError``,
 from __future__ import annotations
 
 import json
+import math
 import re
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from pilots.errors import ConfigError, PitlError
+
+from .schema import shown
 
 MAX_TOML_BYTES = 1_000_000
 """Largest configuration file read (the shipped ones are about 1 kB)."""
@@ -220,3 +224,52 @@ def load_json(path: str | Path, limit: int = MAX_JSON_BYTES) -> Any:
         Missing, unreadable, too large, not UTF-8, not JSON or nested too deeply.
     """
     return parse_json(read_text(path, "a JSON file", limit), str(path))
+
+
+def is_finite_number(value: Any) -> bool:
+    """Whether a parsed TOML or JSON value is a finite number (a boolean is not a number).
+
+    Parameters
+    ----------
+    value : object
+        The value.
+    """
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def check_items(
+    values: list[Any],
+    ok: Callable[[Any], bool],
+    what: str,
+    source: str,
+    key: str,
+    length: int | None = None,
+) -> list[Any]:
+    """``values`` when every item passes ``ok`` (and there are ``length``); else a ConfigError.
+
+    Parameters
+    ----------
+    values : list
+        A list read from a user's file.
+    ok : callable
+        Whether one item is fit.
+    what : str
+        What an item must be, for the message (``"a number"``).
+    source : str
+        The file, first in the message.
+    key : str
+        The list's key path; the message names the item as ``'key[i]'``.
+    length : int, optional
+        How many items there must be.
+
+    Raises
+    ------
+    ConfigError
+        Another number of items, or the first item that is not fit (its value shown).
+    """
+    if length is not None and len(values) != length:
+        raise ConfigError(f"{source}: '{key}' has {len(values)} items, expected {length}")
+    for i, value in enumerate(values):
+        if not ok(value):
+            raise ConfigError(f"{source}: '{key}[{i}]' must be {what}, got {shown(value)}")
+    return values

@@ -24,6 +24,7 @@ import math
 import os
 import re
 import uuid
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
@@ -304,21 +305,34 @@ FREQUENCY_TIMELINE = "frequency_mrad_s"
 time panel to see the describing function against frequency."""
 
 
+class IdentificationWarning(UserWarning):
+    """A file where ``pitl identify`` stores its result beside a log does not hold one; the
+    log is reviewed without it."""
+
+
 def identification(log: RunLog) -> dict | None:
-    """The ``pitl identify`` result stored beside ``log`` (None: none, or not readable as one).
+    """The ``pitl identify`` result stored beside ``log``; None if there is none or it is unfit.
+
+    The file is read bounded and checked as pitl writes it
+    (:func:`sim.studies.identify.load_result`: size, UTF-8, JSON depth before parsing, every
+    key's type, one describing-function pair per line). One that does not fit is skipped
+    with an :class:`IdentificationWarning` naming the file and the first thing wrong.
 
     Parameters
     ----------
     log : RunLog
         A run's log.
     """
+    from sim.studies.identify import load_result
+
     path = identification_path(log.path)
-    try:
-        result = json.loads(path.read_text())
-    except (OSError, ValueError):
+    if not os.path.lexists(path):
         return None
-    keys = ("model", "params", "frequencies_rad_s", "describing_function")
-    return result if isinstance(result, dict) and all(k in result for k in keys) else None
+    try:
+        return load_result(path)
+    except ConfigError as exc:
+        warnings.warn(f"skipped {exc}; the run is reviewed without it", IdentificationWarning, stacklevel=1)
+        return None
 
 
 def identification_markdown(result: Mapping, name: str) -> str:
@@ -363,8 +377,10 @@ def _log_identification(rec, log: RunLog, name: str, colour) -> None:
     h = np.array([complex(re, im) for re, im in result["describing_function"]])
     w = np.asarray(result["frequencies_rad_s"], dtype=float)
     index = [rr.TimeColumn(FREQUENCY_TIMELINE, sequence=np.round(w * 1000).astype(np.int64))]
+    with np.errstate(divide="ignore"):  # a zero line is -inf dB, not a warning
+        gain_db = 20 * np.log10(np.abs(h))
     for signal, values in (
-        ("gain_db", 20 * np.log10(np.abs(h))),
+        ("gain_db", gain_db),
         ("phase_deg", np.degrees(np.unwrap(np.angle(h)))),
     ):
         rec.log(

@@ -34,7 +34,8 @@ from pilots.identification import (
     predict,
 )
 from pilots.identification.fitting import DEFAULT_STARTS
-from scenarios.user_files import read_text
+from scenarios.schema import Field, MapOf, number, shown, string, validate
+from scenarios.user_files import check_items, is_finite_number, load_json, read_text
 from sim.logs.encoding import PARTIAL_SUFFIX
 from sim.logs.run_log import identification_path
 
@@ -434,8 +435,130 @@ def result_dict(ident: Identification) -> dict[str, Any]:
     }
 
 
+_ANY_NUMBER = Field((float, int))
+RESULT_SCHEMA = {
+    "model": string(),
+    "params": MapOf(Field((float, int, str))),
+    "stderr": MapOf(_ANY_NUMBER, None),
+    "vaf_pct": number(None),
+    "cost": number(None),
+    "frequencies_rad_s": Field((list,)),
+    "describing_function": Field((list,)),
+    "coherence": Field((list,), None),
+    "describing_function_stderr": Field((list,), None),
+    "sets": Field((list,), None),
+    "free": Field((list,), None),
+    "window_s": Field((list,), None),
+    "n_records": Field((int,), None),
+    "inputs": Field((list,), None),
+    "truth": Field((dict,), None),
+}
+"""The keys of a stored identification (:func:`result_dict`) and their types (:mod:`scenarios.schema`)."""
+
+MAX_LINE_RAD_S = 1e12
+"""Highest forcing line accepted in a stored result (its mrad/s must fit a 64-bit sequence)."""
+
+
+def check_result(data: Any, source: str) -> dict[str, Any]:
+    """A stored identification result (``<log stem>.identify.json``), checked as pitl writes it.
+
+    Every key of :data:`RESULT_SCHEMA` has its type; every parameter is a finite number but the
+    crossover model's ``element`` (a string); the forcing lines are finite, > 0 and at
+    most :data:`MAX_LINE_RAD_S`; the describing function has one finite ``[re, im]`` pair per
+    line; ``coherence``, ``describing_function_stderr`` and ``sets`` (when given) one item per line.
+
+    Parameters
+    ----------
+    data : object
+        The parsed JSON document.
+    source : str
+        Its file, first in the message.
+
+    Returns
+    -------
+    dict
+        ``data`` (with defaults of absent optional keys left out).
+
+    Raises
+    ------
+    ConfigError
+        The first key that does not fit, named, with what it must be and what it holds.
+    """
+    result = validate(data, RESULT_SCHEMA, source)
+    lines = result["frequencies_rad_s"]
+    check_items(lines, _line, f"a line in (0, {MAX_LINE_RAD_S:g}] rad/s", source, "frequencies_rad_s")
+    if not lines:
+        raise ConfigError(f"{source}: 'frequencies_rad_s' is empty (a result has at least one line)")
+    n = len(lines)
+    check_items(
+        result["describing_function"],
+        _pair,
+        "a pair [re, im] of finite numbers",
+        source,
+        "describing_function",
+        n,
+    )
+    for key, ok, what in (
+        ("coherence", _number, "a number"),
+        ("describing_function_stderr", lambda e: e is None or is_finite_number(e), "a finite number or null"),
+        ("sets", _text, "a string"),
+    ):
+        if key in result:
+            check_items(result[key], ok, what, source, key, n)
+    for key in ("free", "inputs"):
+        check_items(result.get(key, []), _text, "a string", source, key)
+    check_items(
+        result.get("window_s", [0.0, 1.0]), is_finite_number, "a finite number", source, "window_s", 2
+    )
+    for key, value in result["params"].items():
+        if key == "element" and not isinstance(value, str):
+            raise ConfigError(f"{source}: 'params.element' must be a string, got {shown(value)}")
+        if key != "element" and not is_finite_number(value):
+            raise ConfigError(f"{source}: 'params.{key}' must be a finite number, got {shown(value)}")
+    return result
+
+
+def _line(w: Any) -> bool:
+    return is_finite_number(w) and 0 < w <= MAX_LINE_RAD_S
+
+
+def _pair(value: Any) -> bool:
+    return isinstance(value, list) and len(value) == 2 and all(is_finite_number(v) for v in value)
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _text(value: Any) -> bool:
+    return isinstance(value, str)
+
+
+def load_result(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """A stored identification result read back: bounded JSON (depth checked before parsing),
+    then :func:`check_result`.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``<log stem>.identify.json`` (see :func:`~sim.logs.run_log.identification_path`).
+
+    Raises
+    ------
+    ConfigError
+        Not a regular file, unreadable, too large, not UTF-8, not JSON, nested too deeply, or
+        not an identification result (:func:`check_result`).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: not a regular file")
+    return check_result(load_json(path), str(path))
+
+
 def store_beside_logs(ident: Identification) -> list[Path]:
     """Write the JSON result beside every log input (``<log stem>.identify.json``).
+
+    Each file is written anew and renamed into place (a symlink or FIFO there is replaced).
 
     Parameters
     ----------
@@ -446,17 +569,26 @@ def store_beside_logs(ident: Identification) -> list[Path]:
     for s in ident.sources:
         if s.is_log:
             path = identification_path(s.path)
-            path.write_text(json.dumps(ident.result, indent=2) + "\n")
+            _replace_file(path, json.dumps(ident.result, indent=2) + "\n")
             written.append(path)
     return written
 
 
-def _figure(size: tuple[float, float]) -> Any:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+def _replace_file(path: Path, text: str) -> None:
+    """Write ``text`` to a new file renamed onto ``path``: a symlink or FIFO found at ``path``
+    is replaced, never written through (nor waited on), and a failed write leaves no file."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
-    fig = Figure(figsize=size, dpi=110)
-    FigureCanvasAgg(fig)
+
+def _figure(size: tuple[float, float]) -> Any:
+    from sim.figures import new_figure
+
+    fig = new_figure(figsize=size, dpi=110)
     return fig
 
 
@@ -473,6 +605,8 @@ def plot_identification(ident: Identification, out: Path, name: str) -> list[Pat
     name : str
         Stem of the file names (``<name>_identify_bode.png``, ``<name>_identify_time.png``).
     """
+    from sim.figures import save_figure
+
     df, fitted = ident.describing_function, ident.fit
     paths = []
     w = df.frequencies
@@ -503,7 +637,7 @@ def plot_identification(ident: Identification, out: Path, name: str) -> list[Pat
         ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
     paths.append(out / f"{name}_identify_bode.png")
-    fig.savefig(paths[-1])
+    save_figure(fig, paths[-1])
 
     rec = ident.sources[0].record
     part = df.window.slice
@@ -523,7 +657,7 @@ def plot_identification(ident: Identification, out: Path, name: str) -> list[Pat
     ax.grid(alpha=0.3)
     fig.tight_layout()
     paths.append(out / f"{name}_identify_time.png")
-    fig.savefig(paths[-1])
+    save_figure(fig, paths[-1])
     return paths
 
 
@@ -618,10 +752,12 @@ def pade_bias_table(rows: Sequence[Mapping[str, Any]]) -> str:
 __all__ = [
     "Identification",
     "Source",
+    "check_result",
     "csv_source",
     "default_model",
     "identify_inputs",
     "load_inputs",
+    "load_result",
     "log_source",
     "pade_bias",
     "pade_bias_table",

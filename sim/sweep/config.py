@@ -30,7 +30,7 @@ from typing import Any, TypeVar
 
 from pilots.errors import ConfigError
 from scenarios.schema import Field, number, shown, string, validate
-from scenarios.user_files import load_toml
+from scenarios.user_files import check_items, is_finite_number, load_toml
 from sim.sweep.grid import parse_grid, parse_orders, parse_taus
 
 A = TypeVar("A")
@@ -54,23 +54,11 @@ SCHEMA = {"sweep": SWEEP_SCHEMA}
 KEYS = set(SWEEP_SCHEMA)
 
 
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def _items(source: str, key: str, values: list, ok: Callable[[Any], bool], what: str) -> list:
-    """``values`` if every item passes ``ok``; else the first that does not, named."""
-    for i, value in enumerate(values):
-        if not ok(value):
-            raise ConfigError(f"{source}: 'sweep.{key}[{i}]' must be {what}, got {shown(value)}")
-    return values
-
-
-def _list_text(source: str, key: str, value: str | list, item: Callable[[Any], bool], what: str) -> str:
+def _list_text(source: str, key: str, value: str | list[Any], item: Callable[[Any], bool], what: str) -> str:
     """A string as given, or a list's items (each checked) as the option's comma list."""
     if isinstance(value, str):
         return value
-    return ",".join(repr(v) for v in _items(source, key, value, item, what))
+    return ",".join(repr(v) for v in check_items(value, item, what, source, f"sweep.{key}"))
 
 
 def _as_option(source: str, key: str, parse: Callable[[A], T], value: A) -> T:
@@ -145,19 +133,22 @@ def load_sweep_file(path: str | Path) -> dict[str, Any] | None:
     integer = "an integer"
     for key, parse, ok, what in (
         ("orders", parse_orders, lambda v: isinstance(v, int) and not isinstance(v, bool), integer),
-        ("taus", parse_taus, _is_number, "a number"),
+        ("taus", parse_taus, is_finite_number, "a finite number"),
     ):
         if key in table:
             out[key] = _as_option(source, key, parse, _list_text(source, key, table[key], ok, what))
     if "tolerances" in table:
-        out["tolerances"] = _list_text(source, "tolerances", table["tolerances"], _is_number, "a number")
+        number = "a finite number"
+        out["tolerances"] = _list_text(source, "tolerances", table["tolerances"], is_finite_number, number)
     if "duration_s" in table:
         duration = table["duration_s"]
         if not (math.isfinite(duration) and duration > 0):
             raise ConfigError(f"{source}: 'sweep.duration_s' must be a number > 0 (s), got {duration!r}")
         out["duration"] = duration
     if "set" in table:
-        out["set"] = _items(source, "set", table["set"], lambda s: isinstance(s, str), "a 'key=value' string")
+        out["set"] = check_items(
+            table["set"], lambda s: isinstance(s, str), "a 'key=value' string", source, "sweep.set"
+        )
     if "grid" in table:
         out["grid"] = _grid(source, table["grid"])
     return out

@@ -27,13 +27,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pilots.errors import SweepError
+from pilots.errors import ConfigError, SweepError
+from scenarios.user_files import load_json
 from sim.sweep.grid import SweepPoint
 from sim.sweep.pool import Pool
 from sim.sweep.summary import SummaryWriter, columns, read_rows
 
 LOCK_NAME = ".sweep.lock"
 MANIFEST_NAME = "sweep.json"
+MAX_MANIFEST_BYTES = 50_000_000
+"""Largest ``sweep.json`` read: the settings and 100000 run ids are about 2 MB."""
 _HELD: dict[Path, int] = {}  # folder -> lock file descriptor held by this process
 
 DEFAULT_TOLERANCES = (0.1, 0.01, 0.001)
@@ -161,6 +164,36 @@ def write_manifest(out: Path, wanted: dict) -> None:
         os.replace(tmp, path)
 
 
+def _read_manifest(path: Path) -> tuple[dict[str, Any], list[str]]:
+    """The settings and run ids ``sweep.json`` holds, read bounded (:func:`~scenarios.user_files.load_json`).
+
+    Raises
+    ------
+    SweepError
+        Not a regular file, unreadable, not UTF-8 JSON, nested too deeply, or not a
+        ``{"settings": {...}, "run_ids": [ids]}`` record.
+    """
+    if not path.is_file():  # a FIFO would block the read for good
+        raise SweepError(f"--resume: {path} is not a regular file; use another --out")
+    try:
+        found = load_json(path, MAX_MANIFEST_BYTES)
+    except ConfigError as exc:
+        raise SweepError(f"--resume: {exc}; not a sweep record, use another --out") from None
+    settings = found.get("settings") if isinstance(found, dict) else None
+    run_ids = found.get("run_ids") if isinstance(found, dict) else None
+    if not (
+        isinstance(settings, dict) and isinstance(run_ids, list) and all(isinstance(i, str) for i in run_ids)
+    ):
+        raise SweepError(
+            f"--resume: {path} is not a sweep record (a table of settings and a list of run ids); use another --out"
+        )
+    return settings, run_ids
+
+
+def _cut(text: str, limit: int = 80) -> str:
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _check_manifest(out: Path, wanted: dict, resume: bool) -> None:
     """Refuse a folder holding a sweep (without ``resume``) or another sweep's folder."""
     path = out / MANIFEST_NAME
@@ -170,17 +203,13 @@ def _check_manifest(out: Path, wanted: dict, resume: bool) -> None:
         raise SweepError(
             f"--out {out}: holds a sweep already ({path.name}); add --resume or use another --out"
         )
-    try:
-        found = json.loads(path.read_text())
-        old_settings, old_ids = dict(found["settings"]), list(found["run_ids"])
-    except (ValueError, KeyError, TypeError):
-        raise SweepError(f"--resume: {path} is not a sweep record; use another --out") from None
+    old_settings, old_ids = _read_manifest(path)
     new_settings = wanted["settings"]
     for key in sorted(set(old_settings) | set(new_settings)):
         if key in old_settings and key in new_settings and old_settings[key] != new_settings[key]:
             raise SweepError(
                 f"--resume: {out} belongs to another sweep ({key} was "
-                f"{json.dumps(old_settings[key])}, now {json.dumps(new_settings[key])})"
+                f"{_cut(json.dumps(old_settings[key]))}, now {_cut(json.dumps(new_settings[key]))})"
                 "; use another --out"
             )
     if old_ids != wanted["run_ids"]:

@@ -7,6 +7,8 @@ import io
 import json
 import os
 import time
+import warnings
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -39,13 +41,18 @@ def columns(grid_keys: Sequence[str]) -> list[str]:
     return BASE_COLUMNS + list(grid_keys) + TAIL_COLUMNS
 
 
+class DuplicateRowWarning(UserWarning):
+    """``summary.csv`` holds more than one row of a run: only the first is read."""
+
+
 def read_rows(path: Path) -> tuple[list[str] | None, list[dict[str, str]]]:
     """Header and complete rows of ``path``; a torn or malformed last row is cut off.
 
     A last line without its newline (a writer killed mid-line), or a last row whose
     field count differs from the header's or that has no run id or status, is torn: the
     file is truncated before it, so that later appends stay well formed and its run is
-    run again.
+    run again. A run id in more than one row (a row copied by hand) is read from its
+    first row only, with a :class:`DuplicateRowWarning` naming the file and the ids.
 
     Parameters
     ----------
@@ -62,10 +69,13 @@ def read_rows(path: Path) -> tuple[list[str] | None, list[dict[str, str]]]:
     Raises
     ------
     SweepError
-        A malformed row before the last one (the file was damaged some other way).
+        A malformed row before the last one (the file was damaged some other way), or a
+        path that is not a regular file.
     """
     if not path.exists():
         return None, []
+    if not path.is_file():  # a FIFO would block the read for good
+        raise SweepError(f"{path}: not a regular file; remove it or use another --out")
     data = path.read_bytes()
     end = data.rfind(b"\n") + 1
     text = data[:end].decode("utf-8", errors="replace")
@@ -73,7 +83,7 @@ def read_rows(path: Path) -> tuple[list[str] | None, list[dict[str, str]]]:
     if end == len(data):
         fast = _read_whole(lines)
         if fast is not None:
-            return fast
+            return fast[0], _unique(path, fast[1])
     offsets = [0]
     for line in lines:
         offsets.append(offsets[-1] + len(line.encode("utf-8", errors="replace")))
@@ -99,7 +109,24 @@ def read_rows(path: Path) -> tuple[list[str] | None, list[dict[str, str]]]:
                 f"expected {len(header)}); repair or remove the file"
             )
         rows.append(dict(zip(header, values, strict=True)))
-    return header, rows
+    return header, _unique(path, rows)
+
+
+def _unique(path: Path, rows: list[dict[str, str]]) -> list[dict[str, str]]:
+    """The first row of each run id; the others dropped with a :class:`DuplicateRowWarning`."""
+    first: dict[str, dict[str, str]] = {}
+    for row in rows:
+        first.setdefault(row["run_id"], row)
+    if len(first) < len(rows):
+        counts = Counter(row["run_id"] for row in rows)
+        twice = [run_id for run_id, n in counts.items() if n > 1]
+        warnings.warn(
+            f"{path}: {len(rows) - len(first)} duplicate row(s) dropped, of {len(twice)} run id(s) "
+            f"written more than once (e.g. {twice[0]}); the first row of each run is kept",
+            DuplicateRowWarning,
+            stacklevel=1,  # one place: read twice in a sweep, it is shown once
+        )
+    return list(first.values())
 
 
 def _read_whole(lines: list[str]) -> tuple[list[str] | None, list[dict[str, str]]] | None:
