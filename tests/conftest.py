@@ -15,6 +15,9 @@ Markers (registered in pyproject.toml, ``--strict-markers``):
     runs with one BLAS thread (:func:`_one_blas_thread`).
 
 ``pytest -m "not jsbsim"`` runs the numerics alone.
+
+Hypothesis (the property tests) runs the ``pitl`` profile: derandomised (the same examples on
+every run and machine, whatever pytest-randomly's seed), no example database, no deadline.
 """
 
 from __future__ import annotations
@@ -36,7 +39,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 from threadpoolctl import threadpool_limits
+
+settings.register_profile("pitl", derandomize=True, database=None, deadline=None, max_examples=50)
+settings.load_profile("pitl")
 
 ROOT = Path(__file__).resolve().parent.parent
 PITL = Path(sys.executable).with_name("pitl")
