@@ -252,20 +252,43 @@ def chunk_records(body: bytes, row_bytes: int = UNKNOWN_ROW_BYTES) -> bytes:
 
 
 def _zstd_decompressed(data: bytes, size: int) -> bytes:
-    """At most ``size`` bytes out of a zstd frame: a frame whose header declares another size is
-    refused unread (zstandard allocates what the frame header declares, whatever the limit)."""
+    """At most ``size`` bytes out of a zstd frame.
+
+    zstandard's ``decompress`` allocates what the frame header declares, whatever its limit:
+    a frame declaring another size than its chunk is refused unread, and a frame declaring
+    none (pitl's writer always declares it) is read in bounded pieces, refused once it gives
+    more than ``size`` bytes.
+    """
     import zstandard
 
     try:
         framed = zstandard.frame_content_size(data)
-    except zstandard.ZstdError:  # not a frame: decompress() below says what is wrong
-        framed = -1
+    except zstandard.ZstdError:  # no frame header: decompress() below raises, naming why
+        framed = size
     if framed not in (-1, size):
         raise RefusedRecord(f"holds a zstd frame declaring {framed} bytes; its header says {size}")
     try:
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-    except zstandard.ZstdError as exc:  # a corrupt or cut frame, or one larger than its size
+        if framed == size:
+            return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+        with zstandard.ZstdDecompressor().stream_reader(data) as reader:
+            out = _read_at_most(reader, size + 1)
+    except zstandard.ZstdError as exc:  # a corrupt or cut frame
         raise LogError(f"chunk does not decompress ({exc})") from exc
+    if len(out) > size:
+        raise RefusedRecord(f"decompresses to more than the {size} bytes its header says")
+    return out
+
+
+def _read_at_most(reader: IO[bytes], limit: int, piece: int = 1 << 20) -> bytes:
+    """Up to ``limit`` bytes of a decompressing reader, read ``piece`` bytes at a time."""
+    parts, got = [], 0
+    while got < limit:
+        part = reader.read(min(piece, limit - got))
+        if not part:
+            break
+        parts.append(part)
+        got += len(part)
+    return b"".join(parts)
 
 
 def _lz4_decompressed(data: bytes, size: int) -> bytes:

@@ -131,9 +131,15 @@ def load_run(path: str | os.PathLike) -> RunLog:
         except RefusedRecord as exc:
             raise LogError(f"{path}: refused: {exc}") from None
     library, cut = state["library"], not state["footer"]
+    error = state["error"]
+    if cut and error is not None and not isinstance(error, TruncatedRecord):
+        cut_or_damaged = f"damaged ({error})"  # a record that does not parse ended the read
+    else:
+        cut_or_damaged = "cut"
     if library is None:
         raise LogError(
-            f"{path}: " + ("an MCAP file cut before its header" if cut else "an MCAP file without a header")
+            f"{path}: "
+            + (f"an MCAP file {cut_or_damaged} before its header" if cut else "an MCAP file without a header")
         )
     if not library.startswith(LIBRARY_PREFIX):
         raise LogError(
@@ -147,7 +153,7 @@ def load_run(path: str | os.PathLike) -> RunLog:
         raise LogError(
             f"{path}: "
             + (
-                "a pitl log cut before its channels (no data)"
+                f"a pitl log {cut_or_damaged} before its channels (no data)"
                 if cut
                 else "a pitl MCAP file without the run's metadata"
             )
