@@ -175,11 +175,16 @@ def hostile(real_log, pitch_step_logs, zstd_bomb, zstd_bomb_unsized) -> dict[str
     real = real_log
     _, _, honest, frame = chunk_fields(real, chunks(real)[0][0])
     over = max_chunk_bytes(row_bytes_of(pitch_step_logs / "pitch_step_c172p_exact.mcap"), len(frame)) + 1
+    full = over - 1  # what an honest chunk of 1000 rows may hold, from any number of compressed bytes
     lz4_bomb = zeros_lz4(256 * 2**20)
     built = {
         "3 GiB of zeros": (with_chunk(real, 0, zstd_bomb, 3 * GIB), "declares 3221225472 bytes"),
         "a header claiming 2**62": (with_chunk(real, 0, frame, 2**62), "declares 4611686018427387904"),
         "one byte past the bound": (with_chunk(real, 0, frame, over), f"declares {over} bytes"),
+        "a full chunk's size in a few bytes": (  # each of many such chunks would be a bomb
+            with_chunk(real, 0, zeros_zstd(full), full),
+            f"declares {full} bytes uncompressed from {len(zeros_zstd(full))} compressed",
+        ),
         "a frame declaring 3 GiB in an honest chunk": (
             with_chunk(real, 0, zstd_bomb, honest),
             "zstd frame declaring 3221225472 bytes",
@@ -206,6 +211,7 @@ HOSTILE = [
     "3 GiB of zeros",
     "a header claiming 2**62",
     "one byte past the bound",
+    "a full chunk's size in a few bytes",
     "a frame declaring 3 GiB in an honest chunk",
     "an unsized frame of 3 GiB in an honest chunk",
     "lz4: 256 MiB of zeros",
