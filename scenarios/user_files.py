@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
+import stat
 import tomllib
 from collections.abc import Callable
 from pathlib import Path
@@ -60,8 +62,10 @@ def read_bytes(path: str | Path, limit: int, what: str) -> bytes:
         The file is missing, unreadable, not a regular file, or larger than ``limit``.
     """
     try:
-        with open(path, "rb") as fh:
-            raw = fh.read(limit + 1)
+        # O_NONBLOCK: opening a FIFO must not wait for a writer; it is refused below
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+        with open(fd, "rb") as fh:
+            raw = fh.read(limit + 1) if stat.S_ISREG(os.fstat(fd).st_mode) else None
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file") from None
     except IsADirectoryError:
@@ -70,6 +74,8 @@ def read_bytes(path: str | Path, limit: int, what: str) -> bytes:
         raise ConfigError(f"{path}: cannot be read ({exc.strerror or type(exc).__name__})") from None
     except ValueError:  # e.g. a NUL character in the path
         raise ConfigError(f"{path!r}: not a usable file name") from None
+    if raw is None:
+        raise ConfigError(f"{path}: not a regular file (a FIFO, device or socket); not {what}")
     if len(raw) > limit:
         raise ConfigError(f"{path}: larger than {limit} bytes; not {what}")
     return raw

@@ -272,13 +272,20 @@ def test_an_identification_file_that_is_not_json_is_skipped_with_a_warning(
 
 
 @pytest.mark.jsbsim
-@pytest.mark.parametrize("kind", ["fifo", "folder", "dangling symlink"])
-def test_an_identification_path_that_is_no_file_is_skipped_at_once(log_copy, kind):
+@pytest.mark.parametrize(
+    ("kind", "why"),
+    [
+        ("fifo", "not a regular file"),
+        ("folder", "a folder, not a JSON file"),
+        ("dangling symlink", "no such file"),
+    ],
+)
+def test_an_identification_path_that_is_no_file_is_skipped_at_once(log_copy, kind, why):
     path = identification_path(log_copy)
     {"fifo": os.mkfifo, "folder": os.mkdir, "dangling symlink": lambda p: os.symlink(p.parent / "gone", p)}[
         kind
     ](path)
-    expect_skipped(log_copy, "not a regular file")  # a FIFO is not opened: nothing blocks
+    expect_skipped(log_copy, why)  # a FIFO is opened without waiting for a writer: nothing blocks
 
 
 @pytest.mark.jsbsim
@@ -401,9 +408,34 @@ def test_a_damaged_sweep_record_is_one_line_on_resume(
 
 @pytest.mark.jsbsim
 @pytest.mark.parametrize(
-    ("name", "kind"), [("sweep.json", "fifo"), ("summary.csv", "fifo"), ("sweep.json", "folder")]
+    ("name", "kind", "why"),
+    [
+        ("sweep.json", "fifo", "not a regular file"),
+        ("summary.csv", "fifo", "not a regular file"),
+        ("sweep.json", "folder", "a folder, not a JSON file"),
+    ],
 )
-def test_a_sweep_file_that_is_no_file_is_one_line_on_resume(pitl, one_line_exit_2, sweep_copy, name, kind):
+def test_a_sweep_file_that_is_no_file_is_one_line_on_resume(
+    pitl, one_line_exit_2, sweep_copy, name, kind, why
+):
     (sweep_copy / name).unlink()
     (os.mkfifo if kind == "fifo" else os.mkdir)(sweep_copy / name)
-    one_line_exit_2(resume(pitl, sweep_copy), f"{sweep_copy / name}", "not a regular file")
+    one_line_exit_2(resume(pitl, sweep_copy), f"{sweep_copy / name}", why)
+
+
+# -- a replayed stick (pitl fly --input replay:FILE) ------------------------------------------
+@pytest.mark.jsbsim  # counted as flying, though the file is refused before JSBSim starts
+@pytest.mark.parametrize(
+    ("label", "make", "why"),
+    [
+        ("utf16", lambda p: p.write_bytes("time,stick\n0,0\n".encode("utf-16")), "UTF-16 text at byte 0"),
+        ("binary", lambda p: p.write_bytes(bytes(range(256)) * 4), "not UTF-8 text"),
+        ("nul", lambda p: p.write_bytes(b"time,stick\n0,\x000\n"), "NUL byte"),
+        ("fifo", os.mkfifo, "not a regular file"),
+    ],
+)
+def test_a_replay_file_that_is_not_a_csv_is_one_line(pitl, one_line_exit_2, tmp_path, label, make, why):
+    path = tmp_path / "stick.csv"
+    make(path)
+    res = pitl("fly", "pitch_step", "--input", f"replay:{path}", "--live", "none", "--out", tmp_path / "o")
+    one_line_exit_2(res, "replay file", str(path), why)

@@ -23,6 +23,7 @@ goes away during a run raises :class:`DeviceLost`, which ends the run as ``inter
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 import sys
@@ -34,6 +35,7 @@ from typing import Protocol
 import numpy as np
 
 from pilots.errors import ConfigError
+from scenarios.user_files import read_text
 from sim.engine.run import RunStopped
 
 DEVICE_KINDS = ("joystick", "gamepad", "keyboard", "replay")
@@ -136,11 +138,12 @@ def read_replay(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     """
     where = f"replay file {str(path)!r}"
     try:
-        with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
-    except OSError as exc:
-        raise ConfigError(f"{where}: cannot be read ({exc.strerror or type(exc).__name__})") from None
-    except (UnicodeDecodeError, csv.Error) as exc:
+        text = read_text(path, "a CSV file")
+    except ConfigError as exc:
+        raise ConfigError(f"replay file {exc}") from None
+    try:
+        rows = list(csv.DictReader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
         raise ConfigError(f"{where}: not a CSV file ({exc})") from None
     if not rows or not {"time", "stick"} <= set(rows[0]):
         raise ConfigError(f"{where}: needs a header time,stick and at least one row")

@@ -549,9 +549,6 @@ def load_result(path: str | os.PathLike[str]) -> dict[str, Any]:
         Not a regular file, unreadable, too large, not UTF-8, not JSON, nested too deeply, or
         not an identification result (:func:`check_result`).
     """
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: not a regular file")
     return check_result(load_json(path), str(path))
 
 

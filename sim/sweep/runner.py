@@ -173,8 +173,6 @@ def _read_manifest(path: Path) -> tuple[dict[str, Any], list[str]]:
         Not a regular file, unreadable, not UTF-8 JSON, nested too deeply, or not a
         ``{"settings": {...}, "run_ids": [ids]}`` record.
     """
-    if not path.is_file():  # a FIFO would block the read for good
-        raise SweepError(f"--resume: {path} is not a regular file; use another --out")
     try:
         found = load_json(path, MAX_MANIFEST_BYTES)
     except ConfigError as exc:
