@@ -17,7 +17,8 @@
 * review selectors and viewer addresses (``--select``, ``--url``)
   (:func:`sim.review.recording.parse_selectors`, :func:`sim.review.recording.check_viewer_url`);
 * live streams (``--live``): ``spawn``, ``connect[:URL]``, ``serve[:PORT]``, ``none``
-  (:func:`sim.realtime.live.parse_live`); input devices (``fly --input``)
+  (:func:`sim.realtime.live.parse_live`); where a server listens (``--bind``)
+  (:func:`sim.review.viewer_address.parse_bind`); input devices (``fly --input``)
   (:func:`sim.realtime.devices.parse_device`).
 
 The ``type=`` functions only check and convert; the parsers they wrap are the library's
@@ -423,6 +424,41 @@ def viewer_url(text: str) -> str:
     from sim.review.recording import check_viewer_url
 
     return _library(lambda t: check_viewer_url(t, "--url"), text)
+
+
+def bind_address(text: str) -> str:
+    """An IP address a server listens on (``--bind``), checked by :func:`sim.review.viewer_address.parse_bind`.
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    str
+        The address in its canonical form.
+    """
+    from sim.review.viewer_address import parse_bind
+
+    return _library(parse_bind, text)
+
+
+def add_bind_argument(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--bind ADDR``: where ``what`` listens (default 127.0.0.1, this machine only).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+    what : str
+        The options whose servers it applies to, for the help.
+    """
+    parser.add_argument(
+        "--bind",
+        type=bind_address,
+        metavar="ADDR",
+        help=f"IP address the viewer or server of {what} listens on (default 127.0.0.1: this "
+        "machine only; 0.0.0.0 or :: opens it to the network)",
+    )
 
 
 def live_mode(text: str) -> str:

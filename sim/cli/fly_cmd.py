@@ -12,11 +12,12 @@ device unplugged) with a finished log.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
 import aircraft as catalogue
-from sim.cli.arguments import add_override_argument, input_device, live_mode
+from sim.cli.arguments import add_bind_argument, add_override_argument, input_device, live_mode
 from sim.cli.common import UsageError, usage_checked, writable_dir
 from sim.engine.interrupts import interrupts_as_keyboard_interrupt
 from sim.engine.run import InterruptedAfterRun
@@ -55,7 +56,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def add_live_argument(p: argparse.ArgumentParser) -> None:
-    """``--live spawn|connect[:URL]|serve[:PORT]|none`` (checked by :func:`sim.cli.arguments.live_mode`).
+    """``--live spawn|connect[:URL]|serve[:PORT]|none`` (:func:`sim.cli.arguments.live_mode`) and ``--bind``.
 
     Parameters
     ----------
@@ -69,6 +70,7 @@ def add_live_argument(p: argparse.ArgumentParser) -> None:
         help="stream the run to Rerun: spawn (a local viewer), connect[:URL] (a running viewer), "
         "serve[:PORT] (gRPC + web viewer), none (default)",
     )
+    add_bind_argument(p, "--live spawn or serve")
 
 
 def input_overrides(args: argparse.Namespace) -> list[str]:
@@ -90,19 +92,47 @@ def _toml_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def open_live(mode: str):
-    """The Rerun stream of ``--live`` (a ``LiveStream``); a one-line note on stderr where it goes."""
-    from sim.realtime.live import describe, open_stream
+def check_bind(args: argparse.Namespace) -> None:
+    """Refuse ``--bind`` unless ``--live`` starts something that listens (spawn, serve).
 
-    live = usage_checked(open_stream, mode)
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The command line (``live``, ``bind``).
+
+    Raises
+    ------
+    UsageError
+        ``--bind`` with ``--live connect`` or ``none``.
+    """
+    if args.bind is not None and args.live.partition(":")[0] not in ("spawn", "serve"):
+        raise UsageError(f"--bind applies to --live spawn and --live serve[:PORT], got --live {args.live}")
+
+
+def open_live(args: argparse.Namespace):
+    """The Rerun stream of ``args.live`` (a ``LiveStream``); a one-line note on stderr where it goes.
+
+    Raises
+    ------
+    UsageError
+        ``--bind`` without a mode that listens, or the stream could not be opened.
+    """
+    check_bind(args)
+    bind = args.bind
+    os.environ.setdefault("RUST_LOG", "off")  # rerun's own log lines (read when rerun is imported)
+    from sim.realtime.live import describe, open_stream
+    from sim.review.viewer_address import DEFAULT_BIND
+
+    live = usage_checked(open_stream, args.live, bind=bind or DEFAULT_BIND)
     if live.stream is not None:
-        print(describe(mode, live.url), file=sys.stderr)
+        print(describe(args.live, live), file=sys.stderr)
     return live
 
 
 def handle(args: argparse.Namespace) -> int:
     from sim.realtime.devices import parse_device
 
+    check_bind(args)
     kind, _ = usage_checked(parse_device, args.input)
     if args.no_realtime and kind != "replay":
         raise UsageError(
@@ -141,9 +171,10 @@ def fly_and_report(
         Pace the run to the wall clock.
     """
     from sim.cli.run_cmd import report_run
+    from sim.realtime.live import close_live
     from sim.realtime.session import fly
 
-    live = open_live(args.live)
+    live = open_live(args)
     try:
         result = usage_checked(
             fly,
@@ -157,6 +188,5 @@ def fly_and_report(
     except InterruptedAfterRun as late:  # the run and its log were complete already
         result = late.result
     finally:
-        if live.stream is not None:
-            live.stream.flush()
+        close_live(live)  # bounded: a viewer that went away does not hold pitl
     return report_run(args, spec, result)

@@ -11,6 +11,7 @@ Where the recording goes: one of ``-o/--save PATH``, ``--spawn`` (a new viewer),
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import hashlib
 import os
@@ -18,8 +19,8 @@ import sys
 import uuid
 from pathlib import Path
 
-from sim.cli.arguments import selector, viewer_url
-from sim.cli.common import UsageError, writable_file
+from sim.cli.arguments import add_bind_argument, selector, viewer_url
+from sim.cli.common import UsageError, usage_checked, writable_file
 
 DEFAULT_SAVE = "review.rrd"
 _OUTPUTS = ("--save", "--spawn", "--connect/--url", "--serve", "--stdout")
@@ -94,6 +95,7 @@ def add_output_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="write the recording to stdout (e.g. | rerun -); pitl's lines go to stderr",
     )
+    add_bind_argument(parser, "--spawn or --serve")
 
 
 def choose_output(args: argparse.Namespace) -> None:
@@ -109,8 +111,10 @@ def choose_output(args: argparse.Namespace) -> None:
     Raises
     ------
     UsageError
-        More than one output given.
+        More than one output given, or ``--bind`` without ``--spawn`` or ``--serve``.
     """
+    if args.bind is not None and not (args.spawn or args.serve):
+        raise UsageError(f"--bind applies to --spawn and --serve, got --bind {args.bind} without them")
     if args.url is not None:
         args.connect = True
     given = (args.save is not None, args.spawn, args.connect, args.serve, args.stdout)
@@ -124,21 +128,73 @@ def choose_output(args: argparse.Namespace) -> None:
 
 
 _SPAWN_INSTEAD = "use --save PATH and open it with rerun PATH, or --serve"
+_CONNECT_INSTEAD = "start a viewer first (rerun), or use --spawn or --serve"
 
 
-def _spawn_viewer(args: argparse.Namespace) -> None:
-    """``--spawn``: start the viewer and wait until it listens, then stream to it (``--connect``).
+def _open_viewer(args: argparse.Namespace) -> None:
+    """Start what ``--spawn`` or ``--serve`` asks for, or probe the ``--connect`` address; then stream there.
 
-    Rerun's own spawn looks for the viewer on ``PATH`` only, and when the viewer cannot open
-    a window (no display) the recording waits for it for ever, deaf to Ctrl-C and SIGTERM;
-    pitl's start finds the viewer next to this interpreter and fails in one line instead.
+    ``--spawn`` starts the native viewer and ``--serve`` a gRPC + web-viewer server
+    (:mod:`sim.review.server`, on ``--bind``, default 127.0.0.1); both become ``--connect`` to
+    it. Rerun's own spawn looks for the viewer on ``PATH`` only, and when the viewer cannot open
+    a window (no display) the recording waits for it for ever, deaf to Ctrl-C and SIGTERM; its
+    own serve listens on every interface.
+
+    Raises
+    ------
+    UsageError
+        The viewer or server did not start, or nothing listens at the ``--connect`` address.
     """
-    if not args.spawn:
-        return
-    from sim.realtime.live import DEFAULT_URL, SERVE_PORT, spawn_viewer
+    from sim.review.connection import probe_viewer
+    from sim.review.server import serve_web, spawn_viewer
+    from sim.review.viewer_address import DEFAULT_BIND, client_host, grpc_url, parse_viewer_url
 
-    args.viewer = spawn_viewer(SERVE_PORT, flag="--spawn", instead=_SPAWN_INSTEAD)
-    args.spawn, args.connect, args.url = False, True, DEFAULT_URL
+    bind = args.bind or DEFAULT_BIND
+    if args.spawn:
+        args.viewer = usage_checked(spawn_viewer, SERVE_PORT, bind, flag="--spawn", instead=_SPAWN_INSTEAD)
+        args.spawn, args.connect, args.url = False, True, grpc_url(client_host(bind), SERVE_PORT)
+    elif args.serve:
+        args.server = usage_checked(serve_web, SERVE_PORT, WEB_PORT, bind, flag="--serve")
+        args.serve, args.connect, args.url = False, True, args.server.grpc_url
+    elif args.connect:
+        flag = "--connect (default address)" if args.url is None else f"--url {args.url}"
+        address = usage_checked(parse_viewer_url, args.url or DEFAULT_URL, flag)
+        usage_checked(probe_viewer, address, flag, _CONNECT_INSTEAD)
+
+
+SERVE_PORT, WEB_PORT = 9876, 9090
+"""``--spawn``'s viewer and ``--serve``'s gRPC port, ``--serve``'s web-viewer port (Rerun's)."""
+DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
+"""``--connect``'s address."""
+
+
+@contextlib.contextmanager
+def _viewer(args: argparse.Namespace):
+    """:func:`_open_viewer`, and the ``--serve`` server stopped at the end whatever happens."""
+    from sim.review.server import stop
+
+    _open_viewer(args)
+    try:
+        yield
+    finally:
+        server = getattr(args, "server", None)
+        if server is not None:
+            stop(server.process)
+
+
+def _serve_until_interrupted(args: argparse.Namespace, runs: str, say) -> None:
+    """``--serve``: print the web viewer's address, wait for Ctrl-C (or the server's end)."""
+    server = getattr(args, "server", None)
+    if server is None:
+        return
+    from sim.engine.interrupts import interrupts_as_keyboard_interrupt
+
+    print(f"serving {runs} at {server.web_url}; Ctrl-C stops", file=say, flush=True)
+    try:
+        with interrupts_as_keyboard_interrupt():  # SIGTERM too
+            server.process.wait()
+    except KeyboardInterrupt:
+        print("Ctrl-C received: the server stops", file=say)
 
 
 def handle(args: argparse.Namespace) -> int:
@@ -183,20 +239,18 @@ def handle(args: argparse.Namespace) -> int:
     if args.save is not None:
         writable_file(args.save, args.save_flag)
     blueprint = make_blueprint(chosen, run_names(chosen))
-    _spawn_viewer(args)
-    rec = rr.script_setup(args, APP_ID, recording_id=recording_id(chosen), default_blueprint=blueprint)
-    log_runs(rec, chosen)
-    _flush(rec, args)
-    for log in chosen:
-        print(
-            f"{log.name}: {log.status}, {log.signals['time'].size} steps, t_end {log.t_end:.2f} s", file=say
-        )
-    if args.save is not None:
-        print(f"wrote {args.save} ({len(chosen)} runs); open with: rerun {args.save}", file=say)
-    if args.serve:
-        print(f"serving {len(chosen)} runs to the web viewer; Ctrl-C stops", file=say, flush=True)
-    rr.script_teardown(args)
-    rec.disconnect()
+    with _viewer(args):
+        rec = rr.script_setup(args, APP_ID, recording_id=recording_id(chosen), default_blueprint=blueprint)
+        log_runs(rec, chosen)
+        _flush(rec, args)
+        for log in chosen:
+            print(
+                f"{log.name}: {log.status}, {log.signals['time'].size} steps, t_end {log.t_end:.2f} s",
+                file=say,
+            )
+        if args.save is not None:
+            print(f"wrote {args.save} ({len(chosen)} runs); open with: rerun {args.save}", file=say)
+        _serve_until_interrupted(args, f"{len(chosen)} runs", say)
     return 0
 
 
@@ -250,45 +304,45 @@ def _review_sweep(args: argparse.Namespace, say) -> int:
     states = bool(args.select)  # the pilot states only for runs picked by name
     blueprint = blueprint_for(rows, grid_keys, logs, full_ids, states)
     rid = str(uuid.UUID(hashlib.sha256(str(folder.resolve()).encode()).hexdigest()[:32]))
-    _spawn_viewer(args)
-    rec = rr.script_setup(args, APP_ID, recording_id=rid, default_blueprint=blueprint)
-    log_sweep(rec, rows, grid_keys, logs, full_ids, _min_order_markdown(folder / "min_order.csv"), states)
-    _flush(rec, args)
-    full = sum(i in logs for i in full_ids)
-    print(f"sweep {folder}: {len(rows)} runs, {len(logs)} logs; full rate for {full}", file=say)
-    if args.save is not None:
-        print(f"wrote {args.save}; open with: rerun {args.save}", file=say)
-    if args.serve:
-        print("serving the sweep review to the web viewer; Ctrl-C stops", file=say, flush=True)
-    rr.script_teardown(args)
-    rec.disconnect()
+    with _viewer(args):
+        rec = rr.script_setup(args, APP_ID, recording_id=rid, default_blueprint=blueprint)
+        log_sweep(rec, rows, grid_keys, logs, full_ids, _min_order_markdown(folder / "min_order.csv"), states)
+        _flush(rec, args)
+        full = sum(i in logs for i in full_ids)
+        print(f"sweep {folder}: {len(rows)} runs, {len(logs)} logs; full rate for {full}", file=say)
+        if args.save is not None:
+            print(f"wrote {args.save}; open with: rerun {args.save}", file=say)
+        _serve_until_interrupted(args, "the sweep review", say)
     return 0
 
 
 CONNECT_TIMEOUT_S = 5.0
-"""How long ``--connect`` waits for the viewer to take the recording."""
+"""How long a stream to a viewer may take to be delivered and closed."""
 
 
 def _flush(rec, args: argparse.Namespace) -> None:
-    """Wait until the recording is out; a viewer that cannot be reached is the user's to fix.
+    """Deliver the recording: to a file, or to the viewer within :data:`CONNECT_TIMEOUT_S` (then closed).
 
     Raises
     ------
     UsageError
-        ``--connect``: no viewer at the URL took the recording within :data:`CONNECT_TIMEOUT_S`.
+        The viewer did not take the recording in time (a spawned one that could not open its
+        window, or one that went away or does not answer).
     """
+    from sim.review.connection import close_stream
+
     if not args.connect:
         rec.flush()
+        rec.disconnect()
         return
-    try:
-        rec.flush(timeout_sec=CONNECT_TIMEOUT_S)
-    except RuntimeError as exc:  # rerun's flush: the gRPC sink could not deliver
-        viewer = getattr(args, "viewer", None)
-        if viewer is not None and viewer.poll() is not None:  # it listened, then could not open a window
-            raise UsageError(
-                f"--spawn: the Rerun viewer did not start (exit {viewer.poll()}; no display?): {_SPAWN_INSTEAD}"
-            ) from None
-        flag = "--connect (default address)" if args.url is None else f"--url {args.url}"
+    if close_stream(rec, CONNECT_TIMEOUT_S):
+        return
+    viewer = getattr(args, "viewer", None)
+    if viewer is not None and viewer.poll() is not None:  # it listened, then could not open a window
         raise UsageError(
-            f"{flag}: no Rerun viewer took the recording within {CONNECT_TIMEOUT_S:g} s ({exc})"
-        ) from None
+            f"--spawn: the Rerun viewer did not start (exit {viewer.poll()}; no display?): {_SPAWN_INSTEAD}"
+        )
+    flag = "--connect (default address)" if args.url is None else f"--url {args.url}"
+    if getattr(args, "server", None) is not None:
+        flag = "--serve"
+    raise UsageError(f"{flag}: the Rerun viewer did not take the recording within {CONNECT_TIMEOUT_S:g} s")

@@ -25,7 +25,7 @@ import aircraft as catalogue
 from pilots.errors import PitlError
 from sim.cli.arguments import DELAY_RANGE, add_override_argument, delay, delay_list, delay_s
 from sim.cli.common import UsageError, format_table, print_json, tty_progress, usage_checked, writable_dir
-from sim.cli.fly_cmd import add_live_argument, fly_and_report
+from sim.cli.fly_cmd import add_live_argument, check_bind, fly_and_report
 from sim.engine.interrupts import interrupts_as_keyboard_interrupt
 from sim.engine.metrics import deviation
 from sim.engine.run import INTERRUPTED, InterruptedAfterRun, RunResult, run
@@ -93,6 +93,7 @@ EXIT_FAILED, EXIT_INTERRUPTED = 1, 130
 
 def handle(args: argparse.Namespace) -> int:
     # SIGTERM too: a signal is exit 130, until the (last) run's log is finished
+    check_bind(args)
     with interrupts_as_keyboard_interrupt(keep_outcome=True):
         spec = _spec(args)
         out = writable_dir(args.out)

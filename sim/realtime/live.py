@@ -5,10 +5,14 @@
 * ``spawn``: start the native Rerun viewer (or use the one already listening on 9876) and
   stream to it; closing a viewer started so ends the run ``interrupted``;
 * ``connect[:URL]``: stream to a running viewer or gRPC server (default
-  ``rerun+http://127.0.0.1:9876/proxy``);
-* ``serve[:PORT]``: host a gRPC server and the web viewer in this process (open the printed
-  address in a browser); on Rerun's ports 9876 and 9090, or PORT and PORT + 1;
+  ``rerun+http://127.0.0.1:9876/proxy``); refused when nothing listens there;
+* ``serve[:PORT]``: start a gRPC server and the web viewer (open the printed address in a
+  browser) on Rerun's ports 9876 and 9090, or PORT and PORT + 1; it ends with the run;
 * ``none``: no view.
+
+The viewer and the server are started by :mod:`sim.review.server` and listen on ``bind``
+(127.0.0.1 unless told otherwise); :func:`close_live` delivers what is left within a bounded
+time (:mod:`sim.review.connection`), so a viewer that went away never holds pitl.
 
 :class:`LiveRecorder` hands every block of rows to the log first (the log is never
 decimated), then sends the view's signals (θ, command, error, stick, elevator) on the
@@ -25,23 +29,20 @@ reports a late step while the view took a good part of that budget, the view kee
 
 from __future__ import annotations
 
-import contextlib
-import os
-import socket
 import subprocess
-import sys
 import time
-from pathlib import Path
 from types import SimpleNamespace
 from typing import TYPE_CHECKING, Any, NamedTuple
-from urllib.parse import quote
 
 import numpy as np
 
 from pilots.errors import ConfigError
 from sim.engine.run import RunStopped
 from sim.logs.encoding import local_frame, local_positions
-from sim.review.recording import PALETTE, TIMELINE, check_viewer_url, group_of, log_spatial
+from sim.review.connection import CLOSE_TIMEOUT_S, close_stream, connect, probe_viewer
+from sim.review.recording import PALETTE, TIMELINE, group_of, log_spatial
+from sim.review.server import ViewerServer, serve_web, spawn_viewer, stop
+from sim.review.viewer_address import DEFAULT_BIND, client_host, grpc_url, parse_port, parse_viewer_url
 
 if TYPE_CHECKING:
     from sim.engine.run import RunRecorder
@@ -83,23 +84,24 @@ def parse_live(text: str) -> tuple[str, str | None]:
     Raises
     ------
     ConfigError
-        An unknown mode, a port that is not 1-65534, or an argument given to a mode that
-        takes none.
+        An unknown mode, a URL that is not a viewer address
+        (:func:`sim.review.viewer_address.parse_viewer_url`), a port that is not 1-65534 (PORT
+        and PORT + 1 are used), or an argument given to a mode that takes none.
     """
     mode, sep, arg = str(text).partition(":")
     if mode not in LIVE_MODES:
         raise ConfigError(f"--live must be one of spawn, connect[:URL], serve[:PORT], none, got {text!r}")
     if sep and mode in ("spawn", "none"):
         raise ConfigError(f"--live {mode} takes no argument, got {text!r}")
-    if mode == "serve" and sep and not (arg.isdigit() and 1 <= int(arg) <= 65534):
-        raise ConfigError(f"--live serve:PORT needs a gRPC port 1-65534, got {text!r}")
+    if mode == "serve" and sep:
+        parse_port(arg, "--live serve:PORT", high=65534)
     if mode == "connect" and sep:
-        check_viewer_url(arg, "--live connect:URL")
+        parse_viewer_url(arg, "--live connect:URL")
     return mode, (arg or None)
 
 
 class LiveStream(NamedTuple):
-    """What :func:`open_stream` opened.
+    """What :func:`open_stream` opened (:func:`close_live` closes it).
 
     Attributes
     ----------
@@ -109,15 +111,21 @@ class LiveStream(NamedTuple):
         Where the data goes (the gRPC address).
     viewer : subprocess.Popen or None
         The viewer process ``--live spawn`` started (None if it used a running one).
+    server : ViewerServer or None
+        The gRPC + web-viewer server ``--live serve`` started.
     """
 
     stream: Any
     url: str | None
     viewer: subprocess.Popen | None
+    server: ViewerServer | None = None
 
 
-def open_stream(text: str, recording_id: str | None = None) -> LiveStream:
-    """A Rerun RecordingStream for ``--live`` mode ``text``, its URL and a spawned viewer.
+CONNECT_INSTEAD = "start a viewer first (rerun), or use --live spawn or --live serve"
+
+
+def open_stream(text: str, recording_id: str | None = None, bind: str = DEFAULT_BIND) -> LiveStream:
+    """A Rerun RecordingStream for ``--live`` mode ``text``, its URL and the process pitl started.
 
     Parameters
     ----------
@@ -125,108 +133,67 @@ def open_stream(text: str, recording_id: str | None = None) -> LiveStream:
         A ``--live`` value (:func:`parse_live`).
     recording_id : str, optional
         The recording id (a fresh one if None).
+    bind : str
+        Where ``spawn``'s viewer and ``serve``'s server listen (this machine only by default).
 
     Returns
     -------
     LiveStream
-        ``(None, None, None)`` for ``none``.
+        All None for ``none``.
 
     Raises
     ------
     ConfigError
-        ``spawn``: the viewer could not start (no display?).
+        ``spawn``: the viewer could not start (no display?); ``connect``: nothing listens at
+        the URL; ``serve``: a port is in use or the server could not start.
     """
     mode, arg = parse_live(text)
     if mode == "none":
         return LiveStream(None, None, None)
     import rerun as rr
 
-    rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
+    viewer = server = None
     if mode == "spawn":
-        viewer = spawn_viewer(SERVE_PORT)
-        rec.connect_grpc(DEFAULT_URL)
-        return LiveStream(rec, DEFAULT_URL, viewer)
-    if mode == "connect":
-        url = arg or DEFAULT_URL
-        rec.connect_grpc(url)
-        return LiveStream(rec, url, None)
-    port = int(arg) if arg else SERVE_PORT
-    url = rec.serve_grpc(grpc_port=port)
-    rr.serve_web_viewer(web_port=port + 1 if arg else WEB_PORT, connect_to=url, open_browser=False)
-    return LiveStream(rec, url, None)
+        viewer = spawn_viewer(SERVE_PORT, bind)
+        url = grpc_url(client_host(bind), SERVE_PORT)
+    elif mode == "connect":
+        address = parse_viewer_url(arg or DEFAULT_URL, "--live connect:URL")
+        probe_viewer(address, f"--live {text}", CONNECT_INSTEAD)
+        url = address.url
+    else:
+        port = int(arg) if arg else SERVE_PORT
+        server = serve_web(port, port + 1 if arg else WEB_PORT, bind, flag=f"--live {text}")
+        url = server.grpc_url
+    rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
+    connect(rec, url)
+    return LiveStream(rec, url, viewer, server)
 
 
-def _listening(port: int) -> bool:
-    try:
-        socket.create_connection(("127.0.0.1", port), timeout=0.2).close()
-    except OSError:
-        return False
-    return True
+def close_live(live: LiveStream, timeout: float = CLOSE_TIMEOUT_S) -> bool:
+    """Deliver and close a live stream within ``timeout`` s, then stop the server pitl started.
 
-
-def viewer_executable() -> Path:
-    """The Rerun viewer binary that rerun-sdk ships (``rerun_cli/rerun``).
-
-    Not the ``rerun`` console script: that is a Python wrapper which runs the binary as a
-    child, so stopping the wrapper would leave the viewer running. ``RERUN_CLI_PATH``
-    overrides it, as for the wrapper.
-    """
-    override = os.environ.get("RERUN_CLI_PATH")
-    if override:
-        return Path(override)
-    import rerun_cli
-
-    return Path(rerun_cli.__file__).with_name("rerun.exe" if sys.platform == "win32" else "rerun")
-
-
-def spawn_viewer(
-    port: int,
-    timeout: float = 15.0,
-    flag: str = "--live spawn",
-    instead: str = "use --live serve and a browser, or --live connect:URL",
-) -> subprocess.Popen | None:
-    """Start the native Rerun viewer listening on ``port`` (None if something listens there already).
-
-    The viewer is rerun-sdk's ``rerun`` executable (on ``PATH``, else next to this
-    interpreter); it is started in a session of its own, so Ctrl-C in the terminal stops
-    pitl and not the viewer.
+    A viewer that went away, or one that accepts the connection and never answers, costs at
+    most ``timeout`` s (:func:`sim.review.connection.close_stream`); a signal meanwhile raises.
 
     Parameters
     ----------
-    port : int
-        The viewer's gRPC port.
+    live : LiveStream
+        What :func:`open_stream` opened.
     timeout : float
-        Seconds to wait for it to listen.
-    flag : str
-        The option that asked for the viewer, named in the error.
-    instead : str
-        What to use instead, said in the error.
+        Seconds to wait at most.
 
-    Raises
-    ------
-    ConfigError
-        The viewer exited at once or did not listen in time (no display?).
+    Returns
+    -------
+    bool
+        Whether everything was delivered (True for ``none``).
     """
-    if _listening(port):
-        return None
-    exe = str(viewer_executable())
-    viewer = subprocess.Popen(
-        [exe, "--port", str(port), "--hide-welcome-screen"],
-        stdin=subprocess.DEVNULL,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,  # Ctrl-C in the terminal stops the flight, not the viewer
-    )
-    deadline = time.monotonic() + timeout
-    while not _listening(port):
-        if viewer.poll() is not None or time.monotonic() > deadline:
-            if viewer.poll() is None:
-                viewer.kill()
-            raise ConfigError(
-                f"{flag}: the Rerun viewer did not start (exit {viewer.poll()}; no display?): {instead}"
-            )
-        time.sleep(0.05)
-    return viewer
+    if live.stream is None:
+        return True
+    try:
+        return close_stream(live.stream, timeout)
+    finally:
+        if live.server is not None:
+            stop(live.server.process)
 
 
 def flying_blueprint(name: str, glide: bool = False):
@@ -429,9 +396,7 @@ class LiveRecorder:
             f"/run/{self.name}/status",
             rr.TextDocument(f"{status}: {reason} (t = {t_end:.2f} s)"),
             static=True,
-        )
-        with contextlib.suppress(RuntimeError):  # rerun's gRPC sink: the viewer went away
-            self.stream.flush()
+        )  # delivered by close_live, bounded: a viewer that went away cannot hold the run
 
     # -- the view ---------------------------------------------------------------------------
     def stats(self) -> dict[str, Any]:
@@ -495,21 +460,19 @@ class LiveRecorder:
         self.max_stride = max(self.max_stride, self.stride)
 
 
-def describe(text: str, url: str | None) -> str:
+def describe(text: str, live: LiveStream) -> str:
     """One line saying where the live view is (for ``serve``: the web viewer's address).
 
     Parameters
     ----------
     text : str
         The ``--live`` value.
-    url : str, optional
-        Where the stream goes (:func:`open_stream`).
+    live : LiveStream
+        What :func:`open_stream` opened for it.
     """
-    mode, arg = parse_live(text)
-    if mode == "serve":
-        web = int(arg) + 1 if arg else WEB_PORT
-        return f"live view: open http://127.0.0.1:{web}/?url={quote(str(url), safe='')} in a browser"
-    return f"live view: {mode} ({url})"
+    if live.server is not None:
+        return f"live view: open {live.server.web_url} in a browser"
+    return f"live view: {parse_live(text)[0]} ({live.url})"
 
 
 __all__ = [
@@ -518,8 +481,9 @@ __all__ = [
     "LiveRecorder",
     "LiveStream",
     "ViewerClosed",
+    "close_live",
+    "describe",
     "flying_blueprint",
     "open_stream",
     "parse_live",
-    "spawn_viewer",
 ]

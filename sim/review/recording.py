@@ -18,6 +18,7 @@ whole time range is visible; a 3D view and the specs sit beside them.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -25,12 +26,13 @@ import os
 import re
 import uuid
 import warnings
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from pilots.errors import ConfigError
+from sim.atomic_file import atomic_write
 from sim.logs.encoding import FT, attitude_quaternions, local_frame, local_positions
 from sim.logs.run_log import RunLog, identification_path
 
@@ -83,12 +85,11 @@ POSE_RATE_HZ = 30.0
 MAX_TRAJECTORY_POINTS = 5000
 
 
-VIEWER_URL = re.compile(r"rerun(\+https?)?://[^/\s]+/proxy")
-"""What Rerun 0.41's gRPC sink accepts: ``rerun[+http|+https]://HOST[:PORT]/proxy``."""
-
-
 def check_viewer_url(url: str, flag: str) -> str:
-    """``url`` if Rerun can connect to it (by its scheme), else :class:`~pilots.errors.ConfigError`.
+    """``url`` if it is a viewer address Rerun can connect to, else :class:`~pilots.errors.ConfigError`.
+
+    The parser is :func:`sim.review.viewer_address.parse_viewer_url` (scheme, host, port 1..65535,
+    path ``/proxy``).
 
     Parameters
     ----------
@@ -97,11 +98,9 @@ def check_viewer_url(url: str, flag: str) -> str:
     flag : str
         The flag that gave it, named in the message.
     """
-    if not VIEWER_URL.fullmatch(str(url)):
-        raise ConfigError(
-            f"{flag} needs a viewer address rerun[+http|+https]://HOST[:PORT]/proxy "
-            f"(e.g. rerun+http://127.0.0.1:9876/proxy), got {url!r}"
-        )
+    from sim.review.viewer_address import parse_viewer_url
+
+    parse_viewer_url(url, flag)
     return str(url)
 
 
@@ -266,11 +265,41 @@ def build_recording(logs: Sequence[RunLog], output: str | os.PathLike):
     blueprint = make_blueprint(logs, run_names(logs))
     output = Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
-    rec.save(str(output), default_blueprint=blueprint)
-    log_runs(rec, logs)
-    rec.flush()
-    rec.disconnect()
+    with saved_to(rec, output, blueprint):
+        log_runs(rec, logs)
     return blueprint
+
+
+@contextlib.contextmanager
+def saved_to(rec, path: str | os.PathLike, blueprint) -> Iterator[None]:
+    """Collect what ``rec`` logs in the block, then write it to the ``.rrd`` file ``path`` whole.
+
+    Rerun's own file sink (``rec.save``) never returns from its flush when the disk fills up;
+    here the recording goes to an in-memory stream and is written with
+    :func:`sim.atomic_file.atomic_write`: a complete file, or an ``OSError`` naming ``path``
+    and no partial file.
+
+    Parameters
+    ----------
+    rec : rerun.RecordingStream
+        A recording with no output set yet.
+    path : path-like
+        The ``.rrd`` file (its folder must exist).
+    blueprint : rerun.blueprint.Blueprint
+        Sent first, as the recording's default and active layout.
+
+    Raises
+    ------
+    OSError
+        The file could not be written (its ``filename`` is ``path``).
+    """
+    stream = rec.binary_stream()
+    rec.send_blueprint(blueprint, make_active=True, make_default=True)
+    yield
+    data = stream.read(flush=True) or b""
+    rec.disconnect()
+    with atomic_write(path, "wb") as fh:
+        fh.write(data)
 
 
 def log_runs(rec, logs: Sequence[RunLog]) -> None:

@@ -50,6 +50,8 @@ class Pool(Protocol):
         """Stop the workers."""
 
 
+LOCAL_HOST = "127.0.0.1"
+"""Where ``--dask-local``'s scheduler, workers and HTTP servers listen."""
 SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
 """Address schemes ``--scheduler`` accepts (``SCHEME://HOST:PORT``)."""
 PARENT_POLL_S = 0.5
@@ -384,7 +386,11 @@ class DaskPool:
                 n_workers=local_workers,
                 threads_per_worker=1,
                 processes=True,
+                host=LOCAL_HOST,  # scheduler, nannies and workers: this machine only
                 dashboard_address=None,
+                # no dashboard; the scheduler's HTTP server (health, metrics) still starts:
+                # on LOCAL_HOST and a free port, not on 8787 of every interface
+                scheduler_kwargs={"dashboard": False, "dashboard_address": f"{LOCAL_HOST}:0"},
                 silence_logs=logging.ERROR,
             )
             self._client = Client(self._cluster)

@@ -24,7 +24,7 @@ from pilots.errors import ConfigError
 from sim.engine.run import run
 from sim.logs.recorder import McapRecorder
 from sim.logs.run_log import load_run
-from sim.realtime.live import LIVE_FLUSH_S, LiveRecorder, open_stream, parse_live
+from sim.realtime.live import LIVE_FLUSH_S, LiveRecorder, LiveStream, open_stream, parse_live
 from sim.realtime.session import fly
 
 
@@ -40,7 +40,7 @@ def grpc_sink(tmp_path: Path, rerun_cli, free_port, listening):
     listening(port, proc)
 
     def finish() -> Path:
-        time.sleep(0.5)
+        wait_until_written(rrd)
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=20)
         return rrd
@@ -49,6 +49,20 @@ def grpc_sink(tmp_path: Path, rerun_cli, free_port, listening):
     if proc.poll() is None:
         proc.kill()
         proc.wait()
+
+
+def wait_until_written(path: Path, quiet_s: float = 1.0, limit_s: float = 60.0) -> None:
+    """Return once ``path`` exists and has not grown for ``quiet_s`` (the sink has written what it got)."""
+    deadline = time.monotonic() + limit_s
+    size, since = -1, time.monotonic()
+    while time.monotonic() < deadline:
+        now = path.stat().st_size if path.exists() else -1
+        if now != size:
+            size, since = now, time.monotonic()
+        elif size > 0 and time.monotonic() - since >= quiet_s:
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"{path} still growing (or missing: size {size}) after {limit_s} s")
 
 
 def read_rrd(path: Path):
@@ -93,8 +107,9 @@ def test_live_stream_reaches_a_grpc_sink_with_entities_values_and_blueprint(
 ) -> None:
     url, finish, _ = grpc_sink
     spec = human_spec(write_replay(tmp_path), duration=1.5)
-    stream, where, viewer = open_stream(f"connect:{url}")
-    assert viewer is None
+    live = open_stream(f"connect:{url}")
+    stream, where, viewer = live.stream, live.url, live.viewer
+    assert viewer is None and live.server is None
     assert where == url
     result = fly(spec, tmp_path, stream=stream)
     stream.flush()
@@ -156,8 +171,8 @@ def test_live_modes() -> None:
     assert parse_live("connect:rerun+http://h:1/proxy") == ("connect", "rerun+http://h:1/proxy")
     assert parse_live("connect") == ("connect", None) and parse_live("serve") == ("serve", None)
     assert parse_live("serve:9877") == ("serve", "9877")
-    assert open_stream("none") == (None, None, None)
-    for bad in ("browser", "spawn:1", "serve:http", "serve:65535", "none:x"):
+    assert open_stream("none") == LiveStream(None, None, None, None)
+    for bad in ("browser", "spawn:1", "serve:http", "serve:65535", "serve:0", "serve:٣", "none:x"):
         with pytest.raises(ConfigError, match="--live"):
             parse_live(bad)
 
@@ -210,19 +225,30 @@ def test_live_serve_hosts_grpc_and_the_web_viewer(
 
 @pytest.mark.jsbsim
 def test_closing_the_viewer_ends_the_run_interrupted_with_every_row_logged(tmp_path: Path, grpc_sink) -> None:
+    from sim.realtime.pacing import Pacer
+    from sim.realtime.recorder import PacedMcapRecorder
+
     url, _, viewer = grpc_sink  # a real Rerun process stands for the viewer window
-    stream, _, _ = open_stream(f"connect:{url}")
-    timer = threading.Timer(0.8, viewer.terminate)  # the person closes the viewer
-    timer.start()
-    try:
-        result = fly(
-            human_spec(write_replay(tmp_path), duration=20.0), tmp_path, stream=stream, viewer=viewer
-        )
-    finally:
-        timer.cancel()
+    live = open_stream(f"connect:{url}")
+    spec = human_spec(write_replay(tmp_path), duration=20.0)
+    pacer = Pacer(spec.dt)
+    recorder = LiveRecorder(
+        PacedMcapRecorder(tmp_path / "closed.mcap", pacer), live.stream, "closed", pacer, viewer=viewer
+    )
+
+    def close_after_half_a_second() -> None:  # the person closes the viewer, once it has flown 0.5 s
+        deadline = time.monotonic() + 60
+        while recorder.rows_seen * spec.dt < 0.5 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        viewer.terminate()
+
+    closer = threading.Thread(target=close_after_half_a_second, daemon=True)
+    closer.start()
+    result = run(spec, tmp_path, recorder, pacer=pacer, flush_every_s=LIVE_FLUSH_S)
+    closer.join(timeout=60)
     assert result.status == "interrupted" and "viewer was closed" in result.reason, result.reason
-    log = load_run(result.log_path)
-    assert log.complete and log.status == "interrupted" and 0.5 < log.t_end < 5.0
+    log = load_run(tmp_path / "closed.mcap")
+    assert log.complete and log.status == "interrupted" and 0.5 <= log.t_end < 5.0
     t = log.signals["time"]
     np.testing.assert_allclose(np.diff(t), result.spec.dt, rtol=1e-9)  # every row once, in order
     assert t.size == result.signals["time"].size
