@@ -106,9 +106,10 @@ def load_run(path: str | os.PathLike) -> RunLog:
     ------
     LogError
         Missing, empty or non-MCAP file, an MCAP written by another program, a log
-        damaged so that its header, channels or records cannot be decoded, or one holding
-        what no pitl log holds (a record or chunk larger than pitl writes, JSON nested too
-        deep: :class:`sim.logs.mcap_reader.RefusedRecord`, read no further).
+        damaged so that its header, channels, records or JSON attachments cannot be decoded
+        (JSON too large or nested too deep included), or one holding what no pitl log holds
+        (a record or a chunk larger than pitl writes, :class:`sim.logs.mcap_reader.RefusedRecord`:
+        the log is refused, not read up to it).
 
     Warns
     -----
