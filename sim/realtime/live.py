@@ -164,8 +164,13 @@ def open_stream(text: str, recording_id: str | None = None, bind: str = DEFAULT_
         port = int(arg) if arg else SERVE_PORT
         server = serve_web(port, port + 1 if arg else WEB_PORT, bind, flag=f"--live {text}")
         url = server.grpc_url
-    rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
-    connect(rec, url)
+    try:
+        rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
+        connect(rec, url)
+    except BaseException:  # a signal meanwhile: the server goes (a spawned viewer's window stays)
+        if server is not None:
+            stop(server.process)
+        raise
     return LiveStream(rec, url, viewer, server)
 
 

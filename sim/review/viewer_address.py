@@ -26,7 +26,7 @@ DEFAULT_BIND = "127.0.0.1"
 """Where pitl's servers listen unless ``--bind`` says otherwise: this machine only."""
 URL_FORM = "rerun[+http|+https]://HOST:PORT/proxy (e.g. rerun+http://127.0.0.1:9876/proxy)"
 
-_URL = re.compile(r"(?P<scheme>[a-z+]+)://(?P<host>\[[^\]]*\]|[^:/\[\]]*)(?::(?P<port>[^/]*))?(?P<path>/.*)?")
+_URL = re.compile(r"(?P<scheme>[A-Za-z][A-Za-z0-9+.-]*)://(?P<host>\[[^\]]*\]|[^:/\[\]]*)(?::(?P<port>[^/]*))?(?P<path>/.*)?")
 _LABEL = re.compile(r"(?!-)[A-Za-z0-9-]{1,63}(?<!-)")
 _DIGITS = re.compile(r"[0-9]{1,5}")
 
@@ -182,6 +182,8 @@ def parse_bind(text: str, flag: str = "--bind") -> str:
         Not an IPv4 or IPv6 address.
     """
     try:
+        if "%" in str(text):  # a zone (fe80::1%eth0): the rerun binary takes none
+            raise ValueError(text)
         return str(ipaddress.ip_address(str(text)))
     except ValueError:
         raise ConfigError(
