@@ -37,3 +37,34 @@ def expected_output(t: float, rows=STICK, invert=False, deadzone=0.05, gain=1.0)
     if abs(s) <= deadzone:
         return 0.0
     return gain * np.sign(s) * (abs(s) - deadzone) / (1 - deadzone)
+
+
+def wait_for_log(path: Path, ready, process=None, limit_s: float = 60.0):
+    """Poll the log being written at ``path`` (its ``.partial``) until ``ready(log)``; return that log.
+
+    The writer flushes a block about every simulated second; a read of the unfinished file keeps
+    its complete blocks. Fails if ``process`` (the flight's, if given) ends first or ``limit_s`` pass.
+    """
+    import time
+    import warnings
+
+    from pilots.errors import PitlError
+    from sim.logs.run_log import load_run
+
+    partial = path.with_name(path.name + ".partial")
+    deadline = time.monotonic() + limit_s
+    seen = None
+    while True:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # a log cut at its last complete block says so
+                seen = load_run(partial) if partial.exists() else None
+        except (PitlError, OSError):
+            seen = None  # not written far enough yet (or renamed into place just now)
+        if seen is not None and seen.signals["time"].size and ready(seen):
+            return seen
+        assert process is None or process.poll() is None, (
+            f"the flight ended (exit {process.returncode}) before its log was ready"
+        )
+        assert time.monotonic() < deadline, f"{partial}: not ready after {limit_s} s"
+        time.sleep(0.05)

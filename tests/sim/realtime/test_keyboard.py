@@ -10,11 +10,11 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from replay_helpers import wait_for_log
 
 from sim.logs.run_log import load_run
 from sim.realtime.devices import KEY_STEP
@@ -24,18 +24,15 @@ from sim.realtime.devices import KEY_STEP
 def test_keys_typed_on_a_terminal_move_the_stick(tmp_path: Path, pitl_script) -> None:
     master, slave = os.openpty()
     proc = subprocess.Popen(
-        [pitl_script, "fly", "pitch_step", "--input", "keyboard", "--duration", "2.5", "--out", tmp_path, "--json"],
+        [pitl_script, "fly", "pitch_step", "--input", "keyboard", "--duration", "8", "--out", tmp_path, "--json"],
         stdin=slave, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     os.close(slave)
     try:
         log_path = tmp_path / "pitch_step_c172p_human.mcap"
-        deadline = time.monotonic() + 20
-        while not (tmp_path / (log_path.name + ".partial")).exists() and time.monotonic() < deadline:
-            time.sleep(0.02)
-        time.sleep(0.5)
+        wait_for_log(log_path, lambda log: True, proc)  # flying, the stick centred
         os.write(master, b"sss")  # three presses: pulled back 0.3
-        time.sleep(0.5)
+        wait_for_log(log_path, lambda log: np.isclose(log.signals["pilot_state_0"][-1], 3 * KEY_STEP), proc)
         os.write(master, b"\x1b[A")  # one up arrow: 0.2
         out, err = proc.communicate(timeout=30)
     finally:

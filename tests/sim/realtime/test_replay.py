@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-from replay_helpers import expected_output, human_spec, write_replay
+from replay_helpers import expected_output, human_spec, wait_for_log, write_replay
 
 from pilots.errors import ConfigError
 from sim.engine.run import run
@@ -167,16 +167,13 @@ def test_sigint_ends_a_paced_flight_interrupted_with_a_finished_log(tmp_path: Pa
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     log_path = tmp_path / "pitch_sum_of_sines_c172p_human.mcap"
-    deadline = time.monotonic() + 20
-    while not (tmp_path / (log_path.name + ".partial")).exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    time.sleep(1.0)  # about one second of flight
+    wait_for_log(log_path, lambda log: log.signals["time"][-1] >= 0.5, proc)  # half a second flown
     proc.send_signal(signal.SIGINT)
     _out, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
     log = load_run(log_path)
     assert log.complete and log.status == "interrupted"
-    assert 0.5 < log.t_end < 10.0  # it flew in real time: stopped after about a second, not 30 s
+    assert 0.5 <= log.t_end < 10.0  # it flew in real time: stopped after a second or two, not 30 s
     times, _ = read_lateness(log_path)
     assert times.size == log.signals["time"].size
 

@@ -2,8 +2,9 @@
 
 A ``rerun --serve-web`` server relays the stream; ``pitl fly --live connect:...`` flies a replay
 of a model pilot's stick (so the picture shows real tracking) in real time; Playwright drives
-the system Chromium (no browser download) to the viewer and takes a screenshot after ~35 s.
-The test checks that the plots were drawn: pixels of the θ and command line colours are there.
+the system Chromium (no browser download) to the viewer and takes screenshots until the plots
+are drawn (pixels of the θ and command line colours are there), for up to :data:`LIMIT_S`; the
+test fails with the counts it saw last. A fixed wait counted 482 of 500 pixels on a busy machine.
 With ``PITL_SAVE_SCREENSHOT=1`` the picture is kept as ``docs/live.png``.
 
 Needs the system's ``chromium`` (``apt-get install -y chromium``; skipped without it: it is not
@@ -27,7 +28,10 @@ from sim.engine.spec import RunSpec
 from sim.review.recording import PALETTE
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-WAIT_S = 35.0
+LIMIT_S = 180.0
+"""Longest wait for the plots to be drawn (they were within ~35 s on an idle 2-core machine)."""
+ENOUGH_PIXELS = 500
+"""Pixels of each series' colour that mean its line is drawn."""
 
 
 def colour_pixels(png: Path, rgb: tuple[int, int, int], tol: int = 30) -> int:
@@ -35,6 +39,21 @@ def colour_pixels(png: Path, rgb: tuple[int, int, int], tol: int = 30) -> int:
 
     image = np.asarray(Image.open(png).convert("RGB")).astype(int)
     return int((np.abs(image - np.array(rgb)).max(axis=2) <= tol).sum())
+
+
+def until_drawn(page, png: Path, flight: subprocess.Popen) -> dict[str, int]:
+    """Screenshot ``page`` into ``png`` until both series' colours are there (or :data:`LIMIT_S`); the counts."""
+    command, theta = PALETTE[0], PALETTE[1]  # the series' colours (sim.realtime.live: one per signal)
+    deadline = time.monotonic() + LIMIT_S
+    while True:
+        assert flight.poll() is None, (
+            f"the flight ended before the plots were drawn (exit {flight.returncode})"
+        )
+        page.screenshot(path=str(png))
+        drawn = {"theta": colour_pixels(png, theta), "command": colour_pixels(png, command)}
+        if min(drawn.values()) > ENOUGH_PIXELS or time.monotonic() > deadline:
+            return drawn
+        page.wait_for_timeout(1000)  # the next frame; the browser keeps drawing meanwhile
 
 
 @pytest.mark.jsbsim
@@ -45,7 +64,7 @@ def colour_pixels(png: Path, rgb: tuple[int, int, int], tol: int = 30) -> int:
 def test_web_viewer_draws_a_live_flight(
     tmp_path: Path, repo_root: Path, pitl_script: Path, rerun_cli: Path, free_port, listening
 ) -> None:
-    model = run(RunSpec.from_scenario("pitch_sum_of_sines", duration=WAIT_S + 20))
+    model = run(RunSpec.from_scenario("pitch_sum_of_sines", duration=LIMIT_S + 30))
     stick = tmp_path / "stick.csv"
     s = model.signals
     stick.write_text(
@@ -75,12 +94,11 @@ def test_web_viewer_draws_a_live_flight(
         listening(web, server)
         flight = subprocess.Popen(
             [pitl_script, "fly", "pitch_sum_of_sines", "--input", f"replay:{stick}", "--deadzone", "0",
-             "--duration", str(WAIT_S + 20), "--live", f"connect:rerun+http://127.0.0.1:{grpc}/proxy",
+             "--duration", str(LIMIT_S + 30), "--live", f"connect:rerun+http://127.0.0.1:{grpc}/proxy",
              "--out", tmp_path],
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
         )  # fmt: skip
         png = tmp_path / "live.png"
-        start = time.monotonic()
         with sync_playwright() as p:
             browser = p.chromium.launch(
                 executable_path=CHROMIUM,
@@ -95,18 +113,14 @@ def test_web_viewer_draws_a_live_flight(
             page.goto(
                 f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy&renderer=webgl"
             )
-            time.sleep(max(0.0, WAIT_S - (time.monotonic() - start)))
-            page.screenshot(path=str(png))
+            drawn = until_drawn(page, png, flight)
             browser.close()
-        assert flight.poll() is None, f"the flight ended before the screenshot: {flight.stderr.read()}"
     finally:
         if flight is not None:
             flight.terminate()
             flight.communicate(timeout=30)
         server.terminate()
         server.wait(timeout=20)
-    command, theta = PALETTE[0], PALETTE[1]  # the series' colours (sim.realtime.live: one per signal)
-    drawn = {"theta": colour_pixels(png, theta), "command": colour_pixels(png, command)}
-    assert min(drawn.values()) > 500, drawn
+    assert min(drawn.values()) > ENOUGH_PIXELS, f"after {LIMIT_S:g} s the plots had {drawn} pixels"
     if os.environ.get("PITL_SAVE_SCREENSHOT") == "1":
         shutil.copy(png, repo_root / "docs" / "live.png")

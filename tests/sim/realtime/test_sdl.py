@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from replay_helpers import wait_for_log
 
 from pilots.errors import ConfigError
 from sim.engine.spec import RunSpec
@@ -93,15 +94,19 @@ def test_unplugged_joystick_ends_the_run_interrupted_with_a_finished_log(
 ) -> None:
     handle, detach = virtual_stick
     sdl2.SDL_JoystickSetVirtualAxis(handle, 1, 8000)
-    timer = threading.Timer(0.6, detach)
-    timer.start()
+    log_path = tmp_path / "pitch_sum_of_sines_c172p_human.mcap"
+
+    def unplug_once_flying() -> None:  # the person pulls the cable after 0.3 s of flight or more
+        wait_for_log(log_path, lambda log: log.signals["time"][-1] >= 0.3)
+        detach()
+
+    unplug = threading.Thread(target=unplug_once_flying, daemon=True)
+    unplug.start()
     t0 = time.perf_counter()
-    try:
-        result = fly(stick_spec(20.0), tmp_path)
-    finally:
-        timer.cancel()
+    result = fly(stick_spec(20.0), tmp_path)
+    unplug.join(timeout=60)
     assert time.perf_counter() - t0 < 10.0
     assert result.status == "interrupted" and "unplugged" in result.reason, result.reason
     log = load_run(result.log_path)
     assert log.complete and log.status == "interrupted" and "unplugged" in log.reason
-    assert 0.3 < log.t_end < 5.0
+    assert 0.3 <= log.t_end < 5.0
