@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test test-noext lint bench demo clean
+.PHONY: install test test-noext lint bench demo mutate clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +29,12 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py
+
+# mutation testing of one shard (pyproject's [tool.pitl.mutate.shards]; not in CI): make mutate PKG=pilots
+# [ONLY=pilots/delays.py]; results and mutmut's cache in build/mutate/$(PKG)/ (docs/testing.md)
+PKG ?= pilots
+mutate: $(STAMP)
+	nice -n 19 $(BIN)/python tools/mutate.py $(PKG) $(if $(ONLY),--only $(ONLY))
 
 demo: $(STAMP)
 	$(BIN)/pitl demo --out demo

@@ -9,6 +9,8 @@ import scipy.linalg
 from mp_reference import horner, polished_roots
 
 from pilots import DelaySpec, ExactDelay, PadeApproximant, PadeDelay, exact_coefficients, scaled_poles
+from pilots.delays import RingDelay, delay_samples
+from pilots.errors import ConfigError
 
 DT = 1 / 120
 
@@ -114,3 +116,97 @@ def test_delay_spec_parse_and_build():
     for bad in ("pade:0", "pade:x", "pade:501", "pade:2.5", "exact:2", "padé"):
         with pytest.raises(ValueError, match="pade"):
             DelaySpec.parse(bad, 0.3)
+
+
+# -- the edges of the delay blocks' own rules (each found by mutation testing, docs/testing.md)
+@pytest.mark.parametrize(
+    "tau, dt, expected",
+    [
+        (0.7, 0.1, (7, 0.0)),  # 6.999999999999999 samples: rounding, counted as 7
+        (0.3, 0.1, (3, 0.0)),  # 2.9999999999999996
+        (1000.0000005, 1.0, (1000, 0.0)),  # 5e-10 relative: within 1e-9 of the ratio (not of 1)
+    ],
+)
+def test_delay_samples_counts_a_ratio_within_1e9_relative_as_whole(tau, dt, expected):
+    assert delay_samples(tau, dt) == expected
+
+
+def test_delay_samples_keeps_a_fraction_beyond_the_tolerance():
+    # 1.5e-9 above one sample: beyond 1e-9 × max(1, ratio) = 1e-9, so a fraction
+    m, f = delay_samples(1.0 + 1.5e-9, 1.0)
+    assert m == 1 and f == pytest.approx(1.5e-9, rel=1e-6)
+    m, f = delay_samples(0.5 + 1.5e-9, 1.0)  # below one sample the tolerance is 1e-9 absolute
+    assert m == 0 and f == pytest.approx(0.5 + 1.5e-9)
+    assert delay_samples(2.0 + 1.5e-9, 1.0) == (2, 0.0)  # 7.5e-10 relative: whole
+
+
+def test_ring_delay_initial_state_is_a_tuple_of_floats():
+    ring = RingDelay(0, 0.25, [1, np.float64(2.0)])
+    assert ring.x0 == (1.0, 2.0) and all(type(v) is float for v in ring.x0)
+    assert hash(ring) == hash(RingDelay(0, 0.25, (1.0, 2.0)))  # frozen and hashable, as a plan's part
+    assert ring.initial_buffer() == [2.0, 1.0]  # the ring at head 0: newest (x0[0]) at the end
+
+
+def test_exact_delay_state_values_are_the_buffer_newest_first():
+    d = ExactDelay(0.02, 0.01)
+    assert d.state_values() == [0.0, 0.0, 0.0, 0.0]
+    d.simulate([1.0, 2.0, 3.0, 4.0, 5.0])
+    assert d.state_values() == [5.0, 4.0, 3.0, 2.0] == d.state.tolist()
+
+
+def test_pade_delay_keeps_its_delay_and_method():
+    d = PadeDelay(0.3, 4, DT, "zoh")
+    assert (d.tau, d.method) == (0.3, "zoh")
+    default = PadeDelay(0.3, 4, DT)
+    assert default.method == "foh"
+    np.testing.assert_array_equal(default.augmented_matrix, PadeDelay(0.3, 4, DT, "foh").augmented_matrix)
+    assert not np.array_equal(default.augmented_matrix, d.augmented_matrix)  # the method matters
+
+
+def test_delay_spec_none_ignores_its_delay_and_order():
+    spec = DelaySpec("none", -1.0, 4)  # neither is checked nor kept for "none"
+    assert (spec.kind, spec.order, spec.label, spec.build(DT)) == ("none", None, "none", None)
+
+
+def test_delay_spec_normalises_tau_and_order():
+    spec = DelaySpec("pade", np.float64(0.25), np.int64(3))
+    assert type(spec.tau) is float and type(spec.order) is int
+    assert (spec.tau, spec.order) == (0.25, 3)
+    assert type(DelaySpec("exact", 1).tau) is float
+
+
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (
+            lambda: DelaySpec("exact", 0.3, None, "euler"),
+            "delay method must be one of foh, zoh, tustin, got 'euler'",
+        ),
+        (lambda: DelaySpec("pade", 0.3), "a 'pade' delay needs an order (1..500)"),
+        (lambda: DelaySpec("exact", 0.0), "tau must be a number in [0.0001, 10] s, got 0.0"),
+        (lambda: DelaySpec.parse("pade:4", 0.0), "tau must be a number in [0.0001, 10] s, got 0.0"),
+        (lambda: ExactDelay(0.0, 0.01), "tau must be a number"),
+        (lambda: ExactDelay(0.3, 0.0), "dt must be a number"),
+    ],
+)
+def test_delay_messages_name_the_rule(make, message):
+    with pytest.raises(ConfigError) as info:
+        make()
+    assert message in str(info.value)
+
+
+@pytest.mark.parametrize("order, ok", [(0, False), (1, True), (500, True), (501, False)])
+def test_delay_spec_parse_accepts_orders_1_to_500_inclusive(order, ok):
+    if ok:
+        assert DelaySpec.parse(f"pade:{order}", 0.3).order == order
+    else:
+        with pytest.raises(ConfigError, match=r"the Padé order must be an integer in 1\.\.500"):
+            DelaySpec.parse(f"pade:{order}", 0.3)
+
+
+@pytest.mark.parametrize("text", ["exact", "none", "pade:3"])
+def test_delay_spec_parse_keeps_the_method(text):
+    spec = DelaySpec.parse(text, 0.3, "tustin")
+    assert spec.method == "tustin"
+    if spec.kind == "pade":
+        assert spec.build(DT).method == "tustin"
