@@ -31,6 +31,7 @@ from pilots.analysis import Plant, as_plant
 from pilots.errors import ConfigError
 from pilots.margins import RationalDelayLoop
 from pilots.pade import PadeApproximant
+from pilots.plant import workable_polynomials
 
 _STABLE_TOL = 1e-9  # Re p below this times |p| is on the axis (only p = 0 is allowed there)
 SLOW_DIVERGENCE_T2_S = 55.0
@@ -213,6 +214,9 @@ class DelayedResponse:
 def delayed_response(plant: object, tau: float = 0.0, order: int | None = None) -> DelayedResponse:
     """Validate ``plant`` (stable, proper; see :func:`pilots.analysis.as_plant`) and add the delay.
 
+    A ``(num, den)`` pair must be within the workable range of
+    :func:`pilots.plant.workable_polynomials`.
+
     Parameters
     ----------
     plant : Plant, python-control system or (num, den)
@@ -222,6 +226,9 @@ def delayed_response(plant: object, tau: float = 0.0, order: int | None = None) 
     order : int, optional
         Padé order standing in for the delay; None: exact.
     """
+    if isinstance(plant, (tuple, list)) and len(plant) == 2:
+        checked = workable_polynomials(*plant)
+        plant = (checked.num, checked.den)
     p = as_plant(plant)
     slow = check_stable(p)
     if slow.size:

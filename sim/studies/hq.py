@@ -25,6 +25,7 @@ from pilots.hq import levels
 from pilots.hq.evaluate import evaluate
 from pilots.hq.loes import FIT_BAND_RAD_S, loes_response, low_frequency_part, low_frequency_response
 from pilots.hq.system import delayed_response
+from pilots.plant import workable_polynomials
 from sim.engine.blas_threads import one_blas_thread
 from sim.engine.spec import RunSpec
 
@@ -88,7 +89,8 @@ def hq_for_transfer_function(
         smallest order agreeing with the exact Levels (``min_order``), ``settings`` and
         ``plant``.
     """
-    num, den = [float(c) for c in num], [float(c) for c in den]
+    checked = workable_polynomials(list(num), list(den))
+    num, den = checked.num.tolist(), checked.den.tolist()
     if n_alpha is not None and not (math.isfinite(n_alpha) and n_alpha > 0):
         raise ConfigError(f"--n-alpha must be a number > 0 g/rad, got {n_alpha!r}")
     result = _evaluate((num, den), orders, category, fcs_delay, pilot_delay, n_alpha=n_alpha)
