@@ -202,3 +202,44 @@ def test_the_issue_commands_exit_2(one_line_exit_2, pitl_main, command, args, sh
     out = pitl_main(command, *args, *extra[command])
     one_line_exit_2(out, *shown)
     assert "Traceback" not in out.stderr
+
+
+# -- a convergence grid too big to fly: the sweep's limit and check (sim.sweep.grid.check_run_count)
+@pytest.mark.jsbsim  # the convention marks every `pitl convergence` call; this one is refused before
+@pytest.mark.parametrize(
+    "taus, rates, methods, total",
+    [
+        ("0.1:10:0.001", "60,120,240,480,960", "foh,zoh,tustin", "9901 × 5 × 3 × 501 = 74406015 runs"),
+        ("0.1:0.3:0.001", "60", "foh", "201 × 1 × 1 × 501 = 100701 runs"),  # just over the limit
+    ],
+)
+def test_a_convergence_grid_too_big_is_refused_at_once(
+    one_line_exit_2, pitl_main, taus, rates, methods, total
+):
+    import time
+
+    start = time.monotonic()
+    out = pitl_main(
+        "convergence", "--no-plots", "pitch_step", "--orders", "1-500", "--taus", taus,
+        "--rates", rates, "--methods", methods,
+    )  # fmt: skip
+    one_line_exit_2(out, "convergence study has", total, "more than the 100000 allowed")
+    assert time.monotonic() - start < 10.0  # refused before any variant is built or flown
+
+
+def test_the_sweep_and_the_convergence_study_share_one_limit(monkeypatch):
+    """Lower the one limit: both the sweep's expansion and the convergence study obey it."""
+    from sim.engine.spec import RunSpec
+    from sim.studies.convergence import convergence_study
+    from sim.sweep import grid
+
+    monkeypatch.setattr(grid, "MAX_POINTS", 5)
+    with pytest.raises(
+        ConfigError, match=r"sweep has 2 × 3 = 6 runs \(grid × --taus × \(--orders \+ baseline\)\)"
+    ):
+        grid.build_points("pitch_step", [1, 2], [0.2, 0.3])
+    spec = RunSpec.from_scenario("pitch_step")
+    with pytest.raises(
+        ConfigError, match=r"convergence study has 2 × 1 × 1 × 3 = 6 runs .* than the 5 allowed"
+    ):
+        convergence_study(spec, orders=[1, 2], taus=[0.2, 0.3])

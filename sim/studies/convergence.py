@@ -60,6 +60,7 @@ from sim.engine.metrics import HasSignals, deviation
 from sim.engine.plan import ELEVATOR_CMD, READS
 from sim.engine.run import INTERRUPTED, RunResult, run
 from sim.engine.spec import RunSpec
+from sim.sweep.grid import check_run_count
 
 DEFAULT_ORDERS: tuple[int, ...] = tuple(sorted({round(float(x)) for x in np.geomspace(1, 500, 20)}))
 """Log-spaced 1..500 (19 distinct orders)."""
@@ -610,11 +611,15 @@ def convergence_study(
         )
     taus = [spec.delay.tau] if taus is None else list(taus)
     rates = [float(spec.config["rate_hz"])] if rates is None else [float(r) for r in rates]
+    total = check_run_count(
+        "convergence study",
+        [len(taus), len(rates), len(methods), len(orders) + 1],
+        "--taus × --rates × --methods × (--orders + baseline)",
+    )
     for rate in rates:  # every variant is valid before anything flies
         for tau in taus:
             variant(spec, tau, rate)
     pitch = spec.config["task"]["type"] == "pitch"
-    total = len(taus) * len(rates) * len(methods) * (len(orders) + 1)
     done = 0
     cases, objects = [], []
     from sim.studies.linear import fly_linear, linearise

@@ -22,6 +22,39 @@ MAX_POINTS = 100_000
 before anything is expanded."""
 
 
+def check_run_count(what: str, sizes: Sequence[int], axes: str) -> int:
+    """The number of runs, the product of ``sizes``; refused above :data:`MAX_POINTS`.
+
+    Counted before anything is expanded or flown (the sweep and the convergence study).
+
+    Parameters
+    ----------
+    what : str
+        What has the runs (``"sweep"``), for the message.
+    sizes : sequence of int
+        The length of each axis of the run grid.
+    axes : str
+        The axes' names, for the message (``"--taus × (--orders + baseline)"``).
+
+    Returns
+    -------
+    int
+        The number of runs.
+
+    Raises
+    ------
+    ConfigError
+        More than :data:`MAX_POINTS` runs, with each axis's size and the total.
+    """
+    total = math.prod(sizes)
+    if total > MAX_POINTS:
+        raise ConfigError(
+            f"{what} has {' × '.join(str(n) for n in sizes)} = {total} runs ({axes}), "
+            f"more than the {MAX_POINTS} allowed"
+        )
+    return total
+
+
 def parse_orders(text: str) -> list[int]:
     """``"1-10"`` or ``"1,2,4"`` (or a mix, ``"1-3,8"``) -> sorted unique orders >= 1.
 
@@ -264,13 +297,7 @@ def build_points(
     grid = dict(grid or {})
     keys = list(grid)
     sizes = [len(grid[k]) for k in keys]
-    total = math.prod(sizes) * len(taus) * (len(orders) + 1)
-    if total > MAX_POINTS:
-        axes = " × ".join(str(n) for n in [*sizes, len(taus), len(orders) + 1])
-        raise ConfigError(
-            f"sweep has {axes} = {total} runs (grid × --taus × (--orders + "
-            f"baseline)), more than the {MAX_POINTS} allowed"
-        )
+    check_run_count("sweep", [*sizes, len(taus), len(orders) + 1], "grid × --taus × (--orders + baseline)")
     combos = itertools.product(*(grid[k] for k in keys))
     points: list[SweepPoint] = []
     baselines: dict[str, SweepPoint] = {}
