@@ -169,7 +169,7 @@ class RingDelay:
         head : int
             Its head.
         """
-        return buffer[head - 1 :: -1] + buffer[: head - 1 : -1] if head else buffer[::-1]
+        return buffer[head - 1 :: -1] + buffer[: head - 1 : -1]  # head 0: b[-1::-1] is all of it
 
 
 class ExactDelay:

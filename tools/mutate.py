@@ -70,6 +70,8 @@ def mutmut_section(shard: dict, common: dict, only: list[str] | None) -> str:
             f"do_not_mutate = {toml_list(shard.get('skip', []))}",
             f"pytest_add_cli_args = {toml_list(common['pytest_args'])}",
             f"pytest_add_cli_args_test_selection = {toml_list(shard['tests'])}",
+            # a changed shard (its tests, its files) re-tests every mutant: no stale verdicts
+            'on_dependency_change = "rerun"',
             "",
         ]
     )

@@ -192,7 +192,7 @@ def test_delay_spec_normalises_tau_and_order():
 def test_delay_messages_name_the_rule(make, message):
     with pytest.raises(ConfigError) as info:
         make()
-    assert message in str(info.value)
+    assert str(info.value).startswith(message)
 
 
 @pytest.mark.parametrize("order, ok", [(0, False), (1, True), (500, True), (501, False)])
@@ -210,3 +210,14 @@ def test_delay_spec_parse_keeps_the_method(text):
     assert spec.method == "tustin"
     if spec.kind == "pade":
         assert spec.build(DT).method == "tustin"
+
+
+def test_delay_spec_to_control_is_the_pade_approximant_or_none():
+    w = np.array([0.1, 1.0, 5.0])
+    sys = DelaySpec("pade", 0.3, 4).to_control()
+    np.testing.assert_allclose(
+        sys(1j * w), PadeApproximant(0.3, 4).frequency_response(w), rtol=1e-10, atol=1e-12
+    )
+    assert abs(sys(1j * 0.1) - np.exp(-1j * 0.1 * 0.3)) < 1e-12  # a delay of 0.3 s at low ω
+    assert DelaySpec("exact", 0.3).to_control() is None
+    assert DelaySpec("none", 0.3).to_control() is None
