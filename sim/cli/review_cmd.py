@@ -316,8 +316,9 @@ def _review_sweep(args: argparse.Namespace, say) -> int:
     return 0
 
 
-CONNECT_TIMEOUT_S = 5.0
-"""How long a stream to a viewer may take to be delivered and closed."""
+CONNECT_TIMEOUT_S = 60.0
+"""How long a recording may take to reach the viewer and be closed (a sweep's review is large;
+a viewer that is not there is refused at once by the probe, :func:`_open_viewer`)."""
 
 
 def _flush(rec, args: argparse.Namespace) -> None:

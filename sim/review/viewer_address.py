@@ -26,7 +26,9 @@ DEFAULT_BIND = "127.0.0.1"
 """Where pitl's servers listen unless ``--bind`` says otherwise: this machine only."""
 URL_FORM = "rerun[+http|+https]://HOST:PORT/proxy (e.g. rerun+http://127.0.0.1:9876/proxy)"
 
-_URL = re.compile(r"(?P<scheme>[A-Za-z][A-Za-z0-9+.-]*)://(?P<host>\[[^\]]*\]|[^:/\[\]]*)(?::(?P<port>[^/]*))?(?P<path>/.*)?")
+_URL = re.compile(
+    r"(?P<scheme>[A-Za-z][A-Za-z0-9+.-]*)://(?P<host>\[[^\]]*\]|[^:/\[\]]*)(?::(?P<port>[^/]*))?(?P<path>/.*)?"
+)
 _LABEL = re.compile(r"(?!-)[A-Za-z0-9-]{1,63}(?<!-)")
 _DIGITS = re.compile(r"[0-9]{1,5}")
 

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from os_sockets import listening_sockets
 from replay_helpers import human_spec, write_replay
 
 from pilots.errors import ConfigError
@@ -206,6 +207,11 @@ def test_live_serve_hosts_grpc_and_the_web_viewer(
     try:
         for p in (port, port + 1):  # gRPC, then the web viewer
             listening(p, flight)
+        held = listening_sockets(flight.pid)  # the operating system's list: this machine only
+        assert {(a, p) for a, p in held if p in (port, port + 1)} == {
+            ("127.0.0.1", port),
+            ("127.0.0.1", port + 1),
+        }
         with urllib.request.urlopen(f"http://127.0.0.1:{port + 1}/", timeout=10) as page:
             assert page.status == 200 and b"rerun" in page.read().lower()  # the web viewer
         rrd = tmp_path / "pulled.rrd"
