@@ -19,6 +19,7 @@ __all__ = [
     "ConfigTypeError",
     "LogError",
     "PitlError",
+    "PitlWarning",
     "PropertyError",
     "RunError",
     "SweepError",
@@ -62,3 +63,11 @@ class SweepError(PitlError, ValueError):
 
 class RunError(PitlError, RuntimeError):
     """A run that cannot be started as specified (for reasons found only at run time)."""
+
+
+class PitlWarning(UserWarning):
+    """Base of pitl's warnings: something the user should know that did not stop the command.
+
+    The library warns (``warnings.warn``) and never prints; the command line shows each one as
+    one line, ``pitl COMMAND: warning: ...``.
+    """

@@ -138,3 +138,13 @@ def test_no_empty_jsbsim_folder(tmp_path, pitl):
     assert chatty.returncode == 0, chatty.stderr
     written = [p.name for p in (tmp_path / "chatty" / "jsbsim").iterdir()]
     assert written == ["JSBout172B.csv"]
+
+
+@pytest.mark.jsbsim
+def test_review_on_a_full_disk_is_one_line_and_ends(tmpfs, pitl, one_line_exit_2, pitch_step_logs):
+    # Rerun's own file sink never returned from its flush here (the command hung for good)
+    fill(tmpfs)
+    rrd = tmpfs / "review.rrd"
+    res = pitl("review", pitch_step_logs, "-o", rrd, timeout=300)
+    one_line_exit_2(res, str(rrd), "No space left on device")
+    assert not rrd.exists() and leftovers(tmpfs) == []

@@ -294,9 +294,12 @@ def test_review_of_a_log_beside_a_deep_json_reviews_the_log(pitl_main, log_copy,
 
     identification_path(log_copy).write_text(DEEP)
     rrd = tmp_path / "review.rrd"
-    with pytest.warns(IdentificationWarning, match="JSON nested 200000 deep"):
-        res = pitl_main("review", log_copy, "-o", rrd)
+    res = pitl_main("review", log_copy, "-o", rrd)
     assert res.returncode == 0 and "Traceback" not in res.stderr, res.stderr
+    # the CLI shows pitl's warnings as one line each (sim.cli.common.one_line_warnings)
+    warned = [line for line in res.stderr.splitlines() if "warning" in line]
+    assert len(warned) == 1 and warned[0].startswith("pitl review: warning: skipped"), res.stderr
+    assert "JSON nested 200000 deep" in warned[0]
     name = log_copy.name.removesuffix(".mcap")
 
     def entities() -> set[str]:

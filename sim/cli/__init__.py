@@ -31,7 +31,7 @@ import traceback
 from collections.abc import Sequence
 
 from pilots.errors import PitlError
-from sim.cli.common import UsageError
+from sim.cli.common import UsageError, one_line_warnings
 from sim.engine.interrupts import EXIT_INTERRUPTED
 
 EXIT_BAD_INPUT, EXIT_BUG = 2, 3  # 0 and 1 come from the handlers; 130 from sim.engine.interrupts
@@ -90,7 +90,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
-        code = int(args.handler(args) or 0)
+        with one_line_warnings(f"pitl {args.command}"):  # pitl's warnings, one line each
+            code = int(args.handler(args) or 0)
         sys.stdout.flush()  # a closed stdout shows here, not at interpreter exit
         return code
     except BrokenPipeError as exc:

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import sys
-from collections.abc import Callable
+import warnings
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, TypeVar
 
-from pilots.errors import ConfigError, PitlError
+from pilots.errors import ConfigError, PitlError, PitlWarning
 
 T = TypeVar("T")
 
@@ -31,6 +33,34 @@ def usage_checked(func: Callable[..., T], *args: Any, **kwargs: Any) -> T:
         raise
     except PitlError as exc:
         raise UsageError(str(exc)) from None
+
+
+@contextlib.contextmanager
+def one_line_warnings(prog: str, category: type[Warning] = PitlWarning) -> Iterator[None]:
+    """Within the block, show each warning of ``category`` as one line ``PROG: warning: ...``.
+
+    The warnings filters still apply (a warning repeated from one place is shown once); other
+    warnings are shown as before. The library warns (``warnings.warn``); only the CLI prints.
+
+    Parameters
+    ----------
+    prog : str
+        The command, first on the line (``"pitl sweep"``).
+    category : type, optional
+        The warnings shown this way (and their subclasses): pitl's own
+        (:class:`~pilots.errors.PitlWarning`) unless told otherwise.
+    """
+    with warnings.catch_warnings():
+        shown_before = warnings.showwarning
+
+        def show(message, kind, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]
+            if issubclass(kind, category):
+                print(f"{prog}: warning: {message}", file=sys.stderr)
+            else:
+                shown_before(message, kind, filename, lineno, file, line)
+
+        warnings.showwarning = show
+        yield
 
 
 def print_json(data: Any) -> None:

@@ -14,10 +14,13 @@ import argparse
 import contextlib
 import csv
 import hashlib
+import io
 import os
 import sys
 import uuid
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from sim.cli.arguments import add_bind_argument, selector, viewer_url
 from sim.cli.common import UsageError, usage_checked, writable_file
@@ -201,11 +204,9 @@ def handle(args: argparse.Namespace) -> int:
     # Rerun's own log lines are off: pitl reports what failed in one line (e.g. no viewer
     # at a --connect URL); RUST_LOG is read when rerun is first imported
     os.environ.setdefault("RUST_LOG", "off")
-    import rerun as rr
 
     from sim.logs.run_log import find_logs, read_logs
     from sim.review.recording import (
-        APP_ID,
         log_runs,
         make_blueprint,
         parse_selectors,
@@ -240,9 +241,8 @@ def handle(args: argparse.Namespace) -> int:
         writable_file(args.save, args.save_flag)
     blueprint = make_blueprint(chosen, run_names(chosen))
     with _viewer(args):
-        rec = rr.script_setup(args, APP_ID, recording_id=recording_id(chosen), default_blueprint=blueprint)
-        log_runs(rec, chosen)
-        _flush(rec, args)
+        with _recording(args, recording_id(chosen), blueprint) as rec:
+            log_runs(rec, chosen)
         for log in chosen:
             print(
                 f"{log.name}: {log.status}, {log.signals['time'].size} steps, t_end {log.t_end:.2f} s",
@@ -269,10 +269,18 @@ def _sweep_logs(folder: Path, rows: list[dict[str, str]]) -> tuple[dict, list[st
 
 
 def _min_order_markdown(path: Path) -> str:
-    if not path.is_file():
+    """The sweep's ``min_order.csv`` as a markdown table ("" if absent; skipped with a warning if unfit)."""
+    from pilots.errors import ConfigError
+    from scenarios.user_files import read_text
+
+    if not path.exists():
         return ""
-    with open(path, newline="") as f:
-        table = list(csv.reader(f))
+    try:
+        table = list(csv.reader(io.StringIO(read_text(path, "a CSV file", MAX_MIN_ORDER_BYTES), newline="")))
+    except (ConfigError, csv.Error) as exc:
+        why = str(exc) if isinstance(exc, ConfigError) else f"{path}: {exc}"
+        print(f"pitl review: warning: skipped {why}", file=sys.stderr)
+        return ""
     if len(table) < 2:
         return ""
     lines = ["## min_order.csv", "", "| " + " | ".join(table[0]) + " |", "|" + "---|" * len(table[0])]
@@ -281,9 +289,8 @@ def _min_order_markdown(path: Path) -> str:
 
 def _review_sweep(args: argparse.Namespace, say) -> int:
     """``pitl review SWEEPDIR``: overview, every run's key signals, full rate for the chosen runs."""
-    import rerun as rr
 
-    from sim.review.recording import APP_ID, parse_selectors
+    from sim.review.recording import parse_selectors
     from sim.review.sweep import blueprint_for, chosen, log_sweep
     from sim.sweep.summary import BASE_COLUMNS, TAIL_COLUMNS, read_rows
 
@@ -305,15 +312,42 @@ def _review_sweep(args: argparse.Namespace, say) -> int:
     blueprint = blueprint_for(rows, grid_keys, logs, full_ids, states)
     rid = str(uuid.UUID(hashlib.sha256(str(folder.resolve()).encode()).hexdigest()[:32]))
     with _viewer(args):
-        rec = rr.script_setup(args, APP_ID, recording_id=rid, default_blueprint=blueprint)
-        log_sweep(rec, rows, grid_keys, logs, full_ids, _min_order_markdown(folder / "min_order.csv"), states)
-        _flush(rec, args)
+        with _recording(args, rid, blueprint) as rec:
+            log_sweep(
+                rec, rows, grid_keys, logs, full_ids, _min_order_markdown(folder / "min_order.csv"), states
+            )
         full = sum(i in logs for i in full_ids)
         print(f"sweep {folder}: {len(rows)} runs, {len(logs)} logs; full rate for {full}", file=say)
         if args.save is not None:
             print(f"wrote {args.save}; open with: rerun {args.save}", file=say)
         _serve_until_interrupted(args, "the sweep review", say)
     return 0
+
+
+MAX_MIN_ORDER_BYTES = 10_000_000
+"""Largest ``min_order.csv`` shown in a sweep's review (one row per delay and tolerance)."""
+
+
+@contextlib.contextmanager
+def _recording(args: argparse.Namespace, recording_id: str, blueprint) -> Iterator[Any]:
+    """The recording to log into, delivered when the block ends.
+
+    ``--save``: written whole by :func:`sim.review.recording.saved_to` (a full disk is an
+    ``OSError`` naming the file, exit 2, and no partial file; Rerun's own file sink would hang in
+    its flush). Any other output: opened by ``rr.script_setup`` and delivered by :func:`_flush`.
+    """
+    import rerun as rr
+
+    from sim.review.recording import APP_ID, saved_to
+
+    if args.save is not None:
+        rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
+        with saved_to(rec, args.save, blueprint):
+            yield rec
+        return
+    rec = rr.script_setup(args, APP_ID, recording_id=recording_id, default_blueprint=blueprint)
+    yield rec
+    _flush(rec, args)
 
 
 CONNECT_TIMEOUT_S = 60.0

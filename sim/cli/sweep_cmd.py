@@ -7,8 +7,6 @@ import contextlib
 import os
 import sys
 import time
-import warnings
-from collections.abc import Iterator
 from pathlib import Path
 
 from sim.cli.arguments import (
@@ -30,7 +28,6 @@ from sim.sweep.runner import (
     locked_folder,
     run_sweep,
 )
-from sim.sweep.summary import DuplicateRowWarning
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -130,33 +127,6 @@ def _reporter(stream):
     return report
 
 
-@contextlib.contextmanager
-def one_line_warnings(prog: str, category: type[Warning]) -> Iterator[None]:
-    """Within the block, show each warning of ``category`` as one line ``PROG: warning: ...``.
-
-    The warnings filters still apply (a warning repeated from one place is shown once); other
-    warnings are shown as before. The library warns (``warnings.warn``); only the CLI prints.
-
-    Parameters
-    ----------
-    prog : str
-        The command, first on the line (``"pitl sweep"``).
-    category : type
-        The warnings shown this way (and their subclasses).
-    """
-    with warnings.catch_warnings():
-        shown_before = warnings.showwarning
-
-        def show(message, kind, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]
-            if issubclass(kind, category):
-                print(f"{prog}: warning: {message}", file=sys.stderr)
-            else:
-                shown_before(message, kind, filename, lineno, file, line)
-
-        warnings.showwarning = show
-        yield
-
-
 def _apply_sweep_file(args: argparse.Namespace) -> None:
     """Fill options left unset from a sweep TOML file named as SCENARIO."""
     from sim.sweep.config import load_sweep_file
@@ -223,7 +193,6 @@ def handle(args: argparse.Namespace) -> int:
     out = writable_dir(args.out)
     settings = _settings(args, orders, taus, grid)
     with contextlib.ExitStack() as stack:
-        stack.enter_context(one_line_warnings("pitl sweep", DuplicateRowWarning))
         usage_checked(stack.enter_context, locked_folder(out))  # refused at once if in use
         finished = usage_checked(check_folder, out, points, resume=args.resume, settings=settings)
         pool = _pool(args)

@@ -17,7 +17,7 @@ import numpy as np
 from mcap.opcode import Opcode
 from mcap.records import Attachment, Channel, Footer, Header, Metadata, Schema
 
-from pilots.errors import LogError
+from pilots.errors import LogError, PitlWarning
 from scenarios.user_files import MAX_JSON_BYTES, parse_json
 from sim.logs.encoding import (
     LIBRARY_PREFIX,
@@ -39,7 +39,7 @@ from sim.logs.mcap_reader import (
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
-class TruncatedLogWarning(UserWarning):
+class TruncatedLogWarning(PitlWarning):
     """A log without its end (killed writer): only its complete chunks were read."""
 
 

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pilots.errors import ConfigError
+from pilots.errors import ConfigError, PitlWarning
 from sim.atomic_file import atomic_write
 from sim.logs.encoding import FT, attitude_quaternions, local_frame, local_positions
 from sim.logs.run_log import RunLog, identification_path
@@ -334,7 +334,7 @@ FREQUENCY_TIMELINE = "frequency_mrad_s"
 time panel to see the describing function against frequency."""
 
 
-class IdentificationWarning(UserWarning):
+class IdentificationWarning(PitlWarning):
     """A file where ``pitl identify`` stores its result beside a log does not hold one; the
     log is reviewed without it."""
 

@@ -13,7 +13,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from pilots.errors import SweepError
+from pilots.errors import PitlWarning, SweepError
 
 BASE_COLUMNS = ["run_id", "delay", "order", "tau"]
 TAIL_COLUMNS = [
@@ -41,7 +41,7 @@ def columns(grid_keys: Sequence[str]) -> list[str]:
     return BASE_COLUMNS + list(grid_keys) + TAIL_COLUMNS
 
 
-class DuplicateRowWarning(UserWarning):
+class DuplicateRowWarning(PitlWarning):
     """``summary.csv`` holds more than one row of a run: only the first is read."""
 
 
