@@ -442,3 +442,53 @@ def test_a_replay_file_that_is_not_a_csv_is_one_line(pitl, one_line_exit_2, tmp_
     make(path)
     res = pitl("fly", "pitch_step", "--input", f"replay:{path}", "--live", "none", "--out", tmp_path / "o")
     one_line_exit_2(res, "replay file", str(path), why)
+
+
+# -- no code from data ------------------------------------------------------------------------
+TRIPWIRE = "tripwire_pilot"
+
+
+@pytest.mark.jsbsim
+def test_code_named_inside_a_log_is_never_imported(user_module, pitl, tmp_path):
+    """A log names its pilot class (``tripwire_pilot:Gain``); reading the log never imports it.
+
+    The module is importable (on ``PYTHONPATH``) and, once the log is written, replaced by one
+    that leaves a marker file when imported: review, identify and ``run --compare human:LOG``
+    read the log and its spec, and the marker must not appear.
+    """
+    from tests.conftest import GAIN_PILOT_SOURCE
+
+    env = user_module(TRIPWIRE, GAIN_PILOT_SOURCE)
+    logs = tmp_path / "logs"
+    flown = pitl(
+        "run", "pitch_step", "--duration", "0.3", "--out", logs,
+        "--set", f'pilot.kind="{TRIPWIRE}:Gain"', "--set", "pilot.params={k=0.04}", env=env,
+    )  # fmt: skip
+    assert flown.returncode == 0, flown.stderr
+    (log,) = logs.glob("*.mcap")
+    marker = tmp_path / "imported"
+    (tmp_path / f"{TRIPWIRE}.py").write_text(f"open({str(marker)!r}, 'w').close()\n" + GAIN_PILOT_SOURCE)
+    for cache in tmp_path.glob("__pycache__"):
+        shutil.rmtree(cache)
+    commands = [
+        ("review", log, "-o", tmp_path / "r.rrd"),
+        ("identify", log, "--frequencies", "1,2", "--no-plots", "--out", tmp_path / "id"),
+        (
+            "run",
+            "pitch_step",
+            "--compare",
+            f"exact,human:{log}",
+            "--duration",
+            "0.3",
+            "--out",
+            tmp_path / "c",
+        ),
+    ]
+    for args in commands:
+        res = pitl(*args, env=env)
+        assert res.returncode in (0, 1, 2), (args, res.stderr)  # never a bug, whatever the log holds
+        assert not marker.exists(), f"pitl {args[0]} imported the pilot module a log names"
+    # the tripwire works: a run that names the class itself does import it
+    direct = pitl("run", "pitch_step", "--duration", "0.1", "--no-log",
+                  "--set", f'pilot.kind="{TRIPWIRE}:Gain"', "--set", "pilot.params={k=0.04}", env=env)  # fmt: skip
+    assert direct.returncode == 0 and marker.exists(), direct.stderr
