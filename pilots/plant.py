@@ -335,7 +335,11 @@ def supremum(
 
 
 def polished_max(
-    func: Callable[[np.ndarray], np.ndarray], w: np.ndarray, y: np.ndarray, candidates: int
+    func: Callable[[np.ndarray], np.ndarray],
+    w: np.ndarray,
+    y: np.ndarray,
+    candidates: int,
+    rtol: float = 1e-12,
 ) -> tuple[float, float]:
     """``(max, argmax)`` of ``func`` from its samples, its largest local maxima polished.
 
@@ -343,7 +347,7 @@ def polished_max(
     samples; all brackets are then narrowed together: ``func`` is sampled at
     ``_POLISH_POINTS`` points across every bracket in one call, and each bracket shrinks to
     the neighbours of its best sample (a unimodal peak stays inside), until the brackets are
-    ``1e-12 * w[-1]`` wide. About ten vectorised calls replace a scalar search per peak.
+    ``rtol * w[-1]`` wide. About ten vectorised calls replace a scalar search per peak.
 
     Parameters
     ----------
@@ -355,6 +359,8 @@ def polished_max(
         ``func(w)``.
     candidates : int
         Number of largest local maxima of ``y`` polished between their neighbouring samples.
+    rtol : float, optional
+        Final bracket width relative to ``w[-1]``.
 
     Returns
     -------
@@ -369,7 +375,7 @@ def polished_max(
     hi = w[np.minimum(peaks + 1, w.size - 1)]
     fractions = np.linspace(0.0, 1.0, _POLISH_POINTS)
     rows = np.arange(peaks.size)
-    tolerance = 1e-12 * abs(float(w[-1]))
+    tolerance = rtol * abs(float(w[-1]))
     while np.max(hi - lo) > tolerance:
         x = lo[:, None] + (hi - lo)[:, None] * fractions
         v = np.asarray(func(x.ravel()), dtype=float).reshape(x.shape)

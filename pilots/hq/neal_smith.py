@@ -12,14 +12,26 @@ its phase φ at the bandwidth ω_BW, with its largest phase placed at ω_BW
 (:math:`T_1 T_2 = 1/\omega_{BW}^2`, :math:`T_1/T_2 = (1 + \sin φ)/(1 - \sin φ)`); for
 each φ the gain K_p that puts the closed-loop phase at −90° at ω_BW (Neal and Smith's
 bandwidth definition) is, with g = L/K_p at ω_BW, :math:`K_p = -\Re g/|g|^2` (it exists
-when g lies in the third quadrant). Of all φ on a 1° grid in (−85°, 85°), refined by a
-bounded scalar search, the one with the smallest resonance (on the grid; the reported
-peak is then refined between the grid's neighbours)
-:math:`\max_\omega |\theta/\theta_c|` is taken among those whose closed loop is stable
-(Nyquist count of :mod:`pilots.margins`) and whose droop
-:math:`\min_{\omega \le \omega_{BW}} |\theta/\theta_c|` is at least −3 dB. Frequencies:
-:data:`GRID_POINTS` log-spaced over [0.1, 10 ω_BW] rad/s (the droop from 0.1 rad/s up,
-so that the phugoid does not count).
+when g lies in the third quadrant). The pilot taken is the φ in [−85°, 85°] with the
+smallest resonance :math:`\max_\omega |\theta/\theta_c|` over [0.1, 10 ω_BW] rad/s among
+those whose closed loop is stable (Nyquist count of :mod:`pilots.margins`) and whose droop
+:math:`\min_{0.1 \le \omega \le \omega_{BW}} |\theta/\theta_c|` is at least −3 dB (from
+0.1 rad/s up, so that the phugoid does not count).
+
+Search (global on the φ grid). Resonance and droop are sampled for every φ of a 0.5° grid at
+:data:`GRID_POINTS` log-spaced frequencies (vectorised). Candidates: every local minimum of
+the sampled resonance among the φ meeting the droop, refined by a bounded search between
+its grid neighbours, and every grid step where the droop crosses −3 dB, solved for the
+crossing (the optimum is often there: the resonance falls as the lead grows, the droop
+with it). Each candidate's resonance and droop are the *accurate* ones: the sampled peak
+and dip polished between frequency samples (:func:`pilots.plant.polished_max`), so the
+choice is made on the values reported. Candidates are taken best sampled first; a grid
+region sampled more than ``_PRUNE_DB`` above the best stable pilot found is not refined.
+
+(Until issue 23 the choice was made on a 300-point sampled resonance and only the chosen
+pilot's peak was refined: a sharp peak falling between samples read up to 3 dB low, so
+the search stopped at a φ whose sampled peak happened to be low, e.g. 27.10°/30.12 dB
+where the optimum on the droop limit is 28.17°/27.94 dB; see docs/handling_qualities.md.)
 
 Reported: ``pilot_compensation_deg`` = φ, ``resonance_db``, the droop, K_p, T_1, T_2 and
 the Level of the (rectangular, unverified) chart in :mod:`pilots.hq.levels`.
@@ -31,15 +43,17 @@ import math
 from typing import NotRequired, Protocol, TypedDict
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from pilots.margins import RationalDelayLoop, crossings
+from pilots.plant import polished_max
 
 from . import levels
 from .system import DelayedResponse, delay_factor
 
-GRID_POINTS = 300
-PHASE_GRID_DEG = np.arange(-85.0, 85.5, 1.0)
+GRID_POINTS = 2000
+_POLISH_RTOL = 1e-8  # a peak's frequency to 1e-8 of the band: its dB value to far below 1e-6
+PHASE_GRID_DEG = np.arange(-85.0, 85.25, 0.5)
 
 
 class NealSmithResult(TypedDict):
@@ -66,71 +80,68 @@ class _ScalarMinimum(Protocol):
     fun: float
 
 
-def _lead_lag(phi: float, w_bw: float) -> tuple[float, float]:
-    a = (1 + math.sin(phi)) / (1 - math.sin(phi))
-    return math.sqrt(a) / w_bw, 1.0 / (math.sqrt(a) * w_bw)
+def _lead_lag(phi: ArrayLike, w_bw: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    sin = np.sin(np.asarray(phi, dtype=float))
+    root = np.sqrt((1 + sin) / (1 - sin))
+    return root / w_bw, 1.0 / (root * w_bw)
 
 
 class _Loop:
-    """L/Kp = e^{-τs}(T1 s + 1)/(T2 s + 1) G on the grid, for any φ."""
+    """L/Kp = e^{-τs}(T1 s + 1)/(T2 s + 1) G on the grid, for any φ, and the closed loop."""
 
     def __init__(self, g: DelayedResponse, pilot_delay: float, w_bw: float) -> None:
         self.g, self.w_bw = g, w_bw
         self.dz, self.dp, self.dg, self.exact = delay_factor(pilot_delay, g.order)
-        self.w = np.geomspace(0.1, 10 * w_bw, GRID_POINTS)
-        self.w = np.unique(np.concatenate([self.w, [w_bw]]))
-        ww = np.concatenate([self.w, [w_bw]])
-        delay = np.exp(-1j * ww * self.exact)
-        if self.dz.size:
-            jw = 1j * ww[:, None]
-            delay = delay * self.dg * np.prod((jw - self.dz) / (jw - self.dp), axis=-1)
-        self.base = g.frequency_response(ww) * delay
+        self.w = np.unique(np.concatenate([np.geomspace(0.1, 10 * w_bw, GRID_POINTS), [w_bw]]))
+        self.base = self.open_loop(self.w)
+        self.base_bw = complex(self.open_loop(np.array([w_bw]))[0])
         self.droop_mask = self.w <= w_bw * (1 + 1e-12)
 
-    def shape(self, phi: float) -> NDArray[np.complex128]:
-        t1, t2 = _lead_lag(phi, self.w_bw)
-        jw = 1j * np.concatenate([self.w, [self.w_bw]])
-        return self.base * (t1 * jw + 1) / (t2 * jw + 1)
-
-    def evaluate(self, phi: float) -> tuple[float, float, float] | None:
-        """(Kp, resonance dB, droop dB) or None when no Kp gives −90° at ω_BW."""
-        h = self.shape(phi)
-        g = h[-1]
-        if not (g.real < 0 and g.imag < 0):
-            return None
-        kp = float(-g.real / abs(g) ** 2)
-        cl = np.abs(kp * h[:-1] / (1 + kp * h[:-1]))
-        db = 20 * np.log10(cl)
-        return kp, float(np.max(db)), float(np.min(db[self.droop_mask]))
-
-    def closed_loop_db(self, phi: float, kp: float, w: float) -> float:
-        """|θ/θc| in dB at one frequency."""
-        t1, t2 = _lead_lag(phi, self.w_bw)
-        jw = 1j * w
-        delay = np.exp(-jw * self.exact)
+    def open_loop(self, w: NDArray[np.float64]) -> NDArray[np.complex128]:
+        """e^{-τ jω} (exact or Padé) G(jω)."""
+        delay = np.exp(-1j * w * self.exact)
         if self.dz.size:
-            delay = delay * self.dg * np.prod((jw - self.dz) / (jw - self.dp))
-        L = kp * delay * (t1 * jw + 1) / (t2 * jw + 1) * complex(self.g.frequency_response(w))
-        return float(20 * np.log10(abs(L / (1 + L))))
+            jw = 1j * w[:, None]
+            delay = delay * self.dg * np.prod((jw - self.dz) / (jw - self.dp), axis=-1)
+        return self.g.frequency_response(w) * delay
 
-    def resonance(self, phi: float, kp: float) -> float:
-        """The grid's largest |θ/θc| refined by a bounded search between its neighbours."""
-        h = self.shape(phi)[:-1]
-        db = 20 * np.log10(np.abs(kp * h / (1 + kp * h)))
-        k = int(np.argmax(db))
-        lo, hi = np.log(self.w[max(k - 1, 0)]), np.log(self.w[min(k + 1, self.w.size - 1)])
-        from scipy.optimize import minimize_scalar  # here: ~0.13 s to import, the CLI's start needs none
+    def gains(self, phi: NDArray[np.float64]) -> NDArray[np.float64]:
+        """K_p per φ putting the closed-loop phase at −90° at ω_BW (NaN where none does)."""
+        t1, t2 = _lead_lag(phi, self.w_bw)
+        g = self.base_bw * (1j * self.w_bw * t1 + 1) / (1j * self.w_bw * t2 + 1)
+        return np.where((g.real < 0) & (g.imag < 0), -g.real / np.abs(g) ** 2, np.nan)
 
-        best: _ScalarMinimum = minimize_scalar(
-            lambda u: -self.closed_loop_db(phi, kp, math.exp(u)),
-            bounds=(lo, hi),
-            method="bounded",
-            options={"xatol": 1e-9},
-        )
-        return max(float(db[k]), -float(best.fun))
+    def closed_loop_db(self, phi: float, kp: float, w: NDArray[np.float64]) -> NDArray[np.float64]:
+        """|θ/θc| in dB at the frequencies ``w``."""
+        t1, t2 = _lead_lag(phi, self.w_bw)
+        L = kp * self.open_loop(w) * (1j * w * t1 + 1) / (1j * w * t2 + 1)
+        return np.asarray(20 * np.log10(np.abs(L / (1 + L))), dtype=float)
+
+    def sampled(self, phi: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """(K_p, resonance dB, droop dB) per φ on the frequency grid (vectorised over φ)."""
+        kp = self.gains(phi)
+        t1, t2 = _lead_lag(phi, self.w_bw)
+        jw = 1j * self.w
+        L = kp[:, None] * self.base * (jw * t1[:, None] + 1) / (jw * t2[:, None] + 1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            db = 20 * np.log10(np.abs(L / (1 + L)))
+        return kp, np.max(db, axis=1), np.min(db[:, self.droop_mask], axis=1)
+
+    def accurate(self, phi: float) -> tuple[float, float, float] | None:
+        """(K_p, resonance dB, droop dB) at one φ, peak and dip polished between grid points."""
+        kp = float(self.gains(np.array([phi]))[0])
+        if not math.isfinite(kp):
+            return None
+        t1, t2 = _lead_lag(phi, self.w_bw)
+        L = kp * self.base * (1j * self.w * t1 + 1) / (1j * self.w * t2 + 1)
+        db = 20 * np.log10(np.abs(L / (1 + L)))
+        res, _ = polished_max(lambda w: self.closed_loop_db(phi, kp, w), self.w, db, 2, _POLISH_RTOL)
+        low, dips = self.w[self.droop_mask], -db[self.droop_mask]
+        dip, _ = polished_max(lambda w: -self.closed_loop_db(phi, kp, w), low, dips, 2, _POLISH_RTOL)
+        return kp, res, -dip
 
     def stable(self, phi: float, kp: float) -> bool:
-        t1, t2 = _lead_lag(phi, self.w_bw)
+        t1, t2 = (float(t) for t in _lead_lag(phi, self.w_bw))
         lp = self.g.loop
         loop = RationalDelayLoop(
             np.concatenate([lp.zeros, self.dz, [-1 / t1]]),
@@ -140,6 +151,66 @@ class _Loop:
         )
         c = crossings(loop)
         return c.unstable_poles == 0 and not c.degenerate
+
+
+_PRUNE_DB = 1.0
+"""A grid region whose sampled resonance is this far above the best pilot found is not refined
+(the 2000-point frequency grid samples a peak to well within 0.1 dB)."""
+
+
+def _search(loop: _Loop, droop_min: float) -> tuple[float, float, float, float] | None:
+    """(resonance dB, φ, K_p, droop dB) of the best stable pilot meeting the droop, or None.
+
+    On the φ grid the resonance and droop are sampled (module docstring). Each local minimum
+    of the sampled resonance among the φ whose sampled droop meets the limit is refined by a
+    bounded search of the accurate resonance between its neighbours, and each step of the
+    grid where the droop crosses the limit by a root search of the accurate droop; regions
+    are taken best sampled first and skipped once they cannot beat the best (``_PRUNE_DB``).
+    """
+    from scipy.optimize import brentq, minimize_scalar  # here: ~0.13 s to import
+
+    phi = np.radians(PHASE_GRID_DEG)
+    kp, res, droop = loop.sampled(phi)
+    ok = np.isfinite(kp) & np.isfinite(res) & (droop >= droop_min)
+    last = phi.size - 1
+    best: tuple[float, float, float, float] | None = None
+
+    def consider(x: float) -> None:
+        nonlocal best
+        r = loop.accurate(x)
+        if r is None or r[2] < droop_min - 1e-9 or (best is not None and r[1] >= best[0]):
+            return
+        if loop.stable(x, r[0]):
+            best = (r[1], x, r[0], r[2])
+
+    def cost(x: float) -> float:
+        r = loop.accurate(x)
+        return math.inf if r is None else r[1] + 1e3 * max(0.0, droop_min - r[2])
+
+    def excess(x: float) -> float:
+        r = loop.accurate(x)
+        return -1.0 if r is None else r[2] - droop_min
+
+    feasible = np.flatnonzero(ok)
+    for i in (int(k) for k in feasible[np.argsort(res[feasible])]):
+        left, right = max(i - 1, 0), min(i + 1, last)
+        if best is not None and np.nanmin(res[left : right + 1]) - _PRUNE_DB > best[0]:
+            break
+        if (res[i] <= res[left] or not ok[left]) and (res[i] <= res[right] or not ok[right]):
+            found: _ScalarMinimum = minimize_scalar(
+                cost, bounds=(phi[left], phi[right]), method="bounded", options={"xatol": 1e-7}
+            )
+            consider(float(phi[i]))
+            consider(float(found.x))
+        for j in (left, right):
+            if j != i and not ok[j] and np.isfinite(kp[j]):
+                a, b = float(phi[i]), float(phi[j])
+                if excess(a) <= 0 and 0 <= 2 * i - j <= last and ok[2 * i - j]:
+                    a, b = float(phi[2 * i - j]), a  # the sampled droop passed, the accurate one not
+                if excess(a) > 0 > excess(b):
+                    edge = float(brentq(excess, a, b, xtol=1e-12))
+                    consider(edge if excess(edge) >= 0 else a)
+    return best
 
 
 def neal_smith(g: DelayedResponse, category: str = "A", pilot_delay: float | None = None) -> NealSmithResult:
@@ -159,41 +230,17 @@ def neal_smith(g: DelayedResponse, category: str = "A", pilot_delay: float | Non
     tau = table["pilot_delay_s"] if pilot_delay is None else float(pilot_delay)
     droop_min = table["droop_db"]
     loop = _Loop(g, tau, w_bw)
-
-    def cost(phi: float) -> float:
-        r = loop.evaluate(phi)
-        if r is None:
-            return math.inf
-        _, res, droop = r
-        return res + max(0.0, droop_min - droop) * 1e3
-
-    values = [cost(math.radians(p)) for p in PHASE_GRID_DEG]
-    order = np.argsort(values)
     out: NealSmithResult = {
         "pilot_compensation_deg": None,
         "resonance_db": None,
         "level": None,
         "bandwidth_rad_s": w_bw,
     }
-    for i in order[:5]:
-        if not math.isfinite(values[i]):
-            break
-        lo = math.radians(PHASE_GRID_DEG[max(i - 1, 0)])
-        hi = math.radians(PHASE_GRID_DEG[min(i + 1, PHASE_GRID_DEG.size - 1)])
-        from scipy.optimize import minimize_scalar
-
-        best: _ScalarMinimum = minimize_scalar(
-            cost, bounds=(lo, hi), method="bounded", options={"xatol": 1e-7}
-        )
-        phi = float(best.x) if best.fun <= values[i] else math.radians(PHASE_GRID_DEG[i])
-        found = loop.evaluate(phi)
-        assert found is not None  # cost(phi) <= values[i] is finite
-        kp, res, droop = found
-        if droop < droop_min - 1e-9 or not loop.stable(phi, kp):
-            continue
-        t1, t2 = _lead_lag(phi, w_bw)
+    best = _search(loop, droop_min)
+    if best is not None:
+        res, phi, kp, droop = best
+        t1, t2 = (float(t) for t in _lead_lag(phi, w_bw))
         comp = math.degrees(phi)
-        res = loop.resonance(phi, kp)
         out["pilot_compensation_deg"], out["resonance_db"] = comp, res
         out["droop_db"], out["Kp"], out["T1_s"], out["T2_s"] = droop, kp, t1, t2
         out["level"] = levels.neal_smith_level(comp, res)
