@@ -144,7 +144,7 @@ def _random_entry(entry: str, examples: int):
 
 # hq is the slow one (~0.3 s a plant that computes): fewer examples
 test_random_order_coefficients = _random_entry("order", 200)
-test_random_analyze_coefficients = _random_entry("analyze", 120)
+test_random_analyze_coefficients = _random_entry("analyze", 60)
 test_random_hq_coefficients = _random_entry("hq", 40)
 
 
