@@ -15,8 +15,11 @@ edge values mixed in, and plants built from roots across both ends of the root r
 
 from __future__ import annotations
 
+import contextlib
 import math
+import resource
 import warnings
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -71,16 +74,31 @@ def _analyze(num, den):
     # (a large loop gain makes the margin search count millions of delay crossings)
     jw = 1j
     g = p.gain * np.prod(jw - p.zeros) / np.prod(jw - p.poles)
-    kp = float(np.clip(1.0 / max(abs(g), 1e-300), 1e-4, 1e4))
+    kp = min(1.0 / max(abs(g), 1e-300), 1e4)  # Kp's range is [-1e4, 1e4]: tiny gains are allowed
     return analyze(PilotSpec("P-TD", {"Kp": kp}, DelaySpec("exact", 0.3)), (p.num, p.den), orders=[2])
 
 
 ENTRIES = {"hq": _hq, "order": _order, "analyze": _analyze}
 
 
+@contextlib.contextmanager
+def _bounded_memory(extra: int = 2 << 30) -> Iterator[None]:
+    """Address space limited to what the process has now plus ``extra`` bytes: a regression
+    that allocates without bound raises MemoryError (and fails) instead of taking the machine."""
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    with open("/proc/self/statm") as f:
+        now = int(f.read().split()[0]) * resource.getpagesize()
+    limit = now + extra if hard == resource.RLIM_INFINITY else min(now + extra, hard)
+    resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
+    try:
+        yield
+    finally:
+        resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
+
+
 def _result_or_config_error(entry, num, den) -> bool:
     """True for a result, False for a ConfigError; any other exception fails the test."""
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), _bounded_memory():
         warnings.simplefilter("ignore", RuntimeWarning)
         try:
             ENTRIES[entry](num, den)
