@@ -77,6 +77,7 @@ from .errors import ConfigError, ConfigTypeError
 from .margins import RationalDelayLoop, crossings, factor_angles
 from .models import PilotSpec
 from .pade import PadeApproximant
+from .plant import workable_polynomials
 
 if TYPE_CHECKING:
     import control
@@ -201,11 +202,8 @@ def _trimmed(coeffs: object, name: str) -> np.ndarray:
 def _plant_from_tf(num: object, den: object) -> Plant:
     from scipy.signal import tf2ss
 
-    n, d = _trimmed(num, "numerator"), _trimmed(den, "denominator")
-    if n.size > d.size:
-        raise ConfigError(
-            f"plant is improper: numerator degree {n.size - 1} > denominator degree {d.size - 1}"
-        )
+    checked = workable_polynomials(num, den)  # the one workable-range check (pilots.plant)
+    n, d = np.asarray(checked.num, dtype=float), np.asarray(checked.den, dtype=float)
     A, B, C, D = (
         tf2ss(n, d)
         if d.size > 1

@@ -60,8 +60,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from pilots.errors import ConfigError
+
 AFTER_MAX = 64
 AFTER_DROP = 10.0
+MAX_PHASE_CROSSINGS = 100_000
+"""Most phase crossings computed below the search's top frequency; a loop with more (a gain
+crossing at ω with ωτ/2π above this: e.g. a gain of 1e12 on 1/s behind 0.3 s) is refused."""
 _ORIGIN = 1e-12  # |c| below this times the largest |c| is a root at the origin
 _AXIS = 1e-12  # |Re c| below this times |c| is a root on the imaginary axis
 _MIN_DU = 1e-11  # intervals narrower than this (in ln w) are not refined
@@ -364,7 +369,15 @@ class RationalDelayLoop:
         k = np.floor((phi - target) / _TWO_PI)
         i = np.nonzero(use & (k[:-1] != k[1:]))[0]
         j0 = np.minimum(k[i], k[i + 1])
-        count = np.abs(k[i + 1] - k[i]).astype(int)
+        steps = np.abs(k[i + 1] - k[i])  # float: a hostile loop's count overflows an integer
+        total = float(steps.sum())
+        if not total <= MAX_PHASE_CROSSINGS:
+            raise ConfigError(
+                f"the loop's phase crosses {math.degrees(target):g}° mod 360° {total:.4g} times below "
+                f"ω = {top:.4g} rad/s (its gain crossing, with the delay τ = {self.tau:g} s); at most "
+                f"{MAX_PHASE_CROSSINGS} are computed: the loop gain (or delay) is out of a workable range"
+            )
+        count = steps.astype(np.int64)
         a_idx = np.repeat(i, count)
         offset = np.arange(a_idx.size) - np.repeat(np.cumsum(count) - count, count)
         targets = target + _TWO_PI * (np.repeat(j0, count) + 1 + offset)

@@ -29,6 +29,7 @@ from hypothesis import strategies as st
 from pilots import DelaySpec, PilotSpec
 from pilots.analysis import analyze
 from pilots.errors import ConfigError
+from pilots.margins import MAX_PHASE_CROSSINGS
 from pilots.order import minimum_order
 from pilots.plant import GAIN_RANGE, MAX_DEGREE, ROOT_RANGE_RAD_S, workable_polynomials
 from sim.studies.hq import hq_for_transfer_function
@@ -69,13 +70,9 @@ def _order(num, den):
 
 
 def _analyze(num, den):
-    p = workable_polynomials(num, den)
-    # pilot gain putting |Kp G(j1)| at 1: the loop's own crossover is not this check's business
-    # (a large loop gain makes the margin search count millions of delay crossings)
-    jw = 1j
-    g = p.gain * np.prod(jw - p.zeros) / np.prod(jw - p.poles)
-    kp = min(1.0 / max(abs(g), 1e-300), 1e4)  # Kp's range is [-1e4, 1e4]: tiny gains are allowed
-    return analyze(PilotSpec("P-TD", {"Kp": kp}, DelaySpec("exact", 0.3)), (p.num, p.den), orders=[2])
+    # Kp = 1: a huge loop gain crosses over far above 1/τ, where the delay gives billions of
+    # phase crossings; pilots.margins.MAX_PHASE_CROSSINGS refuses it (a ConfigError)
+    return analyze(PilotSpec("P-TD", {"Kp": 1.0}, DelaySpec("exact", 0.3)), (num, den), orders=[2])
 
 
 ENTRIES = {"hq": _hq, "order": _order, "analyze": _analyze}
@@ -261,3 +258,23 @@ def test_the_sweep_and_the_convergence_study_share_one_limit(monkeypatch):
         ConfigError, match=r"convergence study has 2 × 1 × 1 × 3 = 6 runs .* than the 5 allowed"
     ):
         convergence_study(spec, orders=[1, 2], taus=[0.2, 0.3])
+
+
+@pytest.mark.parametrize("gain", [1e5, 1e12, 1e99])
+def test_a_loop_gain_past_the_phase_crossing_bound_is_refused(gain):
+    """1/s behind 0.3 s with loop gain K crosses over at ω = K: about Kτ/2π phase crossings below."""
+    spec = PilotSpec("P-TD", {"Kp": 1.0}, DelaySpec("exact", 0.3))
+    expected = gain * 0.3 / (2 * math.pi)
+    with _bounded_memory():
+        if expected <= MAX_PHASE_CROSSINGS:
+            result = analyze(spec, ([gain], [1.0, 0.0]), orders=[1])
+            assert result.exact.gain_crossings_rad_s == pytest.approx([gain], rel=1e-9)
+        else:
+            with pytest.raises(ConfigError, match=r"at most 100000 are computed: the loop gain"):
+                analyze(spec, ([gain], [1.0, 0.0]), orders=[1])
+
+
+@pytest.mark.jsbsim  # analyze counts as flying
+def test_the_loop_gain_bound_through_the_cli(one_line_exit_2, pitl):
+    res = pitl("analyze", "--num", "1e12", "--den", "1", "0", "--param", "Kp=1", "--no-plots")
+    one_line_exit_2(res, "4.775e+10 times below", "τ = 0.3 s", "out of a workable range")

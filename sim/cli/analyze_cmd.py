@@ -12,7 +12,6 @@ import numpy as np
 import aircraft as catalogue
 from pilots import KINDS, DelaySpec, PilotSpec
 from pilots.analysis import DEFAULT_ORDERS, LoopAnalysis, OpenLoop, analyze, as_plant, gain_for_crossover
-from pilots.plant import workable_polynomials
 from sim.cli.arguments import (
     add_orders_argument,
     add_override_argument,
@@ -64,8 +63,7 @@ def _setup(args: argparse.Namespace) -> tuple[PilotSpec, object, str, dict]:
         if args.scenario:
             raise UsageError("give either a SCENARIO or --num/--den, not both")
         num, den = args.num, args.den
-        checked = usage_checked(workable_polynomials, num, den)
-        plant = usage_checked(as_plant, (checked.num, checked.den))
+        plant = usage_checked(as_plant, (num, den))  # checked by pilots.plant.workable_polynomials
         kind = args.pilot or "P-TD"
         tau = 0.3 if args.tau is None else args.tau
         spec = usage_checked(lambda: PilotSpec(kind, params, DelaySpec("exact", tau)))
