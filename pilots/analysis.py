@@ -78,6 +78,7 @@ from .margins import RationalDelayLoop, crossings, factor_angles
 from .models import PilotSpec
 from .pade import PadeApproximant
 from .plant import workable_polynomials
+from .realisation import tf2ss
 
 if TYPE_CHECKING:
     import control
@@ -200,8 +201,6 @@ def _trimmed(coeffs: object, name: str) -> np.ndarray:
 
 
 def _plant_from_tf(num: object, den: object) -> Plant:
-    from scipy.signal import tf2ss
-
     checked = workable_polynomials(num, den)  # the one workable-range check (pilots.plant)
     n, d = np.asarray(checked.num, dtype=float), np.asarray(checked.den, dtype=float)
     A, B, C, D = (
@@ -515,8 +514,6 @@ def open_loop_state_space(spec: PilotSpec, plant: object, order: int) -> Matrice
     order : int
         Padé order n of the delay model.
     """
-    from scipy.signal import tf2ss
-
     p = as_plant(plant)
     num, den = spec.equaliser_polynomials()
     n, d = _trimmed(num, "pilot numerator"), _trimmed(den, "pilot denominator")

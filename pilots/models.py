@@ -56,6 +56,7 @@ from .blocks import LinearBlock, Series, discretise
 from .delays import DelaySpec
 from .errors import ConfigError, ConfigTypeError
 from .pade import PadeApproximant
+from .realisation import tf2ss
 
 if TYPE_CHECKING:
     import control
@@ -298,8 +299,6 @@ def equaliser_block(spec: PilotSpec, dt: float) -> LinearBlock:
     dt : float
         Sample time in s.
     """
-    from scipy.signal import tf2ss
-
     num, den = spec.equaliser_polynomials()
     if len(den) == 1:
         return LinearBlock(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[num[0] / den[0]]], dt)

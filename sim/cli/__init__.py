@@ -38,21 +38,31 @@ EXIT_BAD_INPUT, EXIT_BUG = 2, 3  # 0 and 1 come from the handlers; 130 from sim.
 EXIT_BROKEN_PIPE = 128 + 13
 BUG_HINT = "pitl: internal error (a bug): please report it with the traceback above"
 
-# subcommand name -> module (relative to this package) with register(subparsers)
-COMMANDS = {
-    "pade": ".pade_cmd",
-    "run": ".run_cmd",
-    "aircraft": ".aircraft_cmd",
-    "demo": ".demo_cmd",
-    "order": ".order_cmd",
-    "paper": ".paper_cmd",
-    "review": ".review_cmd",
-    "analyze": ".analyze_cmd",
-    "sweep": ".sweep_cmd",
-    "hq": ".hq_cmd",
-    "convergence": ".convergence_cmd",
-    "identify": ".identify_cmd",
-    "fly": ".fly_cmd",
+# subcommand name -> (module relative to this package with register(subparsers), its one-line help).
+# The help is here so that ``pitl --help`` lists every command without importing its module.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "pade": (".pade_cmd", "poles and accuracy of a Padé delay approximant"),
+    "run": (".run_cmd", "fly a scenario with JSBSim in the loop"),
+    "aircraft": (".aircraft_cmd", "list the aircraft catalogue"),
+    "demo": (".demo_cmd", "exact vs Padé-n pitch tracking on the c172p: logs, review.rrd, PNG"),
+    "order": (".order_cmd", "minimum Padé order for a tolerance δ"),
+    "paper": (".paper_cmd", "reproduce the seed paper (tables, figures, REPORT.md)"),
+    "review": (".review_cmd", "overlay run logs (.mcap) in one Rerun recording (.rrd)"),
+    "analyze": (".analyze_cmd", "linear margins, critical gain and PIO frequency of the pilot loop"),
+    "sweep": (".sweep_cmd", "sweep Padé order × delay against the exact delay"),
+    "hq": (
+        ".hq_cmd",
+        "handling-qualities and PIO criteria (bandwidth, LOES, CAP, dropback, Neal-Smith, Smith-Geddes)",
+    ),
+    "convergence": (
+        ".convergence_cmd",
+        "closed-loop deviation against Padé order: regimes, their cause, predicted orders",
+    ),
+    "identify": (
+        ".identify_cmd",
+        "identify the pilot of tracking runs: describing function and fitted model",
+    ),
+    "fly": (".fly_cmd", "fly a scenario yourself, in real time (joystick, gamepad, keyboard or a replay)"),
 }
 
 
@@ -72,24 +82,73 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``pitl`` parser with every registered subcommand."""
-    from sim import __version__
+def command_help(name: str) -> str:
+    """The one-line help of subcommand ``name``, as ``pitl --help`` lists it.
 
+    Parameters
+    ----------
+    name : str
+        A key of :data:`COMMANDS`.
+    """
+    return COMMANDS[name][1]
+
+
+class _VersionAction(argparse._VersionAction):
+    """``--version``: reads pitl's version from the installed metadata only when asked."""
+
+    def __call__(self, parser, namespace, values, option_string=None):  # type: ignore[no-untyped-def]
+        from sim import __version__
+
+        self.version = f"pitl {__version__}"
+        super().__call__(parser, namespace, values, option_string)
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``pitl`` parser with every registered subcommand.
+
+    Parameters
+    ----------
+    command : str, optional
+        Build only this subcommand's parser in full (importing its module); every other
+        subcommand gets a bare parser, enough for ``pitl --help`` to list it (a name that
+        is not a subcommand, such as ``""``: only bare parsers). Default: every
+        subcommand in full.
+    """
     parser = _Parser(prog="pitl", description="pilot-in-the-loop flight simulation toolkit")
-    parser.add_argument("--version", action="version", version=f"pitl {__version__}")
+    parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    for module in COMMANDS.values():
-        importlib.import_module(module, __name__).register(sub)
+    for name, (module, summary) in COMMANDS.items():
+        if command is None or name == command:
+            importlib.import_module(module, __name__).register(sub)
+        else:
+            sub.add_parser(name, help=summary)
     return parser
+
+
+def _command_in(argv: Sequence[str]) -> str | None:
+    """The subcommand ``argv`` names (its first word that is not an option), if it names one.
+
+    ``pitl``'s own options (``--version``, ``--help``) take no value, so the first word that
+    does not start with ``-`` is the subcommand; ``None`` when there is none (``pitl
+    --version``), so that no subcommand's module is imported.
+    """
+    words = iter(argv)
+    for word in words:
+        if word == "--":  # what follows is positional
+            word = next(words, "")
+        elif word.startswith("-"):
+            continue
+        return word if word in COMMANDS else None
+    return None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``pitl`` console script; returns the exit code (see the module)."""
     try:
-        parser = build_parser()
-        args = parser.parse_args(argv)
+        words = sys.argv[1:] if argv is None else list(argv)
+        parser = build_parser(_command_in(words) or "")
+        args = parser.parse_args(words)
         with one_line_warnings(f"pitl {args.command}"):  # pitl's warnings, one line each
             code = int(args.handler(args) or 0)
         sys.stdout.flush()  # a closed stdout shows here, not at interpreter exit

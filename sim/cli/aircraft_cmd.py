@@ -5,11 +5,12 @@ from __future__ import annotations
 import argparse
 
 import aircraft as catalogue
+from sim.cli import command_help
 from sim.cli.common import format_table, print_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("aircraft", help="list the aircraft catalogue")
+    p = sub.add_parser("aircraft", help=command_help("aircraft"))
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(handler=handle)
 

@@ -12,6 +12,7 @@ import numpy as np
 import aircraft as catalogue
 from pilots import KINDS, DelaySpec, PilotSpec
 from pilots.analysis import DEFAULT_ORDERS, LoopAnalysis, OpenLoop, analyze, as_plant, gain_for_crossover
+from sim.cli import command_help
 from sim.cli.arguments import (
     add_orders_argument,
     add_override_argument,
@@ -25,7 +26,7 @@ from sim.cli.common import UsageError, format_table, print_json, usage_checked, 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "analyze",
-        help="linear margins, critical gain and PIO frequency of the pilot loop",
+        help=command_help("analyze"),
         description="Open loop L = Yp*Yc with the exact delay and with Padé orders: crossover, "
         "phase and gain margin, critical pilot gain, PIO frequency, Padé closed-loop "
         "poles; Bode, Nyquist and Nichols PNGs. The plant is JSBSim's theta/elevator "

@@ -10,6 +10,7 @@ import sys
 from typing import Any
 
 import aircraft as catalogue
+from sim.cli import command_help
 from sim.cli.arguments import (
     add_list_argument,
     add_orders_argument,
@@ -29,7 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser(
         "convergence",
-        help="closed-loop deviation against Padé order: regimes, their cause, predicted orders",
+        help=command_help("convergence"),
         description="Fly a scenario with the exact delay and with each Padé order (JSBSim and its "
         "linearisation), fit the fast (exponential) and slow (algebraic) regimes of max|Δθ| against the "
         "order, split the open-loop delay error on the exact run's signal into its Padé part and its hold "

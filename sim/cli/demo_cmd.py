@@ -6,13 +6,14 @@ import argparse
 import sys
 import time
 
+from sim.cli import command_help
 from sim.cli.common import format_table, print_json, tty_progress, writable_dir
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "demo",
-        help="exact vs Padé-n pitch tracking on the c172p: logs, review.rrd, PNG",
+        help=command_help("demo"),
         description="Fly pitch_step on the c172p with the exact delay and Padé "
         "orders 1, 2, 4, 7; write the .mcap logs, one review.rrd "
         "overlaying them, a comparison PNG and a summary table.",

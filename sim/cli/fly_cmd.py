@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 import aircraft as catalogue
+from sim.cli import command_help
 from sim.cli.arguments import add_bind_argument, add_override_argument, input_device, live_mode
 from sim.cli.common import UsageError, usage_checked, writable_dir
 from sim.engine.interrupts import interrupts_as_keyboard_interrupt
@@ -27,7 +28,7 @@ from sim.engine.spec import HUMAN_KIND, RunSpec
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "fly",
-        help="fly a scenario yourself, in real time (joystick, gamepad, keyboard or a replay)",
+        help=command_help("fly"),
         description="Fly a scenario in real time: your stick replaces the pilot model. "
         "Pull back (positive stick) for nose up.",
     )

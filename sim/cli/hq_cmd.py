@@ -7,6 +7,7 @@ import argparse
 import aircraft as catalogue
 from pilots.hq.evaluate import COMPARED
 from pilots.hq.levels import CATEGORIES
+from sim.cli import command_help
 from sim.cli.arguments import add_orders_argument, add_override_argument, add_plant_arguments, delay_s
 from sim.cli.common import UsageError, format_table, print_json, usage_checked, writable_dir
 
@@ -17,7 +18,7 @@ DEFAULT_ORDERS = (1, 2, 4, 8)
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "hq",
-        help="handling-qualities and PIO criteria (bandwidth, LOES, CAP, dropback, Neal-Smith, Smith-Geddes)",
+        help=command_help("hq"),
         description="Pitch handling-qualities criteria of JSBSim's theta/elevator linearisation at a "
         "scenario's trim point (or of --num/--den), with the exact delays and with each Padé order "
         "standing in for both; the smallest order that keeps each criterion's Level and numbers "

@@ -10,6 +10,7 @@ import numpy as np
 
 from pilots import KINDS
 from pilots.identification.model import NMS_SUFFIX
+from sim.cli import command_help
 from sim.cli.arguments import add_override_argument, number_list, parameter_values
 from sim.cli.common import format_table, print_json, usage_checked, writable_dir
 
@@ -41,7 +42,7 @@ def _window(text: str) -> tuple[float, float]:
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "identify",
-        help="identify the pilot of tracking runs: describing function and fitted model",
+        help=command_help("identify"),
         description="Describing function H = U/E of the pilot at the forcing lines of sum-of-sines "
         "tracking runs (pitl logs or CSV files of one task, averaged), its remnant-based "
         "uncertainty and coherence, a pilot model fitted to it (any pitl kind with an exact "

@@ -8,6 +8,7 @@ import sys
 
 from pilots import MAX_PADE_ORDER
 from pilots.order import CRITERIA, DEFAULT_W_MAX, GRIDS, OrderResult, minimum_order
+from sim.cli import command_help
 from sim.cli.arguments import DELAY_RANGE, add_plant_arguments, delay_s
 from sim.cli.common import UsageError, format_table, print_json, usage_checked
 
@@ -15,7 +16,7 @@ from sim.cli.common import UsageError, format_table, print_json, usage_checked
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "order",
-        help="minimum Padé order for a tolerance δ",
+        help=command_help("order"),
         description="Smallest Padé order n such that the model G0(s)·P_n(s) of "
         "G0(s)·exp(-s·tau) meets the tolerance δ. G0 = num/den must be strictly "
         "proper and stable. Criteria: signed (the paper's 7.11-7.12), abs "

@@ -7,6 +7,7 @@ import argparse
 import numpy as np
 
 from pilots import PadeApproximant, PadeDelay
+from sim.cli import command_help
 from sim.cli.arguments import DELAY_RANGE, delay_s
 from sim.cli.common import format_table, print_json, usage_checked
 
@@ -16,7 +17,7 @@ ACCURACY = 1e-9
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "pade",
-        help="poles and accuracy of a Padé delay approximant",
+        help=command_help("pade"),
         description=f"Poles (rad/s), all-pass check and the band where |exp(-jωτ) - P_n(jω)| < {ACCURACY:g}.",
     )
     p.add_argument("--tau", type=delay_s, required=True, help=f"delay in s ({DELAY_RANGE})")

@@ -7,13 +7,14 @@ import tempfile
 import time
 from pathlib import Path
 
+from sim.cli import command_help
 from sim.cli.common import UsageError, print_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "paper",
-        help="reproduce the seed paper (tables, figures, REPORT.md)",
+        help=command_help("paper"),
         description="Write table1.csv, orders.csv, high_order.csv, the PNG "
         "Figures 6-15 and REPORT.md into DIR (created if needed).",
     )

@@ -22,6 +22,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from sim.cli import command_help
 from sim.cli.arguments import add_bind_argument, selector, viewer_url
 from sim.cli.common import UsageError, usage_checked, writable_file
 
@@ -40,7 +41,7 @@ class _Save(argparse.Action):
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "review",
-        help="overlay run logs (.mcap) in one Rerun recording (.rrd)",
+        help=command_help("review"),
         description="Read run logs (files, or directories searched for .mcap) "
         "and write one Rerun recording where the runs overlay: one "
         "plot per signal group, a 3D view, the specs. The recording is saved to "

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import aircraft as catalogue
 from pilots.errors import PitlError
+from sim.cli import command_help
 from sim.cli.arguments import DELAY_RANGE, add_override_argument, delay, delay_list, delay_s
 from sim.cli.common import UsageError, format_table, print_json, tty_progress, usage_checked, writable_dir
 from sim.cli.fly_cmd import add_live_argument, check_bind, fly_and_report
@@ -43,7 +44,7 @@ from sim.studies.compare import (
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "run",
-        help="fly a scenario with JSBSim in the loop",
+        help=command_help("run"),
         description="Fly a scenario (a .toml file or a shipped name such as "
         "pitch_step) and print its metrics.",
     )

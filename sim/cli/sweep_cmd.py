@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+from sim.cli import command_help
 from sim.cli.arguments import (
     add_list_argument,
     add_orders_argument,
@@ -33,7 +34,7 @@ from sim.sweep.runner import (
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "sweep",
-        help="sweep Padé order × delay against the exact delay",
+        help=command_help("sweep"),
         description="Fly SCENARIO for every Padé order and delay τ (and every "
         "--grid combination), each against its exact-delay baseline.",
     )

@@ -1,0 +1,77 @@
+"""pilots.realisation.tf2ss against scipy.signal.tf2ss: the same matrices, bit for bit.
+
+Truth used: scipy's own ``tf2ss`` (controllable canonical form), which pitl used before it had
+its own; the step and impulse responses of both realisations through ``scipy.signal``.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+import scipy.signal
+
+from pilots.realisation import BadCoefficients, tf2ss
+
+# (num, den): strictly proper, proper (feedthrough), leading zeros, integer and scaled inputs
+SYSTEMS = [
+    ([1.0], [1.0, 1.0]),
+    ([10.0], [0.4, 1.0]),
+    ([1.0, 3.0], [1.0, 2.0, 5.0]),
+    ([2.0, 3.0, 1.0], [1.0, 2.0, 5.0]),  # proper: D = 2
+    ([0.04 * 0.5, 0.04], [0.1, 1.0]),  # PD-1O: Kp (Tp s + 1) / (T1 s + 1)
+    ([5.0, 0.0], [0.3, 1.0, 0.0]),
+    ([1, 2], [3, 4, 5]),  # integers
+    ([1.0, 1.0], [0.0, 2.0, 3.0, 4.0]),  # leading zeros in the denominator
+    ([1e-3, 7.0, -2.0, 0.5], [3e-2, 1.0, 4.0, 9.0]),
+    ([1.0, -0.3, 0.02, 1e-4, 2.0], [1.0, 0.9, 0.7, 0.1, 0.01]),
+    (np.array([4.0]), np.array([2.0])),  # static gain
+    ([[1.0, 2.0], [0.0, 3.0]], [1.0, 4.0]),  # two outputs
+    (
+        np.random.default_rng(24).normal(size=6),
+        np.r_[1.0, np.random.default_rng(25).uniform(0.1, 2.0, size=6)],
+    ),  # proper, order 6
+]
+
+
+@pytest.mark.parametrize("num, den", SYSTEMS)
+def test_matrices_are_scipys_bit_for_bit(num, den):
+    ours, theirs = tf2ss(num, den), scipy.signal.tf2ss(num, den)
+    for a, b in zip(ours, theirs, strict=True):
+        assert a.shape == b.shape and a.dtype == b.dtype
+        assert a.tobytes() == b.tobytes()
+
+
+@pytest.mark.parametrize("num, den", [s for s in SYSTEMS if np.ndim(s[0]) == 1 and len(s[1]) > 1])
+def test_step_and_impulse_responses_are_scipys(num, den):
+    t = np.linspace(0.0, 5.0, 201)
+    for response in (scipy.signal.step, scipy.signal.impulse):
+        _, ours = response(tf2ss(num, den), T=t)
+        _, theirs = response(scipy.signal.tf2ss(num, den), T=t)
+        assert ours.tobytes() == theirs.tobytes()
+
+
+def test_tiny_leading_numerator_is_dropped_with_a_warning_as_scipy_does():
+    num, den = [1e-16, 1.0, 2.0], [1.0, 3.0, 2.0]
+    with pytest.warns(BadCoefficients, match="Badly conditioned filter coefficients"):
+        ours = tf2ss(num, den)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", scipy.signal.BadCoefficients)
+        theirs = scipy.signal.tf2ss(num, den)
+    assert all(a.tobytes() == b.tobytes() for a, b in zip(ours, theirs, strict=True))
+
+
+@pytest.mark.parametrize(
+    "num, den, message",
+    [
+        ([1.0, 2.0, 3.0], [1.0, 1.0], "Improper transfer function"),
+        ([1.0], [0.0, 0.0], "at least on nonzero"),
+        ([1.0], [[1.0, 2.0]], "rank-1"),
+    ],
+)
+def test_bad_input_raises_scipys_error(num, den, message):
+    with pytest.raises(ValueError, match=message):
+        tf2ss(num, den)
+    with pytest.raises(ValueError, match=message):
+        scipy.signal.tf2ss(num, den)
