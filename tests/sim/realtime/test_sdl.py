@@ -32,12 +32,19 @@ with warnings.catch_warnings():
 
 @pytest.fixture
 def virtual_stick():
-    """A virtual 6-axis joystick as SDL's device 0; detached afterwards (if still attached)."""
-    assert sdl2.SDL_InitSubSystem(sdl2.SDL_INIT_JOYSTICK | sdl2.SDL_INIT_GAMECONTROLLER) == 0
+    """A virtual 6-axis joystick as SDL's device 0, in an SDL started and shut down per test.
+
+    SDL is started through the code's own path (``list_sticks``: its hints, then its
+    subsystems), as a flight starts it, whichever test runs first; afterwards the joystick and
+    game-controller subsystems are shut down whole (every reference the code took too), which
+    detaches any virtual joystick left, so no test sees another's devices or SDL state.
+    """
+    list_sticks()
     index = sdl2.SDL_JoystickAttachVirtual(sdl2.SDL_JOYSTICK_TYPE_GAMECONTROLLER, 6, 4, 0)
     # pysdl2-dll (a dependency) ships SDL >= 2.0.14, which has virtual joysticks everywhere
     assert index >= 0, f"SDL could not attach a virtual joystick: {sdl2.SDL_GetError().decode()}"
     handle = sdl2.SDL_JoystickOpen(index)
+    assert handle, f"SDL could not open its virtual joystick: {sdl2.SDL_GetError().decode()}"
     state = {"attached": True}
 
     def detach() -> None:
@@ -48,6 +55,12 @@ def virtual_stick():
     yield handle, detach
     sdl2.SDL_JoystickClose(handle)
     detach()
+    subsystems = sdl2.SDL_INIT_JOYSTICK | sdl2.SDL_INIT_GAMECONTROLLER
+    for _ in range(10_000):  # SDL counts every SDL_InitSubSystem; one quit undoes one
+        if not sdl2.SDL_WasInit(subsystems):
+            break
+        sdl2.SDL_QuitSubSystem(subsystems)
+    assert not sdl2.SDL_WasInit(subsystems), "SDL's joystick subsystem would not shut down"
 
 
 def stick_spec(duration: float, device: str = "joystick:0", **mapping) -> RunSpec:
@@ -96,15 +109,24 @@ def test_unplugged_joystick_ends_the_run_interrupted_with_a_finished_log(
     sdl2.SDL_JoystickSetVirtualAxis(handle, 1, 8000)
     log_path = tmp_path / "pitch_sum_of_sines_c172p_human.mcap"
 
-    def unplug_once_flying() -> None:  # the person pulls the cable after 0.3 s of flight or more
-        wait_for_log(log_path, lambda log: log.signals["time"][-1] >= 0.3)
-        detach()
+    failed: list[BaseException] = []
+
+    def unplug_once_flying() -> None:
+        # the person pulls the cable once the log shows 0.3 s of flight: never before the run
+        # has opened the stick (a fixed timer did that on a cold first flight: "no such joystick")
+        try:
+            wait_for_log(log_path, lambda log: log.signals["time"][-1] >= 0.3, limit_s=30.0)
+        except BaseException as exc:  # shown by the test, not lost in the thread
+            failed.append(exc)
+        finally:
+            detach()
 
     unplug = threading.Thread(target=unplug_once_flying, daemon=True)
     unplug.start()
     t0 = time.perf_counter()
     result = fly(stick_spec(20.0), tmp_path)
     unplug.join(timeout=60)
+    assert not failed, failed[0]
     assert time.perf_counter() - t0 < 10.0
     assert result.status == "interrupted" and "unplugged" in result.reason, result.reason
     log = load_run(result.log_path)
