@@ -15,14 +15,16 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import aircraft as catalogue
 from sim.cli import command_help
 from sim.cli.arguments import add_bind_argument, add_override_argument, input_device, live_mode
 from sim.cli.common import UsageError, usage_checked, writable_dir
 from sim.engine.interrupts import interrupts_as_keyboard_interrupt
-from sim.engine.run import InterruptedAfterRun
-from sim.engine.spec import HUMAN_KIND, RunSpec
+
+if TYPE_CHECKING:
+    from sim.engine.spec import RunSpec
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -76,6 +78,8 @@ def add_live_argument(p: argparse.ArgumentParser) -> None:
 
 def input_overrides(args: argparse.Namespace) -> list[str]:
     """The ``pilot.*`` overrides of a person's run from the device options."""
+    from sim.engine.spec import HUMAN_KIND
+
     extra = [f'pilot.kind="{HUMAN_KIND}"', f"pilot.input.device={_toml_string(args.input)}"]
     for key, value in (
         ("axis", args.axis),
@@ -131,6 +135,7 @@ def open_live(args: argparse.Namespace):
 
 
 def handle(args: argparse.Namespace) -> int:
+    from sim.engine.spec import RunSpec
     from sim.realtime.devices import parse_device
 
     check_bind(args)
@@ -172,6 +177,7 @@ def fly_and_report(
         Pace the run to the wall clock.
     """
     from sim.cli.run_cmd import report_run
+    from sim.engine.run import InterruptedAfterRun
     from sim.realtime.live import close_live
     from sim.realtime.session import fly
 

@@ -20,6 +20,7 @@ import argparse
 import sys
 import traceback
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import aircraft as catalogue
 from pilots.errors import PitlError
@@ -28,17 +29,10 @@ from sim.cli.arguments import DELAY_RANGE, add_override_argument, delay, delay_l
 from sim.cli.common import UsageError, format_table, print_json, tty_progress, usage_checked, writable_dir
 from sim.cli.fly_cmd import add_live_argument, check_bind, fly_and_report
 from sim.engine.interrupts import interrupts_as_keyboard_interrupt
-from sim.engine.metrics import deviation
-from sim.engine.run import INTERRUPTED, InterruptedAfterRun, RunResult, run
-from sim.engine.spec import RunSpec
-from sim.logs.recorder import run_logged
-from sim.studies.compare import (
-    compare,
-    load_human,
-    parse_variants,
-    plot_comparison,
-    split_humans,
-)
+
+if TYPE_CHECKING:  # the engine is imported by the handler, not for the parser
+    from sim.engine.run import RunResult
+    from sim.engine.spec import RunSpec
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -75,6 +69,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _spec(args: argparse.Namespace) -> RunSpec:
+    from sim.engine.spec import RunSpec
+
     if args.duration is not None and not args.duration > 0:
         raise UsageError(f"--duration must be > 0 s, got {args.duration:g}")
     return usage_checked(
@@ -94,6 +90,9 @@ EXIT_FAILED, EXIT_INTERRUPTED = 1, 130
 
 def handle(args: argparse.Namespace) -> int:
     # SIGTERM too: a signal is exit 130, until the (last) run's log is finished
+    from sim.engine.run import InterruptedAfterRun, run
+    from sim.logs.recorder import run_logged
+
     check_bind(args)
     with interrupts_as_keyboard_interrupt(keep_outcome=True):
         spec = _spec(args)
@@ -115,6 +114,8 @@ def handle(args: argparse.Namespace) -> int:
 
 
 def _exit_code(results: list[RunResult]) -> int:
+    from sim.engine.run import INTERRUPTED
+
     if any(r.status == INTERRUPTED[0] for r in results):
         return EXIT_INTERRUPTED
     return 0 if all(r.ok for r in results) else EXIT_FAILED
@@ -147,6 +148,9 @@ def report_run(args: argparse.Namespace, spec: RunSpec, result: RunResult) -> in
 
 
 def _compare(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
+    from sim.engine.metrics import deviation
+    from sim.studies.compare import compare, load_human, parse_variants, plot_comparison, split_humans
+
     delay = spec.delay
     variants = usage_checked(parse_variants, args.compare, delay.tau, delay.method)
     humans = [usage_checked(load_human, path, spec) for path in usage_checked(split_humans, args.compare)[1]]

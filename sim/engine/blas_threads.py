@@ -7,6 +7,12 @@ measured on this 2-core machine, a pitch run took 1.9 s of CPU per second of wal
 and two runs side by side (a two-worker sweep) slowed each other down. One thread is
 also faster for matrices this small.
 
+scipy brings its own OpenBLAS, which the pilot's discretisation (``scipy.linalg.expm``) uses
+later in the run; it must be loaded before the pools are listed. The library itself is loaded
+(:func:`_load_scipy_blas`), not ``scipy.linalg``, which costs ~0.3 s to import and which a run
+with nothing to discretise (an exact delay, a static pilot) never needs: when the run imports
+``scipy.linalg``, the dynamic loader hands it the library already loaded, and limited.
+
 The limit is process-wide (BLAS has no per-thread setting): runs in several threads of
 one process share it, and the first to finish restores the old count. pitl's own
 workers (local pool, ``--dask-local``) are single-threaded processes.
@@ -14,16 +20,34 @@ workers (local pool, ``--dask-local``) are single-threaded processes.
 
 from __future__ import annotations
 
+import ctypes
+import importlib.util
 from contextlib import AbstractContextManager, nullcontext
 from functools import lru_cache
+from pathlib import Path
 
 
 @lru_cache(maxsize=1)
 def _controller():
-    import scipy.linalg  # noqa: F401 (load scipy's own BLAS before looking for BLAS libraries)
+    _load_scipy_blas()  # scipy's own BLAS, before looking for BLAS libraries
     from threadpoolctl import ThreadpoolController
 
     return ThreadpoolController()
+
+
+def _load_scipy_blas() -> None:
+    """Load the OpenBLAS of scipy's wheel (``scipy.libs``) without importing scipy.
+
+    A scipy without that library (built against a system BLAS) is imported instead, which
+    loads its BLAS the ordinary way.
+    """
+    spec = importlib.util.find_spec("scipy")  # finds the package, imports nothing
+    if spec is None or spec.origin is None:
+        return
+    for library in sorted((Path(spec.origin).parent.parent / "scipy.libs").glob("libscipy_openblas*.so*")):
+        ctypes.CDLL(str(library))
+        return
+    import scipy.linalg  # noqa: F401
 
 
 def one_blas_thread() -> AbstractContextManager:
