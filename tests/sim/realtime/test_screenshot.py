@@ -46,9 +46,9 @@ def until_drawn(page, png: Path, flight: subprocess.Popen) -> dict[str, int]:
     command, theta = PALETTE[0], PALETTE[1]  # the series' colours (sim.realtime.live: one per signal)
     deadline = time.monotonic() + LIMIT_S
     while True:
-        assert flight.poll() is None, (
-            f"the flight ended before the plots were drawn (exit {flight.returncode})"
-        )
+        if flight.poll() is not None:
+            stderr = flight.stderr.read().decode(errors="replace") if flight.stderr else ""
+            pytest.fail(f"the flight ended before the plots were drawn (exit {flight.returncode}):\n{stderr}")
         page.screenshot(path=str(png))
         drawn = {"theta": colour_pixels(png, theta), "command": colour_pixels(png, command)}
         if min(drawn.values()) > ENOUGH_PIXELS or time.monotonic() > deadline:
