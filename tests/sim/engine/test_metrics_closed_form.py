@@ -9,6 +9,7 @@ differences, a gate is the first sample at or below it. The specs are the real s
 from __future__ import annotations
 
 import math
+import warnings
 from types import SimpleNamespace
 
 import numpy as np
@@ -64,6 +65,12 @@ def test_tracking_elevator_and_saturation_metrics_are_their_closed_forms():
         assert key not in out  # not a step, not a glide path
 
 
+def test_the_rates_use_the_sample_step_wherever_the_time_starts():
+    late = {**pitch_signals(2), "time": np.array([7.0, 7.0 + DT])}  # a log cut from 7 s on
+    out = compute_metrics(late, SINES, theta_trim=0.0)
+    assert out["elevator_rate_max_per_s"] == pytest.approx(0.2 * DT, rel=1e-9)  # (0.2 dt²)/dt
+
+
 def test_a_run_of_one_row_has_no_rates_and_one_of_none_has_no_metrics():
     one = compute_metrics(pitch_signals(1), SINES, theta_trim=0.0)
     assert one["rms_error_deg"] == 0.0 and one["max_abs_error_deg"] == 0.0 and one["elevator_rms"] == 0.0
@@ -72,7 +79,9 @@ def test_a_run_of_one_row_has_no_rates_and_one_of_none_has_no_metrics():
     two = compute_metrics(pitch_signals(2), SINES, theta_trim=0.0)
     assert two["elevator_rate_max_per_s"] == pytest.approx(0.2 * DT, rel=1e-12)  # (0.2 dt²)/dt
     assert two["elevator_rate_rms_per_s"] == pytest.approx(0.2 * DT, rel=1e-12)
-    none = compute_metrics(pitch_signals(0), SINES, theta_trim=0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "mean of empty slice" on the way: the user sees warnings
+        none = compute_metrics(pitch_signals(0), SINES, theta_trim=0.0)
     assert none["pio"] == {
         "detected": False,
         "amplitude_deg": None,
@@ -225,6 +234,26 @@ def test_pio_period_amplitude_and_growth_of_a_growing_sine():
     assert out["amplitude_deg"] == pytest.approx(1.25 * math.exp(0.03 * 30.0), rel=5e-2)
 
 
+def test_pio_peaks_are_each_half_cycles_own():
+    # plateaus of 10 samples: +1 -1 +2 -2 ... +5 -5, twice; the last half is the second time,
+    # of mean 0. Its 9 zero crossings bound 8 half-cycles, whose peaks are their plateaus'
+    # heights 1 2 2 3 3 4 4 5 (the first and the last plateau are not between two crossings)
+    heights = np.repeat([1.0, 2.0, 3.0, 4.0, 5.0], 2) * np.tile([1.0, -1.0], 5)
+    err = np.tile(np.repeat(heights, 10), 2)
+    t = np.arange(err.size) * 0.05  # the last half starts on row 100 (t = 5 >= 9.95 / 2)
+    out = detect_pio(t, err)
+    assert out["amplitude_deg"] == 3.0  # the median of 1 2 2 3 3 4 4 5
+    assert out["period_s"] == pytest.approx(2 * 10 * 0.05, rel=1e-12)
+    assert out["detected"] is True and out["growth_rate_per_s"] > 0
+
+
+def test_pio_is_found_about_an_offset():
+    # a sustained oscillation about a standing 5-degree error is still a PIO: the mean is removed
+    t = np.arange(0.0, 20.0, 0.01)
+    out = detect_pio(t, 5.0 + 2.0 * np.sin(2 * np.pi * 0.5 * t))
+    assert out["detected"] is True and out["amplitude_deg"] == pytest.approx(2.0, rel=1e-3)
+
+
 def test_pio_is_looked_for_in_the_last_half_only():
     # a large oscillation that stops at 10 s of 20: nothing sustained in the last half
     t = np.arange(0.0, 20.0, 0.01)
@@ -251,6 +280,10 @@ def test_the_last_half_starts_at_half_the_end_time_inclusive():
     assert detect_pio(t, err, min_cycles=4)["period_s"] is not None
     err[10] = 1.0
     assert detect_pio(t, err, min_cycles=4)["period_s"] is None
+    # 20 rows, ending at 4.75: the half is 2.375, between rows 9 and 10; row 9 is not in it
+    t, err = t[:20], np.zeros(20)
+    err[9:] = [-1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0]
+    assert detect_pio(t, err, min_cycles=4)["period_s"] is None  # rows 10..19: 8 crossings
 
 
 def test_the_default_pio_thresholds_are_three_cycles_half_a_degree_and_a_decay_of_001():
@@ -262,3 +295,5 @@ def test_the_default_pio_thresholds_are_three_cycles_half_a_degree_and_a_decay_o
     assert detect_pio(t, 0.499 * half_hz)["detected"] is False
     assert detect_pio(t, 2.0 * np.exp(-0.009 * t) * half_hz)["detected"] is True
     assert detect_pio(t, 2.0 * np.exp(-0.011 * t) * half_hz)["detected"] is False
+    small = detect_pio(t, 0.9 * np.exp(-0.011 * t) * half_hz)  # peaks below 1 deg decay the same
+    assert small["detected"] is False and small["growth_rate_per_s"] == pytest.approx(-0.011, rel=1e-2)
