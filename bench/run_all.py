@@ -30,6 +30,7 @@ BENCHMARKS = [
     "bench.bench_convergence",
     "bench.bench_identify",
     "bench.bench_realtime",
+    "bench.bench_startup",
 ]
 REPORT = ROOT / "docs" / "performance.md"
 
