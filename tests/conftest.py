@@ -381,6 +381,20 @@ def stop_processes() -> Callable[..., None]:
     return end_processes
 
 
+def mounted_tmpfs(folder: Path, size: str) -> Iterator[Path]:
+    """A real tmpfs of ``size`` (``"64k"``) mounted on ``folder`` for the test (skipped where not allowed)."""
+    folder.mkdir()
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)], capture_output=True, text=True
+    )
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here: {mounted.stderr.strip()}")
+    try:
+        yield folder
+    finally:
+        subprocess.run(["umount", "-l", str(folder)], check=False)
+
+
 @pytest.fixture
 def dask_scheduler(dask_cli: Path, free_port: Callable[[], int]) -> Iterator[str]:
     """A ``dask scheduler`` process on a free port; its address (``tcp://127.0.0.1:P``) once it answers.

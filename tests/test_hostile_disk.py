@@ -8,7 +8,6 @@ one line naming the file it could not write (exit 2), and leaves no partial or e
 from __future__ import annotations
 
 import os
-import subprocess
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -16,6 +15,7 @@ import pytest
 
 from sim.atomic_file import atomic_write
 from sim.figures import new_figure, save_figure
+from tests.conftest import mounted_tmpfs
 
 PAGES_LEFT = 3
 """Free 4 KiB pages left on the disk: room for a small CSV, none for a PNG (20-40 KB)."""
@@ -24,17 +24,7 @@ PAGES_LEFT = 3
 @pytest.fixture
 def tmpfs(tmp_path: Path) -> Iterator[Path]:
     """A real 400 KiB tmpfs (skipped where mounting is not allowed)."""
-    disk = tmp_path / "disk"
-    disk.mkdir()
-    mounted = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", "size=400k", "tmpfs", str(disk)], capture_output=True, text=True
-    )
-    if mounted.returncode != 0:
-        pytest.skip(f"cannot mount a small tmpfs here: {mounted.stderr.strip()}")
-    try:
-        yield disk
-    finally:
-        subprocess.run(["umount", "-l", str(disk)], check=False)
+    yield from mounted_tmpfs(tmp_path / "disk", "400k")
 
 
 def fill(disk: Path, pages_left: int = PAGES_LEFT) -> None:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import errno
-import subprocess
 
 import numpy as np
 import pytest
@@ -11,23 +10,14 @@ import pytest
 from sim.engine.spec import RunSpec
 from sim.logs.recorder import run_logged
 from sim.logs.run_log import TruncatedLogWarning, load_run
+from tests.conftest import mounted_tmpfs
 
 pytestmark = pytest.mark.jsbsim
 
 
 @pytest.fixture
 def small_disk(tmp_path):
-    disk = tmp_path / "disk"
-    disk.mkdir()
-    mounted = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(disk)], capture_output=True, text=True
-    )
-    if mounted.returncode != 0:
-        pytest.skip(f"cannot mount a small tmpfs here: {mounted.stderr.strip()}")
-    try:
-        yield disk
-    finally:
-        subprocess.run(["umount", "-l", str(disk)], check=False)
+    yield from mounted_tmpfs(tmp_path / "disk", "64k")
 
 
 SPEC = ("pitch_step", "pade:4", 60.0)  # ~17 KB of log per simulated second: 64 KiB fill in ~3 s
