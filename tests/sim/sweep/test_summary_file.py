@@ -1,0 +1,195 @@
+"""``summary.csv`` byte by byte (sim.sweep.summary) and what the sweep's outputs read from it.
+
+The files are written here by hand, as a killed writer or a person would leave them, and read
+back through ``read_rows``: what is kept, what is cut off (the file's bytes after the read),
+what is refused and with which words. The writer's rows are read with the csv module.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+
+import pytest
+
+from pilots.errors import SweepError
+from sim.sweep import summary
+from sim.sweep.summary import DuplicateRowWarning, SummaryWriter, columns, read_rows
+
+HEADER = "run_id,delay,order,tau,status\n"
+
+
+def write(tmp_path, text: str):
+    path = tmp_path / "summary.csv"
+    path.write_bytes(text.encode())
+    return path
+
+
+def test_the_header_is_base_grid_then_tail_columns():
+    assert columns(["pilot.params.Kp", "trim.speed"]) == [
+        "run_id",
+        "delay",
+        "order",
+        "tau",
+        "pilot.params.Kp",
+        "trim.speed",
+        "status",
+        "reason",
+        "max_abs_dtheta_deg",
+        "rms_dtheta_deg",
+        "max_abs_delevator",
+        "baseline_id",
+        "elapsed_s",
+        "log",
+        "metrics",
+    ]
+
+
+def test_absent_file_and_a_folder(tmp_path):
+    assert read_rows(tmp_path / "none.csv") == (None, [])
+    (tmp_path / "summary.csv").mkdir()
+    with pytest.raises(SweepError, match=r"summary\.csv: not a regular file; remove it or use another --out"):
+        read_rows(tmp_path / "summary.csv")
+
+
+@pytest.mark.parametrize(
+    "tail",
+    [
+        "c,pade:2,2,0.3,completed",  # no newline: the writer was killed mid-line
+        "c,pade:2,2,0.3\n",  # a field short
+        "c,pade:2,2,0.3,completed,extra\n",  # a field too many
+        ",pade:2,2,0.3,completed\n",  # no run id
+        "c,pade:2,2,0.3,\n",  # no status
+        'c,pade:2,2,0.3,"compl\n',  # an open quote: not CSV
+    ],
+)
+def test_a_torn_last_row_is_cut_off_and_its_run_flies_again(tmp_path, tail):
+    body = HEADER + "a,exact,,0.3,completed\nb,pade:1,1,0.3,diverged\n"
+    path = write(tmp_path, body + tail)
+    header, rows = read_rows(path)
+    assert header == HEADER.strip().split(",")
+    assert [(r["run_id"], r["status"]) for r in rows] == [("a", "completed"), ("b", "diverged")]
+    assert path.read_bytes() == body.encode()  # truncated just before the torn row
+
+
+def test_a_row_with_a_newline_in_a_quoted_field_is_one_row(tmp_path):
+    body = HEADER + 'a,exact,,0.3,completed\nb,pade:1,1,0.3,"diverged\nat 3 s"\n'
+    path = write(tmp_path, body + "c,pade:2,2,0.3")  # and a torn tail after it
+    _, rows = read_rows(path)
+    assert [r["status"] for r in rows] == ["completed", "diverged\nat 3 s"]
+    assert path.read_bytes() == body.encode()
+
+
+def test_a_torn_header_leaves_an_empty_file(tmp_path):
+    path = write(tmp_path, "run_id,delay,ord")
+    assert read_rows(path) == (None, [])
+    assert path.read_bytes() == b""
+    path = write(tmp_path, 'run_id,"delay\n')  # a header that is not CSV, with its newline
+    assert read_rows(path) == (None, [])
+    assert path.read_bytes() == b""
+
+
+def test_a_header_alone_and_one_torn_row(tmp_path):
+    path = write(tmp_path, HEADER)
+    assert read_rows(path) == (HEADER.strip().split(","), [])
+    path = write(tmp_path, HEADER + "a,exact,,0.3")  # the one row torn: the header stays
+    assert read_rows(path) == (HEADER.strip().split(","), [])
+    assert path.read_bytes() == HEADER.encode()
+
+
+def test_a_malformed_row_before_the_last_names_its_row_and_field_counts(tmp_path):
+    path = write(tmp_path, HEADER + "a,exact,,0.3,completed\nb,pade:1\nc,pade:2,2,0.3,completed\n")
+    with pytest.raises(
+        SweepError, match=r"summary\.csv: row 3 is malformed \(2 fields, expected 5\); repair"
+    ):
+        read_rows(path)
+    path = write(tmp_path, HEADER + ",exact,,0.3,completed\nc,pade:2,2,0.3,completed\n")
+    with pytest.raises(SweepError, match=r"row 2 is malformed \(5 fields, expected 5\)"):  # no run id
+        read_rows(path)
+    assert path.read_bytes().endswith(b"c,pade:2,2,0.3,completed\n")  # not truncated
+
+
+def test_a_file_without_run_id_or_status_columns_is_read_row_by_row(tmp_path):
+    # not a sweep's header: every row lacks a run id and a status, so only the last is torn
+    path = write(tmp_path, "a,b\n1,2\n3,4\n")
+    with pytest.raises(SweepError, match="row 2 is malformed"):
+        read_rows(path)
+
+
+def test_a_run_written_twice_is_read_from_its_first_row_with_one_warning(tmp_path):
+    path = write(
+        tmp_path,
+        HEADER
+        + "a,exact,,0.3,completed\nb,pade:1,1,0.3,diverged\nb,pade:1,1,0.3,completed\n"
+        + "a,exact,,0.3,error\nc,pade:2,2,0.3,completed\nb,pade:1,1,0.3,crashed\n",
+    )
+    with pytest.warns(DuplicateRowWarning) as caught:
+        _, rows = read_rows(path)
+    assert [(r["run_id"], r["status"]) for r in rows] == [
+        ("a", "completed"),
+        ("b", "diverged"),
+        ("c", "completed"),
+    ]
+    (warning,) = caught
+    assert str(warning.message) == (
+        f"{path}: 3 duplicate row(s) dropped, of 2 run id(s) written more than once (e.g. a); "
+        "the first row of each run is kept"
+    )
+    assert warning.filename == summary.__file__
+
+
+def test_the_writer_writes_complete_csv_rows(tmp_path):
+    path = tmp_path / "summary.csv"
+    header = columns(["k"])
+    w = SummaryWriter(path, header, sync_every_s=1e9)
+    w.append(
+        {
+            "run_id": "a",
+            "delay": "pade:2",
+            "order": 2,
+            "tau": 0.3,
+            "k": "x,y",
+            "status": "completed",
+            "reason": 'said "ok"',
+            "max_abs_dtheta_deg": None,
+            "metrics": {"b": 1, "a": [0.5]},
+            "junk": 9,
+        }
+    )
+    w.append({"run_id": "b", "status": "error"})  # metrics absent: {}
+    w.close()
+    with open(path, newline="") as f:
+        got = list(csv.reader(f))
+    assert got[0] == header
+    first = dict(zip(header, got[1], strict=True))
+    assert first["k"] == "x,y" and first["reason"] == 'said "ok"' and first["max_abs_dtheta_deg"] == ""
+    assert first["metrics"] == '{"a": [0.5], "b": 1}'  # sorted keys
+    assert json.loads(first["metrics"]) == {"a": [0.5], "b": 1} and first["order"] == "2"
+    assert dict(zip(header, got[2], strict=True))["metrics"] == "{}"
+    assert len(got) == 3
+    w = SummaryWriter(path, header)  # an existing file gets no second header
+    w.append({"run_id": "c", "status": "completed"})
+    w.close()
+    assert [r[0] for r in csv.reader(open(path, newline=""))] == ["run_id", "a", "b", "c"]
+
+
+def test_the_writer_fsyncs_at_most_every_sync_every_s(tmp_path, monkeypatch):
+    synced: list[int] = []
+    real = os.fsync
+    monkeypatch.setattr(summary.os, "fsync", lambda fd: (synced.append(fd), real(fd))[1])
+    rare = SummaryWriter(tmp_path / "rare.csv", columns([]), sync_every_s=1e9)
+    assert len(synced) == 1  # the header, at once
+    for i in range(5):
+        rare.append({"run_id": str(i), "status": "completed"})
+    assert len(synced) == 1
+    rare.sync()
+    assert len(synced) == 2
+    rare.close()
+    assert len(synced) == 3
+    synced.clear()
+    every = SummaryWriter(tmp_path / "every.csv", columns([]), sync_every_s=0.0)
+    for i in range(3):
+        every.append({"run_id": str(i), "status": "completed"})
+    every.close()
+    assert len(synced) == 1 + 1 + 3 + 1  # the header's write and its sync, each row, the close
