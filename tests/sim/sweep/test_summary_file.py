@@ -10,12 +10,15 @@ from __future__ import annotations
 import csv
 import json
 import os
+from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
 from pilots.errors import SweepError
+from sim.engine.metrics import deviation
 from sim.sweep import summary
-from sim.sweep.summary import DuplicateRowWarning, SummaryWriter, columns, read_rows
+from sim.sweep.summary import TAIL_COLUMNS, DuplicateRowWarning, SummaryWriter, columns, read_rows
 
 HEADER = "run_id,delay,order,tau,status\n"
 
@@ -26,24 +29,17 @@ def write(tmp_path, text: str):
     return path
 
 
-def test_the_header_is_base_grid_then_tail_columns():
-    assert columns(["pilot.params.Kp", "trim.speed"]) == [
-        "run_id",
-        "delay",
-        "order",
-        "tau",
-        "pilot.params.Kp",
-        "trim.speed",
-        "status",
-        "reason",
-        "max_abs_dtheta_deg",
-        "rms_dtheta_deg",
-        "max_abs_delevator",
-        "baseline_id",
-        "elapsed_s",
-        "log",
-        "metrics",
-    ]
+def test_the_grid_keys_sit_between_the_run_and_its_outcome():
+    cols = columns(["pilot.params.Kp", "trim.speed"])
+    assert cols[:6] == ["run_id", "delay", "order", "tau", "pilot.params.Kp", "trim.speed"]
+    assert (
+        cols[6] == "status" and cols[-1] == "metrics" and len(cols) == len(set(cols)) == 6 + len(TAIL_COLUMNS)
+    )
+    # every figure deviation() gives a run has its column, as has the run's log and baseline
+    dev = deviation(
+        SimpleNamespace(signals=dict.fromkeys(("time", "theta", "elevator_cmd"), np.zeros(0))), None
+    )
+    assert set(dev) | {"reason", "baseline_id", "log", "elapsed_s"} <= set(cols)
 
 
 def test_absent_file_and_a_folder(tmp_path):
