@@ -36,9 +36,8 @@ def test_the_grid_keys_sit_between_the_run_and_its_outcome():
         cols[6] == "status" and cols[-1] == "metrics" and len(cols) == len(set(cols)) == 6 + len(TAIL_COLUMNS)
     )
     # every figure deviation() gives a run has its column, as has the run's log and baseline
-    dev = deviation(
-        SimpleNamespace(signals=dict.fromkeys(("time", "theta", "elevator_cmd"), np.zeros(0))), None
-    )
+    empty = SimpleNamespace(signals=dict.fromkeys(("time", "theta", "elevator_cmd"), np.zeros(0)))
+    dev = deviation(empty, empty)
     assert set(dev) | {"reason", "baseline_id", "log", "elapsed_s"} <= set(cols)
 
 
