@@ -28,6 +28,12 @@ LOCAL_FRAME, BODY_FRAME = "local", "aircraft"
 POSE_RATE_HZ = 10.0
 PARTIAL_SUFFIX = ".partial"
 LIBRARY_PREFIX = "pitl/"
+MAX_CHUNK_ROWS = 1000
+"""Most rows in one chunk of a pitl log. The writer never puts more in one
+(:meth:`sim.logs.recorder.McapRecorder.write` cuts a larger block into several chunks) and the
+reader refuses a chunk that claims more (:mod:`sim.logs.mcap_reader`). At the engine's flush of
+one simulated second (``sim.engine.plan.FLUSH_EVERY_S``) a run at the top rate, 1000 Hz
+(``scenarios.RATE_RANGE_HZ``), fills a chunk exactly."""
 FT = 0.3048
 """Metres per foot."""
 

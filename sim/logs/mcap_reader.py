@@ -32,6 +32,7 @@ from mcap.opcode import Opcode
 from mcap.records import Attachment, Channel, Footer, Header, Metadata, Schema
 
 from pilots.errors import LogError
+from sim.logs.encoding import MAX_CHUNK_ROWS
 
 _HEAD = struct.Struct("<BQ")
 _CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, compression length
@@ -47,11 +48,6 @@ _PARSED = {
     Opcode.FOOTER: Footer,
 }
 
-
-MAX_CHUNK_ROWS = 1000
-"""Most rows in one chunk of a pitl log: the writer cuts one chunk per simulated second
-(``sim.engine.plan.FLUSH_EVERY_S`` = 1 s) and a run steps at most at 1000 Hz (the top of
-``scenarios.RATE_RANGE_HZ``): 1 s × 1000 Hz (the last chunk of a run holds fewer)."""
 
 POSE_RECORD_BYTES = 31 + 105
 """Largest pose record: the 31-byte message head and a ``foxglove.FrameTransform`` of at most

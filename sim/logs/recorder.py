@@ -41,6 +41,7 @@ from pilots.errors import ConfigError
 from sim.logs.encoding import (
     FRAMES,
     LIBRARY_PREFIX,
+    MAX_CHUNK_ROWS,
     PARTIAL_SUFFIX,
     POSE_RATE_HZ,
     POSE_SCHEMA,
@@ -227,6 +228,9 @@ class McapRecorder:
     def write(self, rows: list[tuple[float, ...]] | np.ndarray) -> None:
         """Encode a block of rows (and the poses among them) as one chunk and flush it to disk.
 
+        A block of more than :data:`~sim.logs.encoding.MAX_CHUNK_ROWS` rows (a flush interval
+        longer than the engine's one simulated second at a high rate) becomes several chunks.
+
         Parameters
         ----------
         rows : numpy.ndarray or list of tuple
@@ -239,8 +243,11 @@ class McapRecorder:
         by numpy: the same bytes.
         """
         rows = np.ascontiguousarray(rows, dtype=float).reshape(len(rows), len(self.columns))
-        if not rows.shape[0]:
-            return
+        for start in range(0, rows.shape[0], MAX_CHUNK_ROWS):  # a reader refuses a larger chunk
+            self._write_chunk(rows[start : start + MAX_CHUNK_ROWS])
+
+    def _write_chunk(self, rows: np.ndarray) -> None:
+        """One chunk of at most :data:`~sim.logs.encoding.MAX_CHUNK_ROWS` rows, flushed."""
         picked, pose_values = self._poses(rows)
         if self._compiled:
             data, signals, poses = encode_block(

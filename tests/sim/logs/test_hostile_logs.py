@@ -19,17 +19,14 @@ import warnings
 from pathlib import Path
 
 import lz4.frame
+import numpy as np
 import pytest
 import zstandard
 from mcap.records import Attachment, Footer
 
 from scenarios.user_files import MAX_JSON_BYTES
-from sim.logs.encoding import signal_record_layout
-from sim.logs.mcap_reader import (
-    MAX_CHUNK_ROWS,
-    POSE_RECORD_BYTES,
-    max_chunk_bytes,
-)
+from sim.logs.encoding import MAX_CHUNK_ROWS, signal_record_layout
+from sim.logs.mcap_reader import POSE_RECORD_BYTES, max_chunk_bytes
 from sim.logs.mcap_writer import encode_record
 from sim.logs.run_log import load_run
 
@@ -373,3 +370,26 @@ def test_an_honest_chunk_at_the_top_rate_is_within_the_bound(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert load_run(path).signals["time"].size == 1501
+
+
+@pytest.mark.jsbsim
+@pytest.mark.parametrize("flush_every_s", [0.25, 3.0])
+def test_pitl_reads_every_log_it_writes_whatever_the_flush(tmp_path, flush_every_s):
+    """A flush longer than the engine's second at 1000 Hz gives blocks of more rows than a chunk
+    may hold: the recorder cuts them, so its own reader never refuses them (it did at 3 s)."""
+    from sim.engine.run import run
+    from sim.engine.spec import RunSpec
+    from sim.logs.recorder import McapRecorder
+
+    spec = RunSpec.from_scenario("pitch_step", duration=4.0, overrides=["rate_hz=1000"])
+    path = tmp_path / "long_flush.mcap"
+    result = run(spec, None, McapRecorder(path), flush_every_s=flush_every_s)
+    log = load_run(path)
+    assert log.complete and log.signals["time"].size == result.signals["time"].size
+    for name, values in result.signals.items():
+        np.testing.assert_array_equal(log.signals[name], values, err_msg=name)
+    data, rows = path.read_bytes(), row_bytes_of(path)
+    declared = [chunk_fields(data, at)[2] for at, _ in chunks(data)]
+    per_flush = round(flush_every_s * 1000)
+    expected = -(-4001 // per_flush) if per_flush <= MAX_CHUNK_ROWS else -(-4001 // MAX_CHUNK_ROWS)
+    assert len(declared) >= expected and max(declared) <= MAX_CHUNK_ROWS * rows
