@@ -19,13 +19,16 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from scenarios.geodesy import LocalFrame, ecef_to_geodetic
 from sim.engine.spec import RunSpec
 from sim.engine.tasks import DEFAULT_POSITION
+from sim.logs import encoding
 from sim.logs.encoding import (
+    attitude_quaternions,
     cached_schema,
     decode_rows,
     encode_pose,
     encode_rows,
     frame_transform_schema,
     local_frame,
+    local_positions,
     row_dtype,
     row_template,
     signal_record_layout,
@@ -137,7 +140,14 @@ def test_a_pose_is_the_canonical_protobuf_frame_transform():
         assert (msg.parent_frame_id, msg.child_frame_id) == ("local", "aircraft")
         assert (msg.translation.x, msg.translation.y, msg.translation.z) == xyz
         assert (msg.rotation.x, msg.rotation.y, msg.rotation.z, msg.rotation.w) == quat
-        assert encode_pose(log_ns, xyz, quat) == msg.SerializeToString(deterministic=True)
+        built = cls(
+            parent_frame_id="local",
+            child_frame_id="aircraft",
+            translation=dict(zip("xyz", xyz, strict=True)),
+            rotation=dict(zip("xyzw", quat, strict=True)),
+        )
+        built.timestamp.FromNanoseconds(log_ns)  # an empty stamp is still written (0x0a 0x00)
+        assert encode_pose(log_ns, xyz, quat) == built.SerializeToString(deterministic=True)
 
 
 def test_the_glide_paths_frame_is_at_the_aim_point_along_the_runway():
@@ -165,3 +175,48 @@ def test_a_pitch_tasks_frame_is_under_the_start_position():
     assert heading == start_heading
     got = ecef_to_geodetic(frame.origin)
     assert got == pytest.approx((lat, lon, terrain), abs=1e-9)
+
+
+def test_level_flight_along_the_heading_is_the_identity_rotation():
+    # yaw is psi - heading wrapped to ±180: heading 297, psi 297 (and 297 ± 360) is no rotation
+    q = attitude_quaternions(np.zeros(3), np.zeros(3), np.array([297.0, -63.0, 657.0]), 297.0)
+    np.testing.assert_array_equal(q, [[0.0, 0.0, 0.0, 1.0]] * 3)
+    # 10 degrees right of the heading is a yaw of -10 about z up: (0, 0, -sin 5°, cos 5°)
+    (q,) = attitude_quaternions(np.zeros(1), np.zeros(1), np.array([307.0]), 297.0)
+    np.testing.assert_allclose(q, [0.0, 0.0, -np.sin(np.radians(5.0)), np.cos(np.radians(5.0))], atol=1e-15)
+
+
+def test_single_precision_inputs_give_the_double_precision_pose():
+    # a float32 column (a user's own log) is widened first: the same pose as its float64 values
+    rng = np.random.default_rng(5)
+    lat, lon = (
+        (37.6 + 0.05 * rng.random(9)).astype(np.float32),
+        (-122.37 + 0.05 * rng.random(9)).astype(np.float32),
+    )
+    alt = (3000 * rng.random(9)).astype(np.float32)
+    frame = LocalFrame(37.6, -122.37, 13.0, 297.0)
+    wide = [a.astype(np.float64) for a in (lat, lon, alt)]
+    np.testing.assert_array_equal(local_positions(frame, lat, lon, alt), local_positions(frame, *wide))
+    angles = [rng.uniform(-80, 80, 9).astype(np.float32) for _ in range(2)] + [
+        rng.uniform(0, 360, 9).astype(np.float32)
+    ]
+    np.testing.assert_array_equal(
+        attitude_quaternions(*angles, 297.0),
+        attitude_quaternions(*[a.astype(np.float64) for a in angles], 297.0),
+    )
+
+
+def test_the_quaternion_terms_are_the_documented_products():
+    # qx = sr cp cy - cr sp sy, qy = cr sp cy + sr cp sy, qz = cr cp sy - sr sp cy,
+    # qw = cr cp cy + sr sp sy; the terms' rows are (roll, pitch, yaw) each cos (0) or sin (1)
+    rng = np.random.default_rng(6)
+    for r, p, y in rng.uniform(-np.pi, np.pi, (5, 3)):
+        cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+        products = np.array([a * b * c for a in (cr, sr) for b in (cp, sp) for c in (cy, sy)])
+        documented = [
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy,
+        ]
+        np.testing.assert_allclose(products @ encoding._quaternion_terms(), documented, rtol=0, atol=1e-15)
