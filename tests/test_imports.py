@@ -9,7 +9,8 @@ Truth used: what each path needs. ``--version`` and ``--help`` need no numerics 
 ``COMMAND --help`` builds that command's parser only, whose choices may need the aircraft
 catalogue (which imports numpy) but no engine, scipy or plotting; a run with an exact delay and
 a static pilot (``pitch_step``) discretises nothing, so it imports no scipy; one with a Padé
-delay needs ``scipy.linalg`` (``expm``), never ``scipy.signal`` or ``scipy.stats``.
+delay needs ``scipy.linalg`` (``expm``), never ``scipy.signal`` or ``scipy.stats``; an unlogged
+run needs no MCAP writer, and a run without ``--live`` no live-view module.
 """
 
 from __future__ import annotations
@@ -37,7 +38,9 @@ CHILD = (
 NUMERICS = ("numpy", "scipy", "jsbsim", "mcap", "matplotlib", "rerun", "dask", "control")
 NO_ENGINE = ("scipy", "jsbsim", "mcap", "matplotlib", "rerun", "dask", "control", "sim.engine.run")
 RUN = ("scipy", "matplotlib", "rerun", "dask", "distributed", "control", "pandas", "sim.studies.compare")
-PADE_RUN = ("scipy.signal", "scipy.stats", "scipy.optimize", *RUN[1:])
+LOGGED_RUN = (*RUN, "sim.realtime.live")  # --live none needs no live-view module
+UNLOGGED_RUN = (*LOGGED_RUN, "mcap", "google.protobuf", "sim.logs.recorder")  # nor a log writer
+PADE_RUN = ("scipy.signal", "scipy.stats", "scipy.optimize", *UNLOGGED_RUN[1:])
 NUMERICS_ONLY = ("scipy.signal", "scipy.stats", "jsbsim", "mcap", "matplotlib", "rerun", "dask", "control")
 
 # `pitl convergence --help` shows the study's default orders and tolerances, defined beside the
@@ -97,8 +100,8 @@ def test_command_help_builds_only_its_parser(tmp_path, command):
 @pytest.mark.parametrize(
     "argv, absent",
     [
-        (["run", "pitch_step", "--no-log", "--duration", "0.05"], RUN),
-        (["run", "pitch_step", "--duration", "0.05"], RUN),  # logged: mcap, no more
+        (["run", "pitch_step", "--no-log", "--duration", "0.05"], UNLOGGED_RUN),
+        (["run", "pitch_step", "--duration", "0.05"], LOGGED_RUN),
         (["run", "pitch_step", "--no-log", "--duration", "0.05", "--delay", "pade:4"], PADE_RUN),
     ],
     ids=["exact-unlogged", "exact-logged", "pade4-unlogged"],

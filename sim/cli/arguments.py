@@ -473,6 +473,8 @@ def live_mode(text: str) -> str:
     str
         ``text`` (:func:`sim.realtime.live.open_stream` opens it).
     """
+    if text == "none":  # the default, always valid: no need to import sim.realtime.live (~80 ms)
+        return text
     from sim.realtime.live import parse_live
 
     _library(parse_live, text)

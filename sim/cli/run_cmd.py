@@ -91,8 +91,9 @@ EXIT_FAILED, EXIT_INTERRUPTED = 1, 130
 def handle(args: argparse.Namespace) -> int:
     # SIGTERM too: a signal is exit 130, until the (last) run's log is finished
     from sim.engine.run import InterruptedAfterRun, run
-    from sim.logs.recorder import run_logged
 
+    if not args.no_log:
+        from sim.logs.recorder import run_logged  # mcap's writer and protobuf: only for a log
     check_bind(args)
     with interrupts_as_keyboard_interrupt(keep_outcome=True):
         spec = _spec(args)
