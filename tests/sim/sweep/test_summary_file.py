@@ -188,3 +188,75 @@ def test_the_writer_fsyncs_at_most_every_sync_every_s(tmp_path, monkeypatch):
         every.append({"run_id": str(i), "status": "completed"})
     every.close()
     assert len(synced) == 1 + 1 + 3 + 1  # the header's write and its sync, each row, the close
+
+
+def test_bytes_that_are_not_utf8_are_read_as_replacement_characters(tmp_path):
+    body = HEADER.encode() + b"a,exact,,0.3,completed\nb,pade:1,1,0.3,div\xe9rged\n"
+    path = tmp_path / "summary.csv"
+    path.write_bytes(body + b"c,pade:2")  # torn: read row by row
+    _, rows = read_rows(path)
+    assert rows[1]["status"] == "div\ufffdrged" and path.read_bytes() == body
+    path.write_bytes(body)  # whole
+    assert read_rows(path)[1][1]["status"] == "div\ufffdrged"
+
+
+def test_a_file_that_is_read_whole_is_not_written(tmp_path):
+    path = write(tmp_path, HEADER + "a,exact,,0.3,completed\n")
+    os.utime(path, ns=(1_000_000_000, 1_000_000_000))
+    read_rows(path)
+    assert path.stat().st_mtime_ns == 1_000_000_000  # no truncate (which would stamp it)
+
+
+def test_one_complete_malformed_row_after_the_header_is_cut_off(tmp_path):
+    path = write(tmp_path, HEADER + "a,exact\n")
+    assert read_rows(path) == (HEADER.strip().split(","), [])
+    assert path.read_bytes() == HEADER.encode()
+
+
+def test_a_header_of_another_program_is_kept(tmp_path):
+    path = write(tmp_path, "a,b\n")
+    assert read_rows(path) == (["a", "b"], [])
+    assert path.read_bytes() == b"a,b\n"
+
+
+def test_duplicates_in_a_file_with_a_torn_tail_are_warned_with_its_name(tmp_path):
+    path = write(tmp_path, HEADER + "a,exact,,0.3,completed\na,exact,,0.3,error\nb,pa")
+    with pytest.warns(DuplicateRowWarning, match=r"^" + str(path).replace(".", r"\.") + ": 1 duplicate row"):
+        _, rows = read_rows(path)
+    assert [r["status"] for r in rows] == ["completed"]
+
+
+def test_rows_end_in_a_newline_and_the_file_is_not_executable(tmp_path):
+    path = tmp_path / "summary.csv"
+    umask = os.umask(0o022)
+    try:
+        w = SummaryWriter(path, columns([]))
+    finally:
+        os.umask(umask)
+    w.append({"run_id": "a", "status": "completed"})
+    w.close()
+    assert w.path == path
+    assert path.stat().st_mode & 0o777 == 0o644
+    data = path.read_bytes()
+    assert b"\r" not in data and data.count(b"\n") == 2 and data.endswith(b"\n")
+
+
+def test_a_write_fsyncs_once_sync_every_s_has_passed_since_the_last(tmp_path, monkeypatch):
+    # "a write fsyncs the file when at least this long has passed since the last fsync"
+    now = [1000.0]
+    monkeypatch.setattr(summary.time, "monotonic", lambda: now[0])
+    synced: list[float] = []
+    real = os.fsync
+    monkeypatch.setattr(summary.os, "fsync", lambda fd: (synced.append(now[0]), real(fd))[1])
+    w = SummaryWriter(tmp_path / "summary.csv", columns([]), sync_every_s=0.5)
+    synced.clear()  # the header's (the last fsync at 1000.0)
+    now[0] = 1000.25
+    w.append({"run_id": "a", "status": "completed"})
+    assert synced == []  # 0.25 s since the last
+    now[0] = 1000.5
+    w.append({"run_id": "b", "status": "completed"})
+    assert synced == [1000.5]  # 0.5 s: the tie fsyncs
+    now[0] = 1000.75
+    w.append({"run_id": "c", "status": "completed"})
+    assert synced == [1000.5]
+    w.close()

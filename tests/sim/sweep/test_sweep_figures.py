@@ -57,7 +57,7 @@ def test_the_heatmap_cells_are_the_deviations_with_failed_and_zero_runs_blank(dr
     np.testing.assert_array_equal(grid, [[0.4, 2.0], [0.05, np.nan], [0.001, np.nan]])
     assert image.origin == "lower"
     assert (image.norm.vmin, image.norm.vmax) == (0.001, 2.0)
-    assert bar.get_ylabel() == "max |Δθ| from exact (deg)"
+    assert bar.get_ylabel() == "max |Δθ| from exact (deg)" and image.colorbar.ax is bar
     assert [t.get_text() for t in ax.get_xticklabels()] == ["0.1", "0.3"]
     assert [t.get_text() for t in ax.get_yticklabels()] == ["1", "2", "4"]
     assert list(ax.get_xticks()) == [0, 1] and list(ax.get_yticks()) == [0, 1, 2]
@@ -92,6 +92,10 @@ def test_grid_points_are_panels_titled_by_their_values_and_the_rest_are_noted(dr
     assert len(panels) == MAX_PANELS == 12
     assert panels[0].get_title() == f"Kp=0 (grid point 1 of {MAX_PANELS + 2})"
     assert panels[-1].get_title() == f"Kp={MAX_PANELS - 1} (grid point {MAX_PANELS} of {MAX_PANELS + 2})"
+    fig = drawn(plot_deviation, rows)
+    assert [ax.get_title() for ax in fig.axes][:2] == [
+        f"Kp={k} (grid point {k + 1} of {MAX_PANELS + 2})" for k in (0, 1)
+    ]
     fig = drawn(plot_deviation, rows[:MAX_PANELS])  # all drawn: no note
     assert [ax.get_title() for ax in fig.axes] == [f"Kp={k}" for k in range(MAX_PANELS)]
     assert fig.get_size_inches() == pytest.approx((7.0, 4.5 * MAX_PANELS))
@@ -120,6 +124,7 @@ def test_more_than_ten_taus_are_one_collection_coloured_by_tau(drawn):
     assert (collection.norm.vmin, collection.norm.vmax) == (taus[0], taus[-1])
     np.testing.assert_allclose(collection.get_segments()[0], [[o, 0.1 / o * 1.05] for o in (1, 2, 3)])
     assert ax.get_legend() is None and ax.get_yscale() == "log" and bar.get_ylabel() == "pilot delay τ (s)"
+    assert collection.colorbar.ax is bar
     low, high = ax.get_xlim()
     assert low <= 1 and high >= 3  # autoscaled to the lines
     ten = drawn(plot_deviation, [r for r in rows if float(r["tau"]) in taus[:MAX_LEGEND]])
@@ -158,3 +163,32 @@ def test_min_order_cells_are_given_to_predict_with_their_tolerance(tmp_path):
         (["p1_0.3_{}"], 0.5),
     ]
     assert [r["predicted"] for r in table] == [20.1, 20.5, 10.1, 10.5]
+
+
+def test_titles_name_every_grid_key(drawn):
+    fig = drawn(plot_heatmap, [row(1, 0.3, 0.1, Kp="0.04", speed="70")])
+    assert fig.axes[0].get_title() == "Kp=0.04, speed=70"
+
+
+def test_a_completed_run_without_a_number_for_its_deviation_is_a_blank_cell(drawn):
+    # a completed Padé run whose baseline failed has no deviation; a damaged row has text
+    rows = [row(1, 0.3, 0.2), row(2, 0.3, None), {**row(3, 0.3, None), "max_abs_dtheta_deg": "n/a"}]
+    fig = drawn(plot_heatmap, rows)
+    grid = np.ma.filled(fig.axes[0].images[0].get_array(), np.nan)
+    np.testing.assert_array_equal(grid, [[0.2], [np.nan], [np.nan]])
+    fig = drawn(plot_deviation, rows)
+    assert [line.get_xydata().tolist() for line in fig.axes[0].get_lines()] == [[[1, 0.2]]]
+
+
+def test_a_panel_with_nothing_to_draw_has_no_legend(drawn):
+    fig = drawn(plot_deviation, [row(1, 0.3, 0.0), row(2, 0.3, 0.5, status="diverged")])
+    assert fig.axes[0].get_legend() is None and not fig.axes[0].get_lines()
+
+
+def test_min_order_csv_has_the_grid_keys_and_the_predicted_columns(tmp_path):
+    rows = [row(1, 0.3, 0.03, Kp="0.04")]
+    write_min_order(rows, tmp_path / "m.csv", [0.1], lambda cell, tol: {"predicted_order": 7})
+    with open(tmp_path / "m.csv", newline="") as f:
+        assert list(csv.DictReader(f)) == [
+            {"Kp": "0.04", "tau": "0.3", "tolerance_deg": "0.1", "min_order": "1", "predicted_order": "7"}
+        ]
