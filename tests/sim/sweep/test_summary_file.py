@@ -213,10 +213,11 @@ def test_one_complete_malformed_row_after_the_header_is_cut_off(tmp_path):
     assert path.read_bytes() == HEADER.encode()
 
 
-def test_a_header_of_another_program_is_kept(tmp_path):
-    path = write(tmp_path, "a,b\n")
+def test_a_header_of_another_program_is_kept_and_not_written(tmp_path):
+    path = write(tmp_path, "a,b\n")  # no run_id, status: read line by line, nothing to cut
+    os.utime(path, ns=(1_000_000_000, 1_000_000_000))
     assert read_rows(path) == (["a", "b"], [])
-    assert path.read_bytes() == b"a,b\n"
+    assert path.read_bytes() == b"a,b\n" and path.stat().st_mtime_ns == 1_000_000_000
 
 
 def test_duplicates_in_a_file_with_a_torn_tail_are_warned_with_its_name(tmp_path):
