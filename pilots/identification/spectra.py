@@ -188,7 +188,7 @@ def common_period(frequencies: Sequence[float] | np.ndarray, max_period: float =
     if w.size == 0:
         raise ConfigError("no forcing lines: give at least one forcing frequency (rad/s)")
     if not np.all(np.isfinite(w)) or w[0] <= 0:
-        raise ConfigError(f"forcing frequencies must be finite numbers > 0 rad/s, got {list(w)}")
+        raise ConfigError(f"forcing frequencies must be finite numbers > 0 rad/s, got {w.tolist()}")
     m0 = 1
     while 2 * np.pi * m0 / w[0] <= max_period * (1 + 1e-9):
         w0 = w[0] / m0
