@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import os
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -67,10 +69,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="DEG",
     )
     p.add_argument(
-        "--no-predict",
-        action="store_true",
-        help="leave out min_order.csv's predicted order and limiting regime (one linearisation "
-        "and a prediction from each baseline log; see docs/convergence.md)",
+        "--predict",
+        action=argparse.BooleanOptionalAction,
+        default=False,
+        help="add min_order.csv's predicted order and limiting regime (one linearisation and a "
+        "prediction from each baseline log, after the runs; see docs/convergence.md); off by default",
     )
     g = p.add_mutually_exclusive_group()
     g.add_argument("--workers", type=int, help="local worker processes (default: CPU count)")
@@ -181,7 +184,34 @@ def _settings(
     }
 
 
+def _import_in_background(module: str) -> threading.Thread:
+    """Import ``module`` on a daemon thread (the parent mostly waits on its workers meanwhile).
+
+    A failure is left for the import in the foreground to raise again; join the thread before.
+    """
+
+    def load() -> None:
+        with contextlib.suppress(Exception):
+            importlib.import_module(module)
+
+    thread = threading.Thread(target=load, name=f"pitl-import-{module}", daemon=True)
+    thread.start()
+    return thread
+
+
 def handle(args: argparse.Namespace) -> int:
+    with contextlib.ExitStack() as stack:
+        early = None
+        if not (
+            args.scheduler or args.dask_local is not None
+        ):  # local workers start while the grid is checked
+            early = _pool(args)
+            stack.callback(early.close)
+        return _sweep(args, stack, early)
+
+
+def _sweep(args: argparse.Namespace, stack: contextlib.ExitStack, pool) -> int:
+    """The sweep of ``handle``; ``pool`` already started (local workers) or None (made here)."""
     _apply_sweep_file(args)
     orders, taus = args.orders, args.taus
     grid = usage_checked(parse_grid, args.grid)
@@ -193,11 +223,13 @@ def handle(args: argparse.Namespace) -> int:
     )
     out = writable_dir(args.out)
     settings = _settings(args, orders, taus, grid)
-    with contextlib.ExitStack() as stack:
-        usage_checked(stack.enter_context, locked_folder(out))  # refused at once if in use
+    plotting = _import_in_background("sim.figures")  # matplotlib loads while the runs fly
+    with contextlib.ExitStack() as locked:
+        usage_checked(locked.enter_context, locked_folder(out))  # refused at once if in use
         finished = usage_checked(check_folder, out, points, resume=args.resume, settings=settings)
-        pool = _pool(args)
-        stack.callback(pool.close)
+        if pool is None:
+            pool = _pool(args)
+            stack.callback(pool.close)
         report = _reporter(sys.stderr)
         try:
             with interrupts_as_keyboard_interrupt():
@@ -215,11 +247,12 @@ def handle(args: argparse.Namespace) -> int:
             if sys.stderr.isatty():
                 sys.stderr.write("\n")
     predict = None
-    if not args.no_predict:
+    if args.predict:
         from sim.studies.sweep_prediction import SweepPredictor
 
         predict = SweepPredictor(out / "runs")
     write_min_order(rows, out / "min_order.csv", tolerances, predict)
+    plotting.join()
     plot_heatmap(rows, out / "heatmap.png")
     plot_deviation(rows, out / "deviation.png")
     failed = [r for r in rows if r["status"] != "completed"]

@@ -122,12 +122,24 @@ def _figure(n: int, width: float = 7.0, height: float = 4.5):
     return fig, axes
 
 
+MARGINS_IN = {"left": 0.9, "right": 0.25, "top": 0.45, "bottom": 0.6, "gap": 1.1}
+"""The plots' margins and the gap between panels, in inches: fixed, because a tight layout costs
+about 0.2 s a figure (seconds with many panels), the largest part of a short sweep's plotting."""
+
+
 def _layout(fig) -> None:
-    """Tight layout for a few panels; fixed margins past that (tight layout costs seconds there)."""
-    if len(fig.axes) <= 4:
-        fig.tight_layout()
-    else:
-        fig.subplots_adjust(left=0.12, right=0.97, top=0.98, bottom=0.03, hspace=0.35)
+    """Place the panels with :data:`MARGINS_IN` (room for tick labels, axis labels and titles)."""
+    width, height = fig.get_size_inches()
+    panels = max(1, sum(ax.get_label() != "<colorbar>" for ax in fig.axes))
+    m = MARGINS_IN
+    panel = (height - m["top"] - m["bottom"] - m["gap"] * (panels - 1)) / panels
+    fig.subplots_adjust(
+        left=m["left"] / width,
+        right=1 - m["right"] / width,
+        top=1 - m["top"] / height,
+        bottom=m["bottom"] / height,
+        hspace=m["gap"] / panel,
+    )
 
 
 def _title(key: tuple) -> str:

@@ -225,10 +225,11 @@ class LocalPool:
         return new
 
     def close(self) -> None:
-        """Stop every worker (busy ones are terminated)."""
+        """Stop every worker (busy ones, and a pool that never got work, are terminated)."""
+        unused = self.batches == 0  # e.g. bad input found while the workers were starting
         for w in self._workers:
             try:
-                if not w.queued:
+                if not w.queued and not unused:
                     w.conn.send(None)
                 else:
                     w.process.terminate()

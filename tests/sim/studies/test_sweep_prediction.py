@@ -20,7 +20,7 @@ def test_predicted_min_order_matches_the_measured_one(pitl, tmp_path):
     out = tmp_path / "sw"
     res = pitl(
         "sweep", "pitch_step", "--orders", "1-8", "--taus", "0.2,0.3", "--duration", "8",
-        "--workers", "2", "--out", out,
+        "--workers", "2", "--out", out, "--predict",
     )  # fmt: skip
     assert res.returncode == 0, res.stderr
     cells = _cells(out / "min_order.csv")
@@ -37,7 +37,8 @@ def test_predicted_min_order_matches_the_measured_one(pitl, tmp_path):
 
 
 def test_no_predict_and_a_missing_baseline(pitl, tmp_path):
-    """--no-predict leaves the columns out; a cell whose baseline log is gone says why."""
+    """Without --predict (the default; --no-predict says so) the columns are left out; a cell
+    whose baseline log is gone says why."""
     from sim.studies.sweep_prediction import SweepPredictor
 
     out = tmp_path / "sw"
