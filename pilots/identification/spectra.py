@@ -326,7 +326,8 @@ def find_window(
     n, dt, t0 = record.time.size, record.dt, float(record.time[0])
     if window_s is not None:
         lo, hi = window_s
-        start, end = round((lo - t0) / dt), round((hi - t0) / dt)
+        finite = math.isfinite(lo) and math.isfinite(hi)  # round() of inf or NaN raises: check first
+        start, end = (round((lo - t0) / dt), round((hi - t0) / dt)) if finite else (0, 0)
         if not (0 <= start < end <= n) or not (math.isfinite(lo) and math.isfinite(hi)):
             raise ConfigError(
                 f"--window must lie inside the record ({t0:g} .. {t0 + (n - 1) * dt:g} s) with "
@@ -376,7 +377,7 @@ def line_bins(frequencies: np.ndarray, window: Window) -> np.ndarray:
     if np.any(bins < 1) or np.any(2 * bins >= window.length):
         raise ConfigError(
             f"forcing lines must lie between DC and the Nyquist frequency {np.pi / window.dt:g} rad/s "
-            f"and make at least one cycle in the window, got {list(np.asarray(frequencies, dtype=float))}"
+            f"and make at least one cycle in the window, got {np.asarray(frequencies, dtype=float).tolist()}"
         )
     return bins
 

@@ -14,8 +14,18 @@ import numpy as np
 import pytest
 
 from pilots.errors import ConfigError
-from pilots.identification import PilotModel, predict, vaf
-from pilots.identification.spectra import common_period, forcing_period, leakage, signal_period
+from pilots.identification import PilotModel, describing_function, predict, vaf
+from pilots.identification.fitting import identify
+from pilots.identification.spectra import (
+    Record,
+    Window,
+    common_period,
+    find_window,
+    forcing_period,
+    leakage,
+    line_bins,
+    signal_period,
+)
 
 
 def periodic(n: int, period: int, amplitude: float = 1.0) -> np.ndarray:
@@ -120,3 +130,117 @@ def test_the_vaf_of_a_scaled_prediction():
     assert vaf(u, 0.5 * u) == 75.0  # 1 - 0.25
     assert vaf(3 * u, 3 * u) == 100.0
     assert math.isnan(vaf(np.full(4, 2.0), u))  # no variance to account for
+
+
+T = np.arange(100) * 0.01  # 100 samples, 1 s
+
+
+def test_a_record_converts_its_columns_and_derives_its_sample_time():
+    r = Record(list(T), [0] * 100, range(100), forcing=(np.ones(100, dtype=np.float32),))
+    assert r.dt == pytest.approx(0.01, rel=1e-12)
+    assert all(a.dtype == np.float64 for a in (r.time, r.error, r.output, *r.forcing))
+    assert r.output.tolist() == [float(k) for k in range(100)] and len(r.forcing) == 1
+    assert Record(T[:8], T[:8], T[:8]).time.size == 8  # 8 samples: the fewest
+
+
+@pytest.mark.parametrize(
+    "arrays, shown",
+    [
+        ((T, T.reshape(10, 10), T), r"^run\.csv: e must be one column of numbers, got shape \(10, 10\)$"),
+        (
+            (T, T, np.where(T > 0.5, np.nan, T)),
+            r"^run\.csv: u must be finite numbers; 49 are NaN or infinite \(first at row 51\)$",
+        ),
+        ((T, T, T, T[:-1]), r"^run\.csv: target has 99 samples, time has 100$"),
+        ((T, T, T, T, T[:5]), r"^run\.csv: dist has 5 samples, time has 100$"),
+        ((T[:7], T[:7], T[:7]), r"^run\.csv: a record needs at least 8 samples, got 7$"),
+    ],
+)
+def test_a_bad_record_is_refused_naming_the_file_and_the_column(arrays, shown):
+    time, error, output, *forcing = arrays
+    with pytest.raises(ConfigError, match=shown):
+        Record(time, error, output, tuple(forcing), name="run.csv", labels=("t", "e", "u", "target", "dist"))
+
+
+def test_time_must_rise_in_equal_steps_to_a_thousandth_of_a_step():
+    t = T.copy()
+    t[50:] += 0.01 * 1e-3 * 0.99  # one step 0.1 % longer, less a little: uniform enough
+    assert Record(t, T, T).dt == pytest.approx(0.01, rel=1e-12)
+    t = T.copy()
+    t[50:] += 0.01 * 1e-3 * 1.01
+    with pytest.raises(
+        ConfigError,
+        match=r"^record: time must rise in equal steps \(uniform sampling\); steps range from 0\.01 to 0\.0100101 s$",
+    ):
+        Record(t, T, T)
+    with pytest.raises(ConfigError, match="equal steps"):
+        Record(T[::-1], T, T)  # falling
+
+
+def test_the_window_is_whole_periods_after_one_of_run_in():
+    r = Record(np.arange(1000) * 0.01 + 5.0, np.zeros(1000), np.zeros(1000))
+    w = find_window(r, 300)  # 3 whole periods: the first is run-in
+    assert (w.start, w.length, w.period, w.n_periods) == (300, 600, 300, 2)
+    assert (w.start_s, w.end_s) == (pytest.approx(8.0), pytest.approx(14.0))
+    assert find_window(r, 600).start == 0  # one whole period: no run-in
+    assert find_window(r, 300, skip_periods=2).length == 300
+    with pytest.raises(
+        ConfigError, match=r"^--skip-periods must be in 0\.\.2 \(the record holds 3 periods\), got 3$"
+    ):
+        find_window(r, 300, skip_periods=3)
+    with pytest.raises(
+        ConfigError,
+        match=r"^record: the record \(10 s\) is shorter than one common period of the forcing lines \(10\.01 s\)$",
+    ):
+        find_window(r, 1001)
+    given = find_window(r, 300, window_s=(6.0, 9.0))
+    assert (given.start, given.length, given.period) == (100, 300, 0)
+    assert find_window(r, 300, window_s=(5.0, 15.0)).length == 1000  # the whole record, to its end
+    for bad in [(4.99, 9.0), (6.0, 15.01), (9.0, 6.0), (6.0, 6.0), (6.0, math.inf), (math.nan, 9.0)]:
+        with pytest.raises(
+            ConfigError, match=r"^--window must lie inside the record \(5 \.\. 14\.99 s\) with start < end"
+        ):
+            find_window(r, 300, window_s=bad)
+
+
+def test_line_bins_are_whole_cycles_in_the_window():
+    w = Window(0, 1000, 0, 0.01)  # 10 s
+
+    def rad_s(cycles):
+        return 2 * np.pi * np.asarray(cycles, dtype=float) / 10.0
+
+    assert line_bins(rad_s([1, 3, 499]), w).tolist() == [1, 3, 499]
+    assert line_bins(rad_s([2.0199, 2.9801]), w).tolist() == [2, 3]  # within 0.02 cycle of whole
+    with pytest.raises(
+        ConfigError,
+        match=r"^non-periodic window: the forcing line at 1\.26927 rad/s makes 2\.0201 cycles in the window "
+        r"0\.\.10 s, not a whole number \(within 0\.02\); choose --window of a whole number of periods$",
+    ):
+        line_bins(rad_s([1, 2.0201]), w)
+    for cycles in ([0.0], [1.0, 500.0]):  # DC; the Nyquist bin (500 of 1000 samples)
+        with pytest.raises(
+            ConfigError,
+            match=r"^forcing lines must lie between DC and the Nyquist frequency 314\.159 rad/s and make at "
+            r"least one cycle in the window, got \[",
+        ) as caught:
+            line_bins(rad_s(cycles), w)
+        assert "np.float64" not in str(caught.value)
+
+
+def test_identify_a_gain_and_delay_pilot_from_its_record():
+    # u(t) = 0.05 e(t - 0.2) for e a sum of sines of whole cycles in 40 s, written in closed form
+    t = np.arange(0.0, 80.0, 0.01)
+    w = 2 * np.pi / 40.0 * np.array([2, 5, 9, 15, 26])
+    phases = np.linspace(0.3, 2.9, w.size)
+
+    def e_at(time):
+        return np.sin(w[:, None] * time[None, :] + phases[:, None]).sum(axis=0)
+
+    record = Record(t, e_at(t), 0.05 * e_at(t - 0.2), (e_at(t),))
+    df = describing_function([record])
+    result, score = identify([record], df, PilotModel.parse("P-TD"))
+    assert result.params["Kp"] == pytest.approx(0.05, rel=1e-6)
+    assert result.params["tau"] == pytest.approx(0.2, abs=1e-6)
+    # the window starts after one period of run-in, long after the 0.2 s the prediction starts from rest
+    assert score == pytest.approx(100.0, abs=1e-6)
+    np.testing.assert_allclose(result.response(w), 0.05 * np.exp(-1j * w * 0.2), rtol=1e-6)
