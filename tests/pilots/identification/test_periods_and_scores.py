@@ -19,6 +19,7 @@ from pilots.identification.fitting import identify
 from pilots.identification.spectra import (
     Record,
     Window,
+    _neighbour_bins,
     common_period,
     find_window,
     forcing_period,
@@ -244,3 +245,57 @@ def test_identify_a_gain_and_delay_pilot_from_its_record():
     # the window starts after one period of run-in, long after the 0.2 s the prediction starts from rest
     assert score == pytest.approx(100.0, abs=1e-6)
     np.testing.assert_allclose(result.response(w), 0.05 * np.exp(-1j * w * 0.2), rtol=1e-6)
+
+
+def test_the_remnant_is_read_at_the_nearest_bins_that_carry_no_line():
+    # count free bins on each side of a line, skipping forcing bins, within 1 .. below Nyquist
+    assert _neighbour_bins(10, {10, 11, 13}, 2, 20) == [12, 14, 9, 8]
+    assert _neighbour_bins(2, {2}, 3, 20) == [3, 4, 5, 1]  # bin 0 (DC) is not a neighbour
+    assert _neighbour_bins(18, {18}, 3, 20) == [19, 17, 16, 15]  # nor the Nyquist bin 20
+    assert _neighbour_bins(5, set(range(1, 20)), 4, 20) == []
+
+
+def forced_record(name="r", dt=0.01, n=8000):
+    t = np.arange(n) * dt
+    e = np.sin(2 * np.pi / 40.0 * 3 * t) + np.sin(2 * np.pi / 40.0 * 7 * t)
+    return Record(t, e, 0.05 * e, (e,), name=name)
+
+
+@pytest.mark.parametrize(
+    "call, shown",
+    [
+        (lambda: describing_function([]), r"^no records to identify$"),
+        (
+            lambda: describing_function([forced_record()], neighbours=0),
+            r"^neighbours must be an integer >= 1, got 0$",
+        ),
+        (
+            lambda: describing_function([forced_record()], neighbours=2.0),
+            r"^neighbours must be an integer >= 1, got 2\.0$",
+        ),
+        (
+            lambda: describing_function([forced_record("a"), forced_record("b", dt=0.01 * (1 + 2e-6))]),
+            r"^records of one task must share the sample time: a has 0\.01 s, b 0\.01 s$",
+        ),
+        (
+            lambda: describing_function([forced_record("a"), forced_record("b", n=6000)]),
+            r"^b: the record ends at 59\.99 s, before the window's end 80 s$",
+        ),
+        (
+            lambda: describing_function([forced_record("a"), Record(*(forced_record().time,) * 3, name="c")]),
+            r"^c: the record has no forcing signal 1$",
+        ),
+        (
+            lambda: describing_function([forced_record()], [[2 * np.pi / 40 * 3], [2 * np.pi / 40 * 3]]),
+            r"^two forcing lines fall on the same DFT bin of the window \(sets must interleave\)$",
+        ),
+    ],
+)
+def test_describing_function_refusals(call, shown):
+    with pytest.raises(ConfigError, match=shown):
+        call()
+
+
+def test_records_whose_sample_times_differ_by_a_millionth_are_one_task():
+    df = describing_function([forced_record("a"), forced_record("b", dt=0.01 * (1 + 0.9e-6))])
+    assert df.n_records == 2 and df.values == pytest.approx(np.full(2, 0.05), rel=1e-6)
