@@ -299,3 +299,29 @@ def test_describing_function_refusals(call, shown):
 def test_records_whose_sample_times_differ_by_a_millionth_are_one_task():
     df = describing_function([forced_record("a"), forced_record("b", dt=0.01 * (1 + 0.9e-6))])
     assert df.n_records == 2 and df.values == pytest.approx(np.full(2, 0.05), rel=1e-6)
+
+
+def test_a_first_order_pilot_predicts_its_ramp_response_exactly():
+    # K/(T s + 1) driven by e = a t from rest: y = K a (t - T + T e^{-t/T}); then delayed by τ.
+    # The first-order hold is exact for an input linear between samples.
+    t = np.arange(0.0, 4.0, 0.01)
+    kp, t1, tau, a = 2.0, 0.3, 0.25, 1.5
+    u = predict(PilotModel.parse("P-1O-TD"), {"Kp": kp, "T1": t1, "tau": tau}, t, a * t)
+    s = np.clip(t - tau, 0.0, None)
+    want = np.where(t >= tau, kp * a * (s - t1 + t1 * np.exp(-s / t1)), 0.0)
+    np.testing.assert_allclose(u, want, rtol=0, atol=1e-9)
+
+
+def test_identify_uses_the_starts_it_is_given():
+    record = forced_record()
+    df = describing_function([record])
+    result, _ = identify([record], df, PilotModel.parse("P-TD"), n_starts=1)
+    assert result.n_starts == 1
+    assert result.params["Kp"] == pytest.approx(0.05, rel=1e-6)
+
+
+def test_lines_of_a_small_spectrum_and_integer_frequencies_in_messages():
+    bins, fraction = leakage(np.array([0.0, 0.5, 0.0, 0.25j]))  # amplitudes below 1 are lines too
+    assert bins.tolist() == [1, 3] and fraction == 0.0
+    with pytest.raises(ConfigError, match=r"got \[0\.0\]$"):
+        line_bins([0], Window(0, 1000, 0, 0.01))  # an integer frequency is shown as a number of rad/s
