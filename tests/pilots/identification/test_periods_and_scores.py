@@ -325,3 +325,11 @@ def test_lines_of_a_small_spectrum_and_integer_frequencies_in_messages():
     assert bins.tolist() == [1, 3] and fraction == 0.0
     with pytest.raises(ConfigError, match=r"got \[0\.0\]$"):
         line_bins([0], Window(0, 1000, 0, 0.01))  # an integer frequency is shown as a number of rad/s
+
+
+def test_a_finely_sampled_period_between_two_lags_is_the_nearer_lag():
+    # a sine of 40000.7 samples: lags 40000 (0.7 off) and 40001 (0.3 off) both repeat it to
+    # 1e-8 of its power; the nearer, 40001, is the period, found at the last lag looked at
+    # (2/3 of 60002 samples is 40001)
+    x = np.sin(2 * np.pi * np.arange(60002) / 40000.7)
+    assert signal_period(x) == 40001
