@@ -333,3 +333,67 @@ def test_a_finely_sampled_period_between_two_lags_is_the_nearer_lag():
     # (2/3 of 60002 samples is 40001)
     x = np.sin(2 * np.pi * np.arange(60002) / 40000.7)
     assert signal_period(x) == 40001
+
+
+def test_a_record_measures_every_column_against_time():
+    with pytest.raises(ConfigError, match=r"^run\.csv: e has 99 samples, time has 100$"):
+        Record(T, T[:-1], T[:-1], name="run.csv", labels=("t", "e", "u"))
+    with pytest.raises(ConfigError, match="equal steps"):
+        Record(np.zeros(100), T, T)  # a time that does not rise
+
+
+def test_find_window_periods_of_one_and_none():
+    r = Record(np.arange(1000) * 0.01 + 5.0, np.zeros(1000), np.zeros(1000))
+    assert find_window(r, 1).start == 1  # 1000 one-sample periods, the first is run-in
+    with pytest.raises(ConfigError, match="shorter than one common period"):
+        find_window(r, 0)
+    assert find_window(r, 300, window_s=(6.0, 9.0)).start_s == pytest.approx(6.0)  # on the record's time
+
+
+def test_describing_function_takes_its_window_run_in_and_lines_as_given():
+    r = forced_record()  # 80 s: two 40-s periods of its forcing
+    assert describing_function([r]).window.start == 4000  # one period of run-in by default
+    assert describing_function([r], skip_periods=0).window.start == 0
+    given = describing_function([r], window_s=(20.0, 60.0)).window
+    assert (given.start, given.length) == (2000, 4000)
+    assert describing_function([r], neighbours=1).n_records == 1  # one neighbour is enough
+    lines = [[2 * np.pi / 40.0 * 3, 2 * np.pi / 40.0 * 7]]
+    assert describing_function([r], lines).frequencies.tolist() == pytest.approx(lines[0])
+
+
+@pytest.mark.parametrize(
+    "frequencies, window_s, shown",
+    [
+        ([[0.1], [0.2], [0.3]], None, r"^at most 2 forcing sets \(target, disturbance\), got 3$"),
+        (
+            [[2 * np.pi / 40.0 * 3], []],
+            None,
+            r"^no forcing lines: every forcing set needs at least one frequency$",
+        ),
+        (
+            [[1.0, math.sqrt(2)]],
+            None,
+            r"^forcing frequencies 1, 1\.41421 rad/s have no common period within the record \(80 s\)",
+        ),
+    ],
+)
+def test_given_lines_that_cannot_be_measured_are_refused(frequencies, window_s, shown):
+    with pytest.raises(ConfigError, match=shown):
+        describing_function([forced_record()], frequencies, window_s=window_s)
+
+
+def test_forcing_signals_that_cannot_be_measured_are_refused():
+    t = forced_record().time
+    with pytest.raises(
+        ConfigError, match=r"^no forcing lines: give the forcing frequencies or a forcing signal$"
+    ):
+        describing_function([Record(t, t, t)])
+    flat = np.where(t < 40.0, 0.0, np.sin(t))  # constant over the first 40 s
+    with pytest.raises(ConfigError, match=r"^no forcing lines: forcing is constant in the window$"):
+        describing_function([Record(t, flat + 1.0, flat, (flat,))], window_s=(0.0, 40.0))
+    with pytest.raises(
+        ConfigError,
+        match=r"^non-periodic window: 0\.\d+ of the power of forcing is off its lines in the window 0\.\.33\.3 s; "
+        r"choose --window of a whole number of periods$",
+    ):
+        describing_function([forced_record()], window_s=(0.0, 33.3))
