@@ -399,12 +399,11 @@ def test_forcing_signals_that_cannot_be_measured_are_refused():
         describing_function([forced_record()], window_s=(0.0, 33.3))
 
 
-@pytest.mark.parametrize(
-    "sigma, low, high", [(0.0, 1.0, 1.0), (np.sqrt(1e4 / 4000), 0.2, 0.8), (5.0, 0.0, 0.0)]
-)
+@pytest.mark.parametrize("sigma, low, high", [(0.0, 1.0, 1.0), (0.3, 0.9, 0.99), (5.0, 0.0, 0.0)])
 def test_coherence_falls_from_one_to_zero_as_the_remnant_grows(sigma, low, high):
     # lines of 0.05 × unit sines over a 4000-sample window: |U_k|² = (0.05 × 4000/2)² = 1e4;
-    # white remnant of variance σ² has E|N_k|² = 4000 σ² in every bin (estimated from 8 bins)
+    # white remnant of variance σ² has E|N_k|² = 4000 σ² in every bin (estimated from 8 bins):
+    # coherence 1 - 4000 σ²/1e4 = 0.964 at σ = 0.3, and below 0 (shown as 0) at σ = 5
     r = forced_record()
     noisy = Record(
         r.time, r.error, r.output + sigma * np.random.default_rng(3).standard_normal(r.time.size), r.forcing
