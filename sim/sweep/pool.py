@@ -178,7 +178,10 @@ class LocalPool:
     def _send(worker: _Worker, tasks: list[SweepTask]) -> None:
         worker.tasks += tasks
         worker.queued += 1
-        worker.conn.send(tasks)
+        try:
+            worker.conn.send(tasks)
+        except OSError:  # it died before the client noticed (BrokenPipeError): the batch stays
+            pass  # queued; poll() sees the death and hands its runs to the replacement
 
     def poll(self, timeout: float | None) -> list[Row]:
         """Rows of finished runs (waiting at most ``timeout`` s for the first)."""

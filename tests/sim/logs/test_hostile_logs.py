@@ -278,7 +278,7 @@ def test_a_sweep_resumed_on_a_bomb_baseline_notes_it_within_the_limit(zstd_bomb,
     (out / "runs" / f"{pade2}.mcap").unlink()  # flown again, against the stored baseline
     log = out / "runs" / f"{baseline}.mcap"
     log.write_bytes(with_chunk(log.read_bytes(), 0, zstd_bomb, 3 * GIB))
-    res = bounded_pitl(*sweep, "--out", out, "--resume", cwd=tmp_path)
+    res = bounded_pitl(*sweep, "--out", out, "--resume", "--predict", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert f"baseline log {baseline}.mcap unreadable" in (out / "summary.csv").read_text()
     assert f"{log}: refused: chunk 1 (at byte" in (out / "min_order.csv").read_text()
