@@ -327,12 +327,12 @@ def test_lines_of_a_small_spectrum_and_integer_frequencies_in_messages():
         line_bins([0], Window(0, 1000, 0, 0.01))  # an integer frequency is shown as a number of rad/s
 
 
-def test_a_finely_sampled_period_between_two_lags_is_the_nearer_lag():
-    # a sine of 40000.7 samples: lags 40000 (0.7 off) and 40001 (0.3 off) both repeat it to
-    # 1e-8 of its power; the nearer, 40001, is the period, found at the last lag looked at
-    # (2/3 of 60002 samples is 40001)
-    x = np.sin(2 * np.pi * np.arange(60002) / 40000.7)
-    assert signal_period(x) == 40001
+@pytest.mark.parametrize("n, period", [(90003, 60001), (90002, 60001), (90001, 60000)])
+def test_a_finely_sampled_period_between_two_lags_is_the_nearer_lag_up_to_two_thirds(n, period):
+    # a sine of 60000.7 samples: lags 60000 (0.7 off) and 60001 (0.3 off) both repeat it to
+    # 1e-8 of its power, and 60002 does not; the nearer, 60001, is the period when 2/3 of the
+    # record reaches it (90003 and 90002 samples), else the last lag looked at, 60000
+    assert signal_period(np.sin(2 * np.pi * np.arange(n) / 60000.7)) == period
 
 
 def test_a_record_measures_every_column_against_time():
