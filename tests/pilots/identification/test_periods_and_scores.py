@@ -415,3 +415,37 @@ def test_coherence_falls_from_one_to_zero_as_the_remnant_grows(sigma, low, high)
         assert np.all((expected / 2 < df.remnant_power) & (df.remnant_power < 2 * expected)), df.remnant_power
     else:
         assert np.all(df.remnant_power < 1e-20)
+
+
+@pytest.mark.parametrize(
+    "text, options, shown",
+    [
+        # the kinds of docs/pilots.md, in its order
+        (
+            "PID",
+            {},
+            "--model must be a pilot kind, optionally with +nms (P-TD, PD-TD, PD-1O-TD, P-1O-TD, "
+            "PD-2O-TD, crossover, precision), got 'PID'",
+        ),
+        ("P-TD", {"free": ["wnm"]}, "model P-TD has no parameter 'wnm'; parameters: Kp, tau"),
+        (
+            "P-TD",
+            {"fixed": {"element": "gain"}},
+            "model P-TD has no parameter 'element'; parameters: Kp, tau",
+        ),
+        (
+            "crossover",
+            {},
+            "model crossover needs its element fixed: --fix element=gain|rate|acceleration|short_period",
+        ),
+    ],
+)
+def test_a_model_that_cannot_be_fitted_is_refused_in_its_words(text, options, shown):
+    with pytest.raises(ConfigError) as caught:
+        PilotModel.parse(text, **options)
+    assert str(caught.value) == shown
+
+
+def test_a_crossover_model_with_its_element_fixed_fits_gain_and_delay():
+    model = PilotModel.parse("crossover", fixed={"element": "rate"})
+    assert model.free == ("Kp", "tau") and model.fixed["element"] == "rate"
