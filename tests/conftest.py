@@ -323,7 +323,14 @@ def free_port() -> Callable[[], int]:
     return find_free_port
 
 
-def wait_until_listening(port: int, process: subprocess.Popen, timeout: float = 20.0) -> None:
+PROCESS_WAIT_S = 120.0
+"""Longest a test waits for a process it asked to end to end, or for a server to listen: generous,
+because a CI machine may be ~3× slower than a developer's and busy (a 20-s wait for a Rerun sink
+to end after SIGINT failed once with both cores loaded); a passing test waits only as long as the
+process takes."""
+
+
+def wait_until_listening(port: int, process: subprocess.Popen, timeout: float = PROCESS_WAIT_S) -> None:
     """Return once something accepts connections on 127.0.0.1:``port``.
 
     Fails the test if ``process`` (the one meant to listen) ends first or ``timeout`` s pass.
@@ -352,7 +359,7 @@ def wait_until_listening(port: int, process: subprocess.Popen, timeout: float = 
 
 @pytest.fixture
 def listening() -> Callable[..., None]:
-    """:func:`wait_until_listening`: ``listening(port, process, timeout=20.0)``."""
+    """:func:`wait_until_listening`: ``listening(port, process, timeout=PROCESS_WAIT_S)``."""
     return wait_until_listening
 
 

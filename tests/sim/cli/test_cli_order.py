@@ -13,6 +13,8 @@ import time
 
 import pytest
 
+from tests.conftest import PROCESS_WAIT_S
+
 PAPER_ARGS = ["order", "--num", "10", "--den", "0.4", "1", "--tau", "0.5", "--delta", "0.002"]
 
 
@@ -151,7 +153,7 @@ def _order_on_a_terminal(pitl_script, args):
             break
         seen += chunk
     out = proc.stdout.read().decode()
-    proc.wait(timeout=30)
+    proc.wait(timeout=PROCESS_WAIT_S)
     os.close(master)
     return out, seen.decode(errors="replace")
 

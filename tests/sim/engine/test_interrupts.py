@@ -24,6 +24,7 @@ from sim.engine.run import InterruptedAfterRun, run
 from sim.engine.spec import RunSpec
 from sim.logs.recorder import McapRecorder
 from sim.logs.run_log import TruncatedLogWarning, load_run
+from tests.conftest import PROCESS_WAIT_S
 
 # Runs `pitl run` in-process (sim.cli.main, the console script's own entry) once per line
 # of stdin, so that runs after the first start in ~15 ms and many signals fit in seconds.
@@ -76,7 +77,7 @@ class Driver:
 
     def close(self) -> None:
         self.proc.stdin.close()
-        self.proc.wait(timeout=30)
+        self.proc.wait(timeout=PROCESS_WAIT_S)
 
 
 def outcome(code: str, out: Path, duration: float) -> str:

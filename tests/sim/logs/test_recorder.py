@@ -28,6 +28,7 @@ from sim.logs.encoding import (
 )
 from sim.logs.recorder import McapRecorder, run_logged
 from sim.logs.run_log import TruncatedLogWarning, load_run
+from tests.conftest import PROCESS_WAIT_S
 
 
 @pytest.fixture(scope="module")
@@ -223,7 +224,7 @@ def test_sigkill_loses_at_most_a_second(tmp_path, pitl, repo_root):
         last = _read_until(proc, 10.0)
         time.sleep(0.02)
         proc.kill()
-        proc.wait(timeout=30)
+        proc.wait(timeout=PROCESS_WAIT_S)
     finally:
         proc.kill()
         proc.stdout.close()

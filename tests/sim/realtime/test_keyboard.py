@@ -18,6 +18,7 @@ from replay_helpers import wait_for_log
 
 from sim.logs.run_log import load_run
 from sim.realtime.devices import KEY_STEP
+from tests.conftest import PROCESS_WAIT_S
 
 
 @pytest.mark.jsbsim
@@ -34,7 +35,7 @@ def test_keys_typed_on_a_terminal_move_the_stick(tmp_path: Path, pitl_script) ->
         os.write(master, b"sss")  # three presses: pulled back 0.3
         wait_for_log(log_path, lambda log: np.isclose(log.signals["pilot_state_0"][-1], 3 * KEY_STEP), proc)
         os.write(master, b"\x1b[A")  # one up arrow: 0.2
-        out, err = proc.communicate(timeout=30)
+        out, err = proc.communicate(timeout=PROCESS_WAIT_S)
     finally:
         os.close(master)
     assert proc.returncode == 0, err

@@ -27,6 +27,7 @@ from sim.logs.recorder import McapRecorder
 from sim.logs.run_log import load_run
 from sim.realtime.live import LIVE_FLUSH_S, LiveRecorder, LiveStream, open_stream, parse_live
 from sim.realtime.session import fly
+from tests.conftest import PROCESS_WAIT_S
 
 
 @pytest.fixture
@@ -43,7 +44,7 @@ def grpc_sink(tmp_path: Path, rerun_cli, free_port, listening):
     def finish() -> Path:
         wait_until_written(rrd)
         proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=20)
+        proc.wait(timeout=PROCESS_WAIT_S)
         return rrd
 
     yield f"rerun+http://127.0.0.1:{port}/proxy", finish, proc

@@ -26,6 +26,7 @@ from sim.realtime.devices import ReplayDevice, apply_keys, parse_device
 from sim.realtime.pilot import StickMapping
 from sim.realtime.recorder import REALTIME_TOPIC, read_lateness
 from sim.realtime.session import fly
+from tests.conftest import PROCESS_WAIT_S
 
 
 def test_stick_mapping_closed_form() -> None:
@@ -169,7 +170,7 @@ def test_sigint_ends_a_paced_flight_interrupted_with_a_finished_log(tmp_path: Pa
     log_path = tmp_path / "pitch_sum_of_sines_c172p_human.mcap"
     wait_for_log(log_path, lambda log: log.signals["time"][-1] >= 0.5, proc)  # half a second flown
     proc.send_signal(signal.SIGINT)
-    _out, err = proc.communicate(timeout=30)
+    _out, err = proc.communicate(timeout=PROCESS_WAIT_S)
     assert proc.returncode == 130, err
     log = load_run(log_path)
     assert log.complete and log.status == "interrupted"

@@ -26,6 +26,7 @@ from playwright.sync_api import sync_playwright
 from sim.engine.run import run
 from sim.engine.spec import RunSpec
 from sim.review.recording import PALETTE
+from tests.conftest import PROCESS_WAIT_S
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 LIMIT_S = 180.0
@@ -118,9 +119,9 @@ def test_web_viewer_draws_a_live_flight(
     finally:
         if flight is not None:
             flight.terminate()
-            flight.communicate(timeout=30)
+            flight.communicate(timeout=PROCESS_WAIT_S)
         server.terminate()
-        server.wait(timeout=20)
+        server.wait(timeout=PROCESS_WAIT_S)
     assert min(drawn.values()) > ENOUGH_PIXELS, f"after {LIMIT_S:g} s the plots had {drawn} pixels"
     if os.environ.get("PITL_SAVE_SCREENSHOT") == "1":
         shutil.copy(png, repo_root / "docs" / "live.png")

@@ -20,6 +20,7 @@ import pytest
 from pilots.errors import SweepError
 from sim.sweep.grid import build_points, parse_grid
 from sim.sweep.summary import SummaryWriter, columns, read_rows
+from tests.conftest import PROCESS_WAIT_S
 
 SHORT = ["pitch_step", "--orders", "1-2", "--taus", "0.2", "--duration", "0.2"]
 
@@ -209,7 +210,7 @@ def test_locked_folder_kill9_parent_takes_workers_and_resume_runs_each_once(
         assert before < 8  # the slow runs (slow=1) are still flying
         os.kill(proc.pid, signal.SIGKILL)  # the parent only: not its process group
         proc.wait(timeout=10)
-        _, alive = psutil.wait_procs(workers, timeout=5)
+        _, alive = psutil.wait_procs(workers, timeout=PROCESS_WAIT_S)
         assert not alive, [p.cmdline() for p in alive]
     finally:
         if proc.poll() is None:
