@@ -28,6 +28,8 @@ from sim.review.viewer_address import ViewerAddress
 
 PROBE_TIMEOUT_S = 3.0
 """Seconds :func:`probe_viewer` waits for a TCP connection."""
+CONNECT_TIMEOUT_S = 60.0
+"""Seconds :func:`connect` waits for rerun's connect to a viewer that answered the probe."""
 CLOSE_TIMEOUT_S = 3.0
 """Seconds :func:`close_stream` waits for the stream to be delivered and closed."""
 FLUSH_SLICE_S = 0.1
@@ -82,18 +84,26 @@ def probe_viewer(address: ViewerAddress, flag: str, instead: str, timeout: float
         )
 
 
-def connect(stream: Any, url: str, timeout: float = CLOSE_TIMEOUT_S) -> None:
-    """``stream.connect_grpc(url)``, waited for interruptibly and at most ``timeout`` s.
+def connect(stream: Any, url: str, timeout: float = CONNECT_TIMEOUT_S) -> None:
+    """``stream.connect_grpc(url)``, waited for interruptibly until it is done (at most ``timeout`` s).
 
-    rerun's connect blocks in native code while it reaches the server (~5 s for one that is
-    gone); a signal meanwhile raises here. Rows logged before it is done are buffered.
+    rerun's connect blocks in native code while it reaches the server; a signal meanwhile raises
+    here. It is waited for to the end: a connect still under way when the stream is closed would
+    attach its sink afterwards and hold the viewer's connection open (a busy machine took more
+    than the 3 s once waited here, and a ``rerun --save`` sink then never ended).
 
     Parameters
     ----------
     stream : rerun.RecordingStream
     url : str
-        A viewer's gRPC address.
+        A viewer's gRPC address (one that :func:`probe_viewer` found answering).
     timeout : float
+        Seconds after which a connect that has not finished is refused.
+
+    Raises
+    ------
+    ConfigError
+        The connect did not finish within ``timeout`` s.
     """
     done = threading.Event()
 
@@ -104,7 +114,8 @@ def connect(stream: Any, url: str, timeout: float = CLOSE_TIMEOUT_S) -> None:
             done.set()
 
     threading.Thread(target=run, name="pitl-rerun-connect", daemon=True).start()
-    done.wait(timeout)
+    if not done.wait(timeout):
+        raise ConfigError(f"{url}: the viewer answered but the connection was not made within {timeout:g} s")
 
 
 def flush_within(stream: Any, seconds: float) -> bool:
@@ -156,4 +167,4 @@ def close_stream(stream: Any, timeout: float = CLOSE_TIMEOUT_S) -> bool:
     return delivered and closed
 
 
-__all__ = ["CLOSE_TIMEOUT_S", "close_stream", "connect", "flush_within", "probe_viewer"]
+__all__ = ["CLOSE_TIMEOUT_S", "CONNECT_TIMEOUT_S", "close_stream", "connect", "flush_within", "probe_viewer"]
