@@ -20,6 +20,16 @@ lines interpolated from the line estimates):
 The coherence at a line is the fraction of the output power there that the linear response
 to the error explains, :math:`\gamma_k^2 = 1 - \sigma_{N,k}^2 / \overline{|U_{rk}|^2}`
 (1 without remnant).
+
+Without given frequencies the lines and the window come from the forcing signals. A signal's
+period is the first lag at which it repeats (:func:`signal_period`): its mean-square difference
+from itself shifted is below :data:`PERIOD_MATCH`, over compared samples that hold the signal
+(a lag at which they are zero, 0/0, is not a match). A signal that does not repeat within the
+record must be periodic over the whole of it (:func:`forcing_period`). A window is periodic for a
+forcing signal if its DFT has lines (bins above :data:`LINE_THRESHOLD` of the largest) in at
+most :data:`LINE_SHARE` of its bins and at most :data:`LEAKAGE_LIMIT` of the power off them
+(:func:`leakage`): a broadband window (noise, or a sum of sines cut off its period, whose
+leakage fills every bin) has no lines and all of its power off them; it is never leak-free.
 """
 
 from __future__ import annotations
@@ -38,8 +48,15 @@ LINE_THRESHOLD = 1e-3
 """A bin of a forcing signal's DFT is a forcing line if its amplitude exceeds this times the largest."""
 LEAKAGE_LIMIT = 1e-6
 """A forcing signal is periodic over a window if at most this fraction of its power leaks off its lines."""
+LINE_SHARE = 0.5
+"""At most this share of a window's bins (DC excluded) are lines: a DFT above the line threshold in
+more is broadband (noise, or a signal cut off its period, whose leakage spreads over every bin)."""
 PERIOD_MATCH = 1e-8
 """Relative mean-square difference below which a signal repeats after a lag (its period)."""
+COMPARED_ENERGY = 1e-4
+"""A lag is compared only if the samples compared hold more than this fraction of the signal's
+energy: a signal that is zero there would match itself (0/0), and below it the FFT's round-off in
+the correlation (~1e-16 of the energy) is no longer small beside :data:`PERIOD_MATCH` of theirs."""
 SET_NAMES = ("target", "disturbance")
 """Names of the first and second forcing set."""
 
@@ -208,7 +225,9 @@ def signal_period(signal: np.ndarray) -> int | None:
 
     The smallest lag L (past the signal's first decorrelation, at most 2/3 of the record)
     at which the signal repeats: its mean-square difference from itself shifted by L is
-    below :data:`PERIOD_MATCH` of its mean square.
+    below :data:`PERIOD_MATCH` of its mean square, over samples that hold more than
+    :data:`COMPARED_ENERGY` of the signal's energy (a lag at which the compared samples are
+    zero, 0/0, is no match). Of a run of matching lags, the one that matches best.
 
     Parameters
     ----------
@@ -231,8 +250,9 @@ def signal_period(signal: np.ndarray) -> int | None:
     corr = np.fft.irfft(spectrum * np.conj(spectrum), nfft)[:n]  # corr[L] = Σ x[i+L] x[i]
     lags = np.arange(n)
     both = energy[n - lags] + (energy[n] - energy[lags])  # Σ_{i<n-L} x[i]² + Σ_{i>=L} x[i]²
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rel = (both - 2 * corr) / both
+    compared = both > COMPARED_ENERGY * both[0]
+    rel = np.full(n, np.nan)  # NaN: not compared, neither apart nor a match
+    rel[compared] = (both[compared] - 2 * corr[compared]) / both[compared]
     limit = (2 * n) // 3
     apart = np.flatnonzero(rel[1 : limit + 1] > 0.1)
     if apart.size == 0:
@@ -258,14 +278,18 @@ def leakage(spectrum: np.ndarray) -> tuple[np.ndarray, float]:
     Returns
     -------
     bins : ndarray of int
-        Bins (1 .. below Nyquist) whose amplitude exceeds :data:`LINE_THRESHOLD` of the largest.
+        Bins (DC excluded) whose amplitude exceeds :data:`LINE_THRESHOLD` of the largest; none
+        if they are more than :data:`LINE_SHARE` of the bins (a broadband spectrum has no lines).
     fraction : float
-        Power outside those bins (DC excluded) over the total.
+        Power outside those bins (DC excluded) over the total: 1 for a broadband spectrum,
+        0 for one with no power but at DC.
     """
     amp = np.abs(spectrum[1:])
     if amp.size == 0 or amp.max() <= 0:
         return np.zeros(0, dtype=int), 0.0
     on = amp > LINE_THRESHOLD * amp.max()
+    if np.count_nonzero(on) > LINE_SHARE * amp.size:
+        return np.zeros(0, dtype=int), 1.0
     power = amp**2
     return np.flatnonzero(on) + 1, float(power[~on].sum() / power.sum())
 

@@ -321,7 +321,7 @@ def test_identify_uses_the_starts_it_is_given():
 
 
 def test_lines_of_a_small_spectrum_and_integer_frequencies_in_messages():
-    bins, fraction = leakage(np.array([0.0, 0.5, 0.0, 0.25j]))  # amplitudes below 1 are lines too
+    bins, fraction = leakage(np.array([0.0, 0.5, 0.0, 0.25j, 0.0]))  # amplitudes below 1 are lines too
     assert bins.tolist() == [1, 3] and fraction == 0.0
     with pytest.raises(ConfigError, match=r"got \[0\.0\]$"):
         line_bins([0], Window(0, 1000, 0, 0.01))  # an integer frequency is shown as a number of rad/s
