@@ -8,6 +8,7 @@ the note on grid points left out, the legend or the colour bar by τ. Nothing fl
 from __future__ import annotations
 
 import csv
+import itertools
 
 import numpy as np
 import pytest
@@ -192,3 +193,75 @@ def test_min_order_csv_has_the_grid_keys_and_the_predicted_columns(tmp_path):
         assert list(csv.DictReader(f)) == [
             {"Kp": "0.04", "tau": "0.3", "tolerance_deg": "0.1", "min_order": "1", "predicted_order": "7"}
         ]
+
+
+def inches(fig, ax):
+    """(left, right, bottom, top) of ``ax`` in inches from the figure's lower left corner."""
+    width, height = fig.get_size_inches()
+    box = ax.get_position()
+    return box.x0 * width, box.x1 * width, box.y0 * height, box.y1 * height
+
+
+@pytest.mark.parametrize("plot", [plot_heatmap, plot_deviation])
+@pytest.mark.parametrize("n", [1, 2, 5])
+def test_panels_sit_at_the_documented_margins_in_inches(drawn, plot, n):
+    # MARGINS_IN: 0.9 in left, 0.25 in right, 0.45 in top, 0.6 in bottom, 1.1 in between panels,
+    # in a figure 7 in wide and 4.5 in a panel high; a heatmap's colour bar is inside the right margin
+    assert plots.MARGINS_IN == {"left": 0.9, "right": 0.25, "top": 0.45, "bottom": 0.6, "gap": 1.1}
+    fig = drawn(plot, [row(1, 0.3, 0.1 * (k + 1), Kp=str(k)) for k in range(n)])
+    assert tuple(fig.get_size_inches()) == pytest.approx((7.0, 4.5 * n))
+    panels = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+    bars = [ax for ax in fig.axes if ax.get_label() == "<colorbar>"]
+    assert len(panels) == n and len(bars) == (n if plot is plot_heatmap else 0)
+    edges = [inches(fig, ax) for ax in panels]
+    assert all(left == pytest.approx(0.9) for left, _, _, _ in edges)
+    right = max(inches(fig, ax)[1] for ax in fig.axes)
+    assert right == pytest.approx(7.0 - 0.25)
+    assert edges[0][3] == pytest.approx(4.5 * n - 0.45) and edges[-1][2] == pytest.approx(0.6)
+    for upper, lower in itertools.pairwise(edges):
+        assert upper[2] - lower[3] == pytest.approx(1.1)  # the gap between panels
+    height = (4.5 * n - 0.45 - 0.6 - 1.1 * (n - 1)) / n  # what the margins and gaps leave
+    assert all(top - bottom == pytest.approx(height) for _, _, bottom, top in edges)
+    for bar, panel in zip(bars, edges if bars else [], strict=True):  # each bar beside its panel, as high
+        left, _, bottom, top = inches(fig, bar)
+        assert left > panel[1] and (bottom, top) == pytest.approx(panel[2:])
+
+
+def test_the_images_are_100_dpi_7_inches_wide_and_4_5_a_panel_high(tmp_path):
+    # read the PNG's own header (IHDR: width and height, big-endian, after the 8-byte signature)
+    rows = [row(1, 0.3, 0.1, Kp="1"), row(1, 0.3, 0.2, Kp="2")]
+    for plot in (plot_heatmap, plot_deviation):
+        path = tmp_path / f"{plot.__name__}.png"
+        plot(rows, path)
+        header = path.read_bytes()[:24]
+        assert header[:8] == b"\x89PNG\r\n\x1a\n" and header[12:16] == b"IHDR"
+        assert (int.from_bytes(header[16:20], "big"), int.from_bytes(header[20:24], "big")) == (700, 900)
+
+
+def test_the_heatmap_fills_its_panel_and_floors_its_colours_at_1e_12_deg(drawn):
+    fig = drawn(plot_heatmap, [row(1, 0.1, 1e-15), row(2, 0.1, 0.5), row(1, 0.2, 0.01), row(2, 0.2, 0.02)])
+    ax = fig.axes[0]
+    (image,) = ax.images
+    assert ax.get_aspect() == "auto"  # cells stretched to the panel, not square
+    assert image.get_cmap().name == "viridis"
+    assert (image.norm.vmin, image.norm.vmax) == (1e-12, 0.5)  # a deviation below 1e-12 deg: the floor
+    assert np.ma.filled(image.get_array(), np.nan)[0, 0] == 1e-15  # drawn, at the floor's colour
+
+
+def test_the_deviation_plot_styles(drawn):
+    fig = drawn(plot_deviation, [row(1, 0.1, 0.05), row(2, 0.1, 0.001)])
+    (ax,) = fig.axes
+    (line,) = ax.get_lines()
+    assert line.get_marker() == "o"
+    assert [t.get_fontsize() for t in ax.get_legend().get_texts()] == [8.0]
+    ticks = [*ax.xaxis.get_major_ticks(), *ax.yaxis.get_major_ticks(), *ax.yaxis.get_minor_ticks()]
+    assert ax.yaxis.get_minor_ticks()  # the log axis has minor ticks: their grid lines are drawn too
+    assert all(t.gridline.get_visible() and t.gridline.get_alpha() == 0.3 for t in ticks)
+    taus = [round(0.05 * (k + 1), 2) for k in range(MAX_LEGEND + 1)]
+    fig = drawn(plot_deviation, [row(o, tau, 0.1 / o) for tau in taus for o in (1, 2)])
+    ax = fig.axes[0]
+    (collection,) = [c for c in ax.collections if isinstance(c, LineCollection)]
+    assert collection.get_linewidths().tolist() == [0.8]
+    assert collection.get_cmap().name == "viridis"
+    minor = ax.yaxis.get_minor_ticks()
+    assert minor and all(t.gridline.get_visible() and t.gridline.get_alpha() == 0.3 for t in minor)
