@@ -201,6 +201,10 @@ class PilotSpec:
             raise ConfigTypeError(f"delay must be a DelaySpec, got {self.delay!r}")
         object.__setattr__(self, "params", MappingProxyType(_validated_params(self.kind, self.params)))
 
+    def __reduce__(self) -> tuple[type[PilotSpec], tuple[str, dict[str, object], DelaySpec]]:
+        """Pickled as its constructor's arguments (a read-only mapping does not pickle)."""
+        return (PilotSpec, (self.kind, dict(self.params), self.delay))
+
     def with_delay(self, delay: DelaySpec) -> PilotSpec:
         """The same pilot with another delay.
 

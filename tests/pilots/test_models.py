@@ -128,3 +128,23 @@ def test_bad_parameters_are_named(kind, params, match):
 
 def test_kinds_are_complete():
     assert set(KINDS) == {"P-TD", "PD-TD", "PD-1O-TD", "P-1O-TD", "PD-2O-TD", "crossover", "precision"}
+
+
+@pytest.mark.parametrize(
+    ("kind", "params"),
+    [
+        ("P-TD", {"Kp": 0.04}),
+        ("PD-TD", {"Kp": 2.0, "Tp": 0.5, "Tf": 0.02}),
+        ("PD-2O-TD", {"Kp": 1.0, "Tp": 0.3, "wn": 8.0, "zeta": 0.6}),
+    ],
+)
+def test_a_pilot_spec_survives_pickle(kind, params):
+    """A spec crosses a process boundary (a sweep worker, a command's figure process) whole."""
+    import pickle
+
+    spec = PilotSpec(kind, params, DelaySpec("pade", 0.25, 3, "zoh"))
+    back = pickle.loads(pickle.dumps(spec))
+    assert back == spec
+    assert type(back.params) is type(spec.params)  # still read-only
+    with pytest.raises(TypeError):
+        back.params["Kp"] = 1.0  # type: ignore[index]
