@@ -116,3 +116,40 @@ def test_min_order_notes_and_agreement():
     assert mins == {"cap": None}
     assert notes == {"cap": "no order in [4, 8] keeps the Level and every number within 1 %"}
     assert set(COMPARED) == KEYS | {"cap"}
+
+
+def agree(a, b):
+    """agrees() on one compared number (the Level the same)."""
+    return agrees({"cap": a, "n_alpha": None, "level": 1}, {"cap": b, "n_alpha": None, "level": 1}, "cap")
+
+
+def test_agreement_of_none_and_of_numbers_near_zero():
+    """Both None agree, one None does not (either side); within 1 % of the exact value;
+    numbers below 1e-9 in magnitude on both sides agree (strictly below: 1e-9 itself is not)."""
+    assert agree(None, None)
+    assert not agree(None, 1.0) and not agree(1.0, None)
+    assert not agree(0.0, 1.0)
+    assert not agree(1e-10, 0.5) and not agree(0.5, 0.0)
+    assert agree(1e-10, 0.0) and agree(-5e-10, 9.9e-10)
+    assert not agree(5e-10, 1e-9) and not agree(1e-9, 0.0)
+    assert not agrees(
+        {"cap": 1.0, "n_alpha": None, "level": 2}, {"cap": 1.0, "n_alpha": None, "level": 1}, "cap"
+    )
+    with pytest.raises(TypeError) as e:
+        agree("1.0", 1.0)
+    assert str(e.value) == "not a number: '1.0'"
+
+
+def test_evaluate_defaults_and_its_note():
+    """Default: category A, no FCS delay (the short-period form never reaches -180 deg), no
+    CAP, orders 1, 2, 4, 8. An order list that is never enough gets its note under
+    min_order_note; one that is, none."""
+    r = evaluate(loes_plant())
+    assert list(r["orders"]) == ["1", "2", "4", "8"]
+    assert r["exact"]["bandwidth"]["w_180_rad_s"] is None
+    assert r["exact"]["neal_smith"]["bandwidth_rad_s"] == 3.5
+    assert "cap" not in r["exact"] and "min_order_note" not in r
+    # Padé-1 misses τ_e = 0.1 by 2.5 % (the [1/1] phase lag, 2 atan(ωτ/2) < ωτ)
+    r = evaluate(loes_plant(), orders=[1], fcs_delay=0.1)
+    assert r["min_order"]["loes"] is None
+    assert r["min_order_note"]["loes"] == "no order in [1] keeps the Level and every number within 1 %"
