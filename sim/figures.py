@@ -34,6 +34,45 @@ def new_figure(**kwargs: Any) -> Figure:
     return fig
 
 
+def place_axes(
+    fig: Figure,
+    *,
+    left: float = 0.9,
+    right: float = 0.25,
+    top: float = 0.45,
+    bottom: float = 0.6,
+    hgap: float = 0.5,
+    wgap: float = 0.9,
+) -> None:
+    """Place a figure's grid of axes with fixed margins and gaps, given in inches.
+
+    Fixed, because a tight or constrained layout draws the figure once more to measure its
+    text: about as long as the draw itself, the largest part of a figure's cost. The defaults
+    leave room for tick labels, an axis label on the left and below, and a title above.
+
+    Parameters
+    ----------
+    fig : Figure
+        A figure whose axes come from one grid (``fig.subplots``).
+    left, right, top, bottom : float
+        Margins in inches.
+    hgap, wgap : float
+        Gaps between rows and between columns of axes, in inches.
+    """
+    width, height = fig.get_size_inches()
+    rows, cols = (fig.axes[0].get_subplotspec().get_gridspec().get_geometry()) if fig.axes else (1, 1)
+    panel_h = (height - top - bottom - hgap * (rows - 1)) / rows
+    panel_w = (width - left - right - wgap * (cols - 1)) / cols
+    fig.subplots_adjust(
+        left=left / width,
+        right=1 - right / width,
+        top=1 - top / height,
+        bottom=bottom / height,
+        hspace=hgap / panel_h,
+        wspace=wgap / panel_w,
+    )
+
+
 def save_figure(fig: Figure, path: str | os.PathLike[str], **kwargs: Any) -> Path:
     """Write ``fig`` to ``path`` atomically: a complete image or none (the old one, if any, stays).
 

@@ -94,10 +94,17 @@ def _setup(args: argparse.Namespace) -> tuple[PilotSpec, object, str, dict]:
         "elevator_sign": model.elevator_sign,
         "poles": [[float(p.real), float(p.imag)] for p in model.poles],
     }
-    return spec, model.loop_plant(), run_spec.name, info
+    return spec, as_plant(model.loop_matrices()), run_spec.name, info  # no python-control to import
 
 
 def handle(args: argparse.Namespace) -> int:
+    from sim.side_process import figure_process
+
+    with figure_process(not args.no_plots) as figures:  # matplotlib loads while the loops are worked out
+        return _handle(args, figures)
+
+
+def _handle(args: argparse.Namespace, figures) -> int:
     orders = args.orders
     spec, plant, name, plant_info = _setup(args)
     tuning = None
@@ -108,7 +115,10 @@ def handle(args: argparse.Namespace) -> int:
     warnings = _warnings(result, tuning)
     for line in warnings:
         print(f"warning: {line}", file=sys.stderr)
-    plots = [] if args.no_plots else plot_loops(spec, plant, result, writable_dir(args.out), name)
+    plots = []
+    if figures is not None:  # the curves are worked out here, drawn there
+        curves = loop_curves(spec, plant, result, name)
+        plots = figures.submit(draw_loops, *curves, writable_dir(args.out), name).result()
     if args.json:
         data = result.to_dict()
         data["pilot"] = {"kind": spec.kind, "params": dict(spec.params), "tau": spec.delay.tau}
@@ -239,10 +249,12 @@ def _json_safe(value):
     return value
 
 
-def plot_loops(spec: PilotSpec, plant, result: LoopAnalysis, out: Path, name: str) -> list[Path]:
-    """Bode, Nyquist and Nichols PNGs of the exact-delay loop and every Padé order."""
-    from sim.figures import new_figure, save_figure
+def loop_curves(spec: PilotSpec, plant, result: LoopAnalysis, name: str) -> tuple[np.ndarray, list, str]:
+    """The exact-delay loop's and every Padé order's frequency responses, for :func:`draw_loops`.
 
+    Returns (ω, one (label, |L| in dB, phase in deg, L(jω)) per loop, the plots' title): plain
+    arrays, which go to the figure process.
+    """
     freqs = [f for f in (result.exact.crossover_rad_s, result.exact.pio_freq_rad_s) if f]
     lo = min(freqs) / 30 if freqs else 1e-2
     hi = max(freqs) * 10 if freqs else 1e2
@@ -260,6 +272,13 @@ def plot_loops(spec: PilotSpec, plant, result: LoopAnalysis, out: Path, name: st
         for label, loop in loops
     ]
     title = f"{name}: {spec.kind}, τ = {spec.delay.tau:g} s, exact delay vs Padé"
+    return w, curves, title
+
+
+def draw_loops(w: np.ndarray, curves: list, title: str, out: Path, name: str) -> list[Path]:
+    """The Bode, Nyquist and Nichols PNGs of :func:`loop_curves`' curves, in ``out``."""
+    from sim.figures import new_figure, place_axes, save_figure
+
     paths = []
 
     def figure(size):
@@ -276,7 +295,7 @@ def plot_loops(spec: PilotSpec, plant, result: LoopAnalysis, out: Path, name: st
         ax.set_title(title, fontsize=9)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-        fig.tight_layout()
+        place_axes(fig, left=0.8, right=0.2, top=0.35, bottom=0.55)
         paths.append(out / f"{name}_{suffix}.png")
         save_figure(fig, paths[-1])
 
@@ -295,7 +314,7 @@ def plot_loops(spec: PilotSpec, plant, result: LoopAnalysis, out: Path, name: st
     ax2.set_xlabel("ω (rad/s)")
     for ax in (ax1, ax2):
         ax.grid(alpha=0.3, which="both")
-    fig.tight_layout()
+    place_axes(fig, left=0.8, right=0.2, top=0.4, bottom=0.55, hgap=0.2)
     paths.append(out / f"{name}_bode.png")
     save_figure(fig, paths[-1])
 

@@ -92,12 +92,15 @@ def handle(args: argparse.Namespace) -> int:
         fcs = args.fcs_delay if args.fcs_delay else 0.1
         print(usage_checked(catalogue_report, fcs, args.orders))
         return 0
-    result, plant, name = _compute(args)
-    plots = []
-    if not args.no_plots:
-        from sim.studies.hq import plot_hq
+    from sim.side_process import figure_process
 
-        plots = plot_hq(result, plant, writable_dir(args.out), name)
+    with figure_process(not args.no_plots) as figures:  # matplotlib loads while the numbers are worked out
+        result, plant, name = _compute(args)
+        plots = []
+        if figures is not None:
+            from sim.studies.hq import plot_hq
+
+            plots = figures.submit(plot_hq, result, plant, writable_dir(args.out), name).result()
     if args.json:
         result["plots"] = [str(p) for p in plots]
         print_json(result)

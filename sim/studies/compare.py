@@ -188,7 +188,7 @@ def plot_comparison(results: Sequence[HasSignals], labels: Sequence[str], path: 
     title : str
         The figure title.
     """
-    from sim.figures import new_figure, save_figure
+    from sim.figures import new_figure, place_axes, save_figure
 
     fig = new_figure(figsize=(10, 7), dpi=110)
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
@@ -207,5 +207,5 @@ def plot_comparison(results: Sequence[HasSignals], labels: Sequence[str], path: 
     ax2.set_xlabel("time (s)")
     ax2.legend(loc="best", fontsize=8, ncol=3)
     ax2.grid(alpha=0.3)
-    fig.tight_layout()
+    place_axes(fig, left=0.8, right=0.2, top=0.4, bottom=0.55, hgap=0.2)
     save_figure(fig, path)

@@ -16,7 +16,7 @@ from sim.engine.metrics import deviation
 from sim.engine.run import RunResult
 from sim.engine.spec import RunSpec
 from sim.logs.run_log import load_run
-from sim.review.recording import build_recording
+from sim.side_process import SideProcess
 from sim.studies.compare import compare, plot_comparison
 
 DEMO_SCENARIO = "pitch_step"
@@ -48,6 +48,22 @@ class DemoResult:
     summary: list[dict]
 
 
+_PLOTTED = ("time", "command", "theta", "elevator_cmd")
+
+
+@dataclass
+class _Plotted:
+    """What :func:`plot_comparison` reads of a run: its signals (sent to the figure process)."""
+
+    signals: dict
+
+
+def _record(logs: Sequence[Path | None], rrd: Path) -> None:
+    from sim.review.recording import build_recording
+
+    build_recording([load_run(p) for p in logs], rrd)
+
+
 def run_demo(
     out: Path,
     orders: Sequence[int] = DEMO_ORDERS,
@@ -75,18 +91,24 @@ def run_demo(
     spec = RunSpec.from_scenario(scenario)
     tau, method = spec.delay.tau, spec.delay.method
     variants = [DelaySpec("exact", tau, None, method)] + [DelaySpec("pade", tau, n, method) for n in orders]
-    baseline, results = compare(spec, variants, out / "jsbsim", log_dir=out, progress=progress)
-    labels = [v.label for v in variants]
-    png = out / "comparison.png"
-    plot_comparison(
-        results,
-        labels,
-        png,
-        f"{spec.name} on {spec.config['aircraft']}: exact delay vs "
-        f"Padé orders {', '.join(map(str, orders))} (τ = {tau:g} s)",
-    )
-    rrd = out / "review.rrd"
-    build_recording([load_run(r.log_path) for r in results], rrd)
+    # matplotlib and Rerun are imported on the other core while the runs fly; the plot and the
+    # recording are then made side by side
+    with SideProcess(["sim.figures"]) as figures, SideProcess(["sim.review.recording"]) as recorder:
+        baseline, results = compare(spec, variants, out / "jsbsim", log_dir=out, progress=progress)
+        labels = [v.label for v in variants]
+        png = out / "comparison.png"
+        plot = figures.submit(
+            plot_comparison,
+            [_Plotted({k: r.signals[k] for k in _PLOTTED}) for r in results],
+            labels,
+            png,
+            f"{spec.name} on {spec.config['aircraft']}: exact delay vs "
+            f"Padé orders {', '.join(map(str, orders))} (τ = {tau:g} s)",
+        )
+        rrd = out / "review.rrd"
+        recording = recorder.submit(_record, [r.log_path for r in results], rrd)
+        plot.result()
+        recording.result()
     summary = []
     for res, label in zip(results, labels, strict=True):
         row = {"delay": label, "status": res.status, "log": str(res.log_path)}

@@ -184,13 +184,13 @@ def plot_hq(result: dict, plant, out: Path, name: str) -> list[Path]:
     list of Path
         The PNGs written.
     """
-    from sim.figures import save_figure
+    from sim.figures import place_axes, save_figure
 
     category = result["settings"]["category"]
     paths = []
 
     def save(fig, suffix: str) -> None:
-        fig.tight_layout()
+        place_axes(fig, left=0.8, right=0.2, top=0.35, bottom=0.55, hgap=0.2)
         paths.append(out / f"{name}_hq_{suffix}.png")
         save_figure(fig, paths[-1])
 

@@ -86,11 +86,18 @@ class PitchModel:
 
         return control.ss(self.A, self.B, self.C, self.D)
 
+    def loop_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The controlled element :math:`Y_c = \\sigma\\,\\theta/\\delta_e` as ``(A, B, C, D)``.
+
+        What :func:`pilots.analysis.as_plant` takes without importing python-control.
+        """
+        return self.A, self.B, self.elevator_sign * self.C, self.elevator_sign * self.D
+
     def loop_plant(self):
         """The controlled element :math:`Y_c = \\sigma\\,\\theta/\\delta_e` (``StateSpace``)."""
         import control
 
-        return control.ss(self.A, self.B, self.elevator_sign * self.C, self.elevator_sign * self.D)
+        return control.ss(*self.loop_matrices())
 
     def transfer_function(self):
         """θ (deg) / δe (norm) as a python-control ``TransferFunction``."""
