@@ -53,7 +53,12 @@ def _load_scipy_blas() -> None:
 def one_blas_thread() -> AbstractContextManager:
     """A context manager that limits every loaded BLAS library to one thread, then restores.
 
-    The controller is built once per process (~1 ms); entering costs ~15 µs.
+    The controller is built once per process (~1 ms); entering costs ~15 µs. Where every
+    library is on one thread already (none loaded, or limited for good, as in a sweep's
+    set-up process: :mod:`sim.sweep.reuse`), nothing is set: in a forked process, setting
+    OpenBLAS's thread count (even to one) starts its threads again, which then spin.
     """
     controller = _controller()
-    return controller.limit(limits=1, user_api="blas") if controller.lib_controllers else nullcontext()
+    if all(lib.num_threads == 1 for lib in controller.lib_controllers):
+        return nullcontext()
+    return controller.limit(limits=1, user_api="blas")

@@ -74,6 +74,21 @@ _MAX_OUTPUTS = 64
 """Output directives looked at per model (the shipped aircraft declare at most one)."""
 
 
+def _open_files() -> dict[str, int]:
+    """Path -> descriptor of every file this process has open (Linux: ``/proc/self/fd``; else empty)."""
+    found = {}
+    try:
+        fds = os.listdir("/proc/self/fd")
+    except OSError:
+        return {}
+    for fd in fds:
+        try:
+            found[os.readlink(f"/proc/self/fd/{fd}")] = int(fd)
+        except OSError:  # the descriptor listdir itself used
+            pass
+    return found
+
+
 class JSBSimAircraft:
     """One fresh JSBSim FDM for one run.
 
@@ -177,6 +192,50 @@ class JSBSimAircraft:
             self.fdm["simulation/do_simple_trim"] = 1
         except jsbsim.BaseError as exc:
             raise TrimError(f"aircraft {self.model!r} cannot be trimmed at {label}: {exc}") from None
+
+    # -- output files -----------------------------------------------------------------------
+    def move_output(self, output_dir: str | os.PathLike) -> bool:
+        """Let the files the model writes continue in ``output_dir`` instead of the current folder.
+
+        For a copy of a set-up aircraft in a forked process (:mod:`sim.engine.setup`): JSBSim
+        opened its files when the initial condition was run, in the folder the aircraft was
+        built with. Each file's content so far is copied to ``output_dir`` under the same name,
+        and JSBSim's open descriptor is pointed at the copy (``dup2``), so what it writes from
+        now on (its buffered rows included) lands there, and the original is left as it was.
+        A model that writes no file needs nothing.
+
+        Parameters
+        ----------
+        output_dir : path
+            The run's own folder (created if the model writes files).
+
+        Returns
+        -------
+        bool
+            False if the files cannot be found among this process's descriptors (no
+            ``/proc/self/fd``): the aircraft is then not usable for a run in ``output_dir``.
+        """
+        new = Path(output_dir).resolve()
+        names = [name for name in map(self.fdm.get_output_filename, range(_MAX_OUTPUTS)) if name]
+        if new == self.output_dir or not names:
+            self.output_dir = new
+            return True
+        open_files = _open_files()
+        if any(name not in open_files for name in names):
+            return False
+        new.mkdir(parents=True, exist_ok=True)
+        for name in names:
+            fd = open_files[name]
+            copy = os.open(new / Path(name).name, os.O_RDWR | os.O_CREAT | os.O_TRUNC, 0o644)
+            try:
+                with open(name, "rb") as original:
+                    os.write(copy, original.read())
+                os.lseek(copy, os.lseek(fd, 0, os.SEEK_CUR), os.SEEK_SET)
+                os.dup2(copy, fd, inheritable=False)
+            finally:
+                os.close(copy)
+        self.output_dir = new
+        return True
 
     @property
     def engine_count(self) -> int:

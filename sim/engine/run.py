@@ -56,8 +56,8 @@ from sim.engine.plan import (
     throttle_property,
 )
 from sim.engine.remnant import resolved_remnant_rms
+from sim.engine.setup import run_task, trimmed_aircraft
 from sim.engine.spec import RunSpec
-from sim.engine.tasks import make_task
 
 ENGINES = ("compiled", "python")
 """The executors a run can report in :attr:`RunResult.engine`."""
@@ -276,14 +276,9 @@ def _run(
     flush_every_s: float = FLUSH_EVERY_S,
 ) -> RunResult:
     cfg = spec.config
-    entry = spec.aircraft
-    trim = spec.trim_point
-    dt = spec.dt
-    task = make_task(cfg["task"], trim, cfg["duration_s"], dt)
-    ac = JSBSimAircraft(entry.model, output_dir, dt)
-    ac.set_initial_condition(task.initial_condition())
-    ac.trim(f"trim point {cfg['trim']!r} ({trim.altitude_ft:g} ft, {trim.speed_kts:g} kt)")
-    _set_turbulence(ac, cfg.get("turbulence", {}), cfg["seed"])
+    task = run_task(spec)
+    ac = trimmed_aircraft(spec, output_dir, task)  # loaded and trimmed: the same for every run of its key
+    _set_turbulence(ac, cfg.get("turbulence", {}), cfg["seed"])  # from here on, this run's own parts
     trimmed = Trim(
         theta=ac.get(READS["theta"]),
         speed=ac.get(READS["airspeed"]),

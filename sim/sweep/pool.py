@@ -12,16 +12,16 @@ import multiprocessing as mp
 import os
 import queue
 import signal
-import sys
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from multiprocessing.connection import Connection, wait
 from multiprocessing.context import ForkContext, ForkServerContext, SpawnContext
 from typing import TYPE_CHECKING, Any, Protocol
 
 from pilots.errors import SweepError
-from sim.sweep.worker import Row, SweepTask, execute, execute_batch
+from sim.sweep.reuse import SetupReuse, available, exit_with_parent
+from sim.sweep.worker import Row, SweepTask, died_row, execute, execute_batch
 
 if TYPE_CHECKING:
     from distributed import Future
@@ -57,39 +57,39 @@ SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
 PARENT_POLL_S = 0.5
 BATCHES_PER_WORKER = 2
 """Batches a local worker holds at once: the one it flies and the next."""
-_PR_SET_PDEATHSIG = 1
 
 
 def _die_with_parent(parent_pid: int) -> None:
     """End this worker as soon as the sweep process that started it is gone.
 
-    On Linux the kernel sends SIGKILL when the parent dies (``PR_SET_PDEATHSIG``); a
-    daemon thread polling ``os.getppid()`` covers other systems and the moment before
-    the request took effect.
+    On Linux the kernel sends SIGKILL when the parent dies
+    (:func:`sim.sweep.reuse.exit_with_parent`); a daemon thread polling ``os.getppid()``
+    covers other systems and the moment before the request took effect.
     """
-    if sys.platform.startswith("linux"):
-        try:
-            import ctypes
-
-            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-        except (OSError, AttributeError):
-            pass
+    exit_with_parent(parent_pid)
 
     def watch() -> None:
         while os.getppid() == parent_pid:
             time.sleep(PARENT_POLL_S)
         os._exit(1)
 
-    if os.getppid() != parent_pid:
-        os._exit(1)
     threading.Thread(target=watch, name="pitl-parent-watch", daemon=True).start()
 
 
-def _worker_main(conn: Connection, parent_pid: int | None = None) -> None:
+def _worker_main(conn: Connection, parent_pid: int | None = None, reuse_setups: bool = False) -> None:
     # Ctrl-C reaches the whole process group: only the parent handles it (and stops us)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if parent_pid is not None:
         _die_with_parent(parent_pid)
+    reuse = SetupReuse(inherited=[conn.fileno()]) if reuse_setups and available() else None
+    try:
+        _serve_batches(conn, execute if reuse is None else reuse.execute)
+    finally:
+        if reuse is not None:
+            reuse.close()
+
+
+def _serve_batches(conn: Connection, fly: Callable[[SweepTask], Row]) -> None:
     batches: queue.SimpleQueue[list[SweepTask] | None] = queue.SimpleQueue()
 
     def read() -> None:
@@ -111,13 +111,8 @@ def _worker_main(conn: Connection, parent_pid: int | None = None) -> None:
         if tasks is None:
             return
         for task in tasks:  # each row as its run ends, then None: the batch is done
-            conn.send(execute(task))
+            conn.send(fly(task))
         conn.send(None)
-
-
-def died_row(task: SweepTask, why: str) -> Row:
-    """The row of a run whose worker died running it."""
-    return {"run_id": task["run_id"], "status": "worker_died", "reason": why, "metrics": {}, "log": ""}
 
 
 Context = SpawnContext | ForkServerContext | ForkContext
@@ -130,9 +125,9 @@ def _context(start_method: str) -> Context:
 
 
 class _Worker:
-    def __init__(self, ctx: Context) -> None:
+    def __init__(self, ctx: Context, reuse_setups: bool) -> None:
         self.conn, child = ctx.Pipe()
-        self.process = ctx.Process(target=_worker_main, args=(child, os.getpid()), daemon=True)
+        self.process = ctx.Process(target=_worker_main, args=(child, os.getpid(), reuse_setups), daemon=True)
         self.process.start()
         child.close()
         self.tasks: list[SweepTask] = []  # runs of its batches not reported yet, in order
@@ -147,19 +142,28 @@ class LocalPool:
     it dies, the run it was flying is recorded as ``worker_died`` and the rest of its
     batches go to its replacement.
 
+    Each worker reuses set-ups (:mod:`sim.sweep.reuse`): per distinct aircraft, step and
+    initial condition it loads and trims once and forks a child per run, whose results are
+    bit-identical to a fresh set-up's; a child that dies is its run's ``worker_died`` row.
+
     Parameters
     ----------
     workers : int
+        Worker processes.
     start_method : str
         multiprocessing start method (``spawn`` is safe with threads in the parent).
+    reuse_setups : bool
+        Fork each run from a held set-up (Linux; elsewhere, or False, every run is set up
+        fresh in the worker).
     """
 
     writes_logs = True
 
-    def __init__(self, workers: int, start_method: str = "spawn") -> None:
+    def __init__(self, workers: int, start_method: str = "spawn", reuse_setups: bool = True) -> None:
         self._ctx = _context(start_method)
+        self._reuse_setups = reuse_setups
         self.capacity = workers * BATCHES_PER_WORKER
-        self._workers = [_Worker(self._ctx) for _ in range(workers)]
+        self._workers = [_Worker(self._ctx, reuse_setups) for _ in range(workers)]
         self.restarts = 0
         self.batches = 0
 
@@ -223,7 +227,7 @@ class LocalPool:
 
     def _replace(self, worker: _Worker) -> _Worker:
         worker.conn.close()
-        new = self._workers[self._workers.index(worker)] = _Worker(self._ctx)
+        new = self._workers[self._workers.index(worker)] = _Worker(self._ctx, self._reuse_setups)
         self.restarts += 1
         return new
 

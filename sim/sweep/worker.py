@@ -136,6 +136,19 @@ def _fly(task: SweepTask, folder: str, out: Row) -> None:
         out["log"] = ""
 
 
+def died_row(task: SweepTask, why: str) -> Row:
+    """The row of a run whose process died running it.
+
+    Parameters
+    ----------
+    task : SweepTask
+        The run.
+    why : str
+        The row's reason (e.g. the exit code).
+    """
+    return {"run_id": task["run_id"], "status": "worker_died", "reason": why, "metrics": {}, "log": ""}
+
+
 def execute(task: SweepTask) -> Row:
     """Fly one sweep run; never raises (an exception becomes status ``error``).
 
