@@ -227,6 +227,10 @@ class SetupReuse:
         self._max = max_setups
         self._setups: OrderedDict[Any, _Setup] = OrderedDict()
         self._fresh: set[Any] = set()  # keys whose set-up failed: flown fresh here
+        self.forked = 0
+        """Runs flown in a child forked from a held set-up."""
+        self.set_up = 0
+        """Set-up processes started (each paid one fresh set-up)."""
 
     def execute(self, task: SweepTask) -> Row:
         """Fly one task; its row as :func:`sim.sweep.worker.execute` gives it (never raises).
@@ -255,6 +259,7 @@ class SetupReuse:
             self._fresh.add(key)
             return execute(task)
         kind, value = reply
+        self.forked += 1
         if kind == "died":
             return died_row(task, f"worker process died (exit code {value})")
         row: Row = value
@@ -272,6 +277,7 @@ class SetupReuse:
             self._drop(next(iter(self._setups)))
         others = [fd for s in self._setups.values() for fd in s.fds]
         setup = _Setup(task, (*self._inherited, *others))
+        self.set_up += 1
         if not setup.ready:
             setup.close()
             self._fresh.add(key)
