@@ -22,6 +22,7 @@ the interpolation is exact: the output is the ramp delayed by :math:`(m+f)T`.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -252,7 +253,32 @@ class PadeDelay(LinearBlock):
         self.approximant = PadeApproximant(tau, order)
         self.tau = self.approximant.tau
         self.method = method
-        super().__init__(*discretise(*self.approximant.state_space(), dt=dt, method=method), dt=dt)
+        super().__init__(*_discrete_pade(self.approximant, dt, method), dt=dt)
+
+
+DISCRETE_PADE_CACHE = 64
+"""How many discretised Padé blocks (τ, n, dt, method) a process keeps: a study or a sweep builds
+the same block many times, and a high order costs a large matrix exponential (~0.3 s at n = 100)."""
+
+
+@functools.lru_cache(maxsize=DISCRETE_PADE_CACHE)
+def _discrete_pade_cached(
+    tau: float, order: int, dt: float, method: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    matrices = discretise(*PadeApproximant(tau, order).state_space(), dt=dt, method=method)
+    for m in matrices:
+        m.setflags(write=False)  # shared by every block built from them (LinearBlock copies them)
+    return matrices
+
+
+def _discrete_pade(
+    approximant: PadeApproximant, dt: float, method: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``discretise(approximant.state_space(), dt, method)``, computed once per (τ, n, dt, method)."""
+    dt = check_step(dt, "dt")
+    if not isinstance(method, str):  # not a key: discretise refuses it in its words
+        return discretise(*approximant.state_space(), dt=dt, method=method)
+    return _discrete_pade_cached(approximant.tau, approximant.order, dt, method)
 
 
 @dataclass(frozen=True)

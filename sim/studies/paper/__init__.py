@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sim.atomic_file import atomic_write
-from sim.studies.paper.figures import write_figures
+from sim.side_process import FIGURE_MODULES, SideProcess
 from sim.studies.paper.highorder import breakpoints, high_order_table
 from sim.studies.paper.report import render_report, step_stats
 from sim.studies.paper.tables import orders_table, table1, write_csv, write_orders, write_table1
@@ -43,6 +43,13 @@ class PaperOutput:
     timings: dict[str, float]
 
 
+def _write_figures(out: Path) -> list[Path]:
+    """:func:`sim.studies.paper.figures.write_figures`, imported where it runs (the side process)."""
+    from sim.studies.paper.figures import write_figures
+
+    return write_figures(out)
+
+
 def write_paper(out: Path | str) -> PaperOutput:
     """Compute everything and write it into the existing directory ``out``.
 
@@ -65,21 +72,27 @@ def write_paper(out: Path | str) -> PaperOutput:
         timings[name] = time.perf_counter() - start
         return result
 
-    rows1 = timed("table1", table1)
-    files.append(write_table1(out / "table1.csv", rows1))
-    rows_orders = timed("orders", orders_table)
-    files.append(write_orders(out / "orders.csv", rows_orders))
-    rows_high = timed("high_order", high_order_table)
-    files.append(
-        write_csv(
-            out / "high_order.csv",
-            list(rows_high[0].__dataclass_fields__),
-            [list(vars(r).values()) for r in rows_high],
+    # the figures are drawn in a side process (matplotlib imported there) while the tables are
+    # computed here: the two halves take about as long
+    with SideProcess((*FIGURE_MODULES, "sim.studies.paper.figures")) as figures:
+        start = time.perf_counter()
+        drawn = figures.submit(_write_figures, out)
+        rows1 = timed("table1", table1)
+        files.append(write_table1(out / "table1.csv", rows1))
+        rows_orders = timed("orders", orders_table)
+        files.append(write_orders(out / "orders.csv", rows_orders))
+        rows_high = timed("high_order", high_order_table)
+        files.append(
+            write_csv(
+                out / "high_order.csv",
+                list(rows_high[0].__dataclass_fields__),
+                [list(vars(r).values()) for r in rows_high],
+            )
         )
-    )
-    breaks = timed("breakpoints", breakpoints)
-    files.extend(timed("figures", write_figures, out))
-    stats = timed("step_stats", step_stats)
+        breaks = timed("breakpoints", breakpoints)
+        stats = timed("step_stats", step_stats)
+        files.extend(drawn.result())
+        timings["figures"] = time.perf_counter() - start  # beside the rest: until the last was drawn
     report = out / "REPORT.md"
     with atomic_write(report) as fh:
         fh.write(render_report(rows1, rows_orders, rows_high, breaks, stats))
