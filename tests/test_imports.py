@@ -43,9 +43,9 @@ UNLOGGED_RUN = (*LOGGED_RUN, "mcap", "google.protobuf", "sim.logs.recorder")  # 
 PADE_RUN = ("scipy.signal", "scipy.stats", "scipy.optimize", *UNLOGGED_RUN[1:])
 NUMERICS_ONLY = ("scipy.signal", "scipy.stats", "jsbsim", "mcap", "matplotlib", "rerun", "dask", "control")
 
-# `pitl convergence --help` shows the study's default orders and tolerances, defined beside the
-# study (sim.studies.convergence), which imports the engine: the one parser that needs JSBSim
-HELP_NEEDS = {"convergence": ("jsbsim", "mcap", "sim.engine.run")}
+# a study draws in a side process (sim.side_process): its main process never imports matplotlib,
+# nor Rerun for demo's recording, nor python-control for analyze's linearised loop
+STUDY_MAIN = ("matplotlib", "rerun", "control", "scipy.signal")
 
 
 def modules_of(tmp_path, *argv: str) -> set[str]:
@@ -89,8 +89,7 @@ def test_cheap_commands_import_no_heavy_modules(tmp_path, argv, absent):
 @pytest.mark.parametrize("command", list(COMMANDS))
 def test_command_help_builds_only_its_parser(tmp_path, command):
     modules = modules_of(tmp_path, command, "--help")
-    needed = HELP_NEEDS.get(command, ())
-    assert loaded(modules, tuple(n for n in NO_ENGINE if n not in needed)) == []
+    assert loaded(modules, NO_ENGINE) == []
     others = {module.lstrip(".") for name, (module, _) in COMMANDS.items() if name != command}
     # run --help shares fly's --live flags (run_cmd imports fly_cmd)
     assert sorted(m for m in modules if m.removeprefix("sim.cli.") in others - {"fly_cmd"}) == []
@@ -112,3 +111,21 @@ def test_a_run_imports_no_scipy_it_does_not_use(tmp_path, argv, absent):
     assert loaded(modules, absent) == []
     if "pade:4" in argv:
         assert "scipy.linalg" in modules  # the Padé block's expm: the scipy a run may need
+
+
+@pytest.mark.jsbsim
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["analyze", "pitch_step"],
+        ["hq", "pitch_step", "--orders", "2"],
+        ["demo", "--out", "demo"],
+        ["convergence", "pitch_step", "--orders", "2", "--duration", "2", "--no-linear"],
+    ],
+    ids=["analyze", "hq", "demo", "convergence"],
+)
+def test_a_study_draws_beside_its_main_process(tmp_path, argv):
+    modules = modules_of(tmp_path, *argv)
+    assert "sim.side_process" in modules
+    assert loaded(modules, STUDY_MAIN) == []
+    assert list(tmp_path.rglob("*.png"))  # the figures were drawn (in the side process)

@@ -148,7 +148,7 @@ class _Concatenate(argparse.Action):
 
 
 def hold_methods(text: str) -> list[str]:
-    """One ``--methods`` word (``foh,zoh`` or ``foh zoh``), checked by :func:`sim.studies.convergence.check_methods`.
+    """One ``--methods`` word (``foh,zoh`` or ``foh zoh``), checked by :func:`sim.studies.convergence_settings.check_methods`.
 
     Parameters
     ----------
@@ -159,7 +159,7 @@ def hold_methods(text: str) -> list[str]:
     list of str
         The methods, repeats dropped.
     """
-    from sim.studies.convergence import check_methods
+    from sim.studies.convergence_settings import check_methods
 
     return _library(check_methods, text.replace(",", " ").split())
 

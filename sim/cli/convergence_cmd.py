@@ -26,7 +26,7 @@ EXIT_FAILED = 1
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from sim.studies.convergence import DEFAULT_ORDERS, DEFAULT_TOLERANCES_DEG
+    from sim.studies.convergence_settings import DEFAULT_ORDERS, DEFAULT_TOLERANCES_DEG
 
     p = sub.add_parser(
         "convergence",
@@ -76,6 +76,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def handle(args: argparse.Namespace) -> int:
+    from sim.side_process import figure_process
+
+    # two figure processes import matplotlib while the study flies, then draw one figure each
+    with figure_process(not args.no_plots) as deviation, figure_process(not args.no_plots) as spectrum:
+        return _handle(args, deviation, spectrum)
+
+
+def _handle(args: argparse.Namespace, deviation, spectrum) -> int:
     from sim.engine.spec import RunSpec
     from sim.studies.convergence import convergence_study, plot_deviation, plot_spectrum, to_json
 
@@ -98,10 +106,11 @@ def handle(args: argparse.Namespace) -> int:
     )
     plots = []
     if out is not None:
-        plots = [
-            plot_deviation(result, out / f"{spec.name}_convergence.png"),
-            plot_spectrum(result, out / f"{spec.name}_convergence_spectrum.png"),
+        drawn = [
+            deviation.submit(plot_deviation, result, out / f"{spec.name}_convergence.png"),
+            spectrum.submit(plot_spectrum, result, out / f"{spec.name}_convergence_spectrum.png"),
         ]
+        plots = [job.result() for job in drawn]
     data = to_json(result)
     data["plots"] = [str(p) for p in plots]
     if args.json:

@@ -51,7 +51,6 @@ from typing import Any
 import numpy as np
 
 from pilots import DelaySpec, PadeApproximant
-from pilots.blocks import DISCRETISATION_METHODS
 from pilots.delays import ExactDelay, PadeDelay
 from pilots.errors import ConfigError
 from pilots.models import equaliser_block
@@ -60,12 +59,9 @@ from sim.engine.metrics import HasSignals, deviation
 from sim.engine.plan import ELEVATOR_CMD, READS
 from sim.engine.run import INTERRUPTED, RunResult, run
 from sim.engine.spec import RunSpec
+from sim.studies.convergence_settings import DEFAULT_ORDERS, DEFAULT_TOLERANCES_DEG, check_methods
 from sim.sweep.grid import check_run_count
 
-DEFAULT_ORDERS: tuple[int, ...] = tuple(sorted({round(float(x)) for x in np.geomspace(1, 500, 20)}))
-"""Log-spaced 1..500 (19 distinct orders)."""
-DEFAULT_TOLERANCES_DEG: tuple[float, ...] = (0.01, 0.001)
-"""max|Δθ| tolerances (deg) the study predicts and measures the minimum order for."""
 BAND_TOLERANCE = 0.01
 """|e^{-jωτ} − P_n(jω)| below which ω is inside Padé-n's band (plots and reports)."""
 BRACKET_FACTOR = 2.0
@@ -534,27 +530,6 @@ def _measured_min_order(rows: Sequence[dict], key: str, tolerance: float) -> int
     return min(ok) if ok else None
 
 
-def check_methods(methods: Sequence[str]) -> list[str]:
-    """The hold methods, each one of :data:`pilots.blocks.DISCRETISATION_METHODS` (ConfigError).
-
-    Parameters
-    ----------
-    methods : sequence of str
-        ``foh``, ``zoh``, ``tustin``; repeats are dropped.
-    """
-    out = []
-    for m in methods:
-        if m not in DISCRETISATION_METHODS:
-            raise ConfigError(
-                f"--methods: each must be one of {', '.join(DISCRETISATION_METHODS)}, got {m!r}"
-            )
-        if m not in out:
-            out.append(m)
-    if not out:
-        raise ConfigError("--methods: give at least one of foh, zoh, tustin")
-    return out
-
-
 def convergence_study(
     spec: RunSpec,
     orders: Sequence[int] = DEFAULT_ORDERS,
@@ -824,7 +799,7 @@ def plot_deviation(result: Mapping[str, Any], path: Path) -> Path:
     path : pathlib.Path
         The PNG to write.
     """
-    from sim.figures import save_figure
+    from sim.figures import place_axes, save_figure
 
     fig, (ax, mid, low) = _figure(9, 12, 3)
     for case in result["cases"]:
@@ -860,7 +835,7 @@ def plot_deviation(result: Mapping[str, Any], path: Path) -> Path:
     for axis in (ax, mid, low):
         axis.legend(fontsize=7, ncol=2)
         axis.grid(alpha=0.3, which="both")
-    fig.tight_layout()
+    place_axes(fig, left=0.85, right=0.2, top=0.35, bottom=0.55, hgap=0.55)
     save_figure(fig, path)
     return path
 
@@ -894,7 +869,7 @@ def plot_spectrum(
     orders : sequence of int
         Orders whose bands are drawn.
     """
-    from sim.figures import save_figure
+    from sim.figures import place_axes, save_figure
 
     pred: Prediction = result["_predictions"][0]
     case = result["cases"][0]
@@ -922,7 +897,7 @@ def plot_spectrum(
     )
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3, which="both")
-    fig.tight_layout()
+    place_axes(fig, left=0.85, right=0.2, top=0.35, bottom=0.55)
     save_figure(fig, path)
     return path
 
