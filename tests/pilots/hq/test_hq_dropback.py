@@ -44,14 +44,22 @@ CASES = [
     (0.5, 0.3, 0.5),  # slow: the peak ~7 s after the step
     (4.0, 0.7, 8.0),  # fast rise, peak early
     (0.05, 0.5, 2.0),  # almost no zero: overshoot e^{-ζπ/√(1-ζ²)} nearly
+    (0.8, 1.5, 4.0),  # inside Gibson's box: Level 1
+    (0.2, 0.3, 20.0),  # dropback inside the box, q_pk/q_ss 3.37 above it: Level 2
 ]
+# Gibson's satisfactory box (AGARD-CP-333, as docs/handling_qualities.md states it):
+# 0 <= DB/q_ss <= 0.25 s and q_pk/q_ss <= 3; Level 1 inside, 2 outside
+BOX_DB_S, BOX_QPK = (0.0, 0.25), 3.0
 
 
 @pytest.mark.parametrize("t2, zeta, w", CASES)
 def test_dropback_and_peak_against_the_closed_form(t2, zeta, w):
     r = dropback(t2, zeta, w)
     assert r["qpk_qss"] == pytest.approx(closed_form_peak(t2, zeta, w), rel=1e-12, abs=0)
-    assert r["db_qss_s"] == pytest.approx(t2 - 2 * zeta / w, rel=1e-9, abs=1e-12)
+    db, qpk = t2 - 2 * zeta / w, closed_form_peak(t2, zeta, w)
+    assert r["db_qss_s"] == pytest.approx(db, rel=1e-9, abs=1e-12)
+    inside = BOX_DB_S[0] <= db <= BOX_DB_S[1] and qpk <= BOX_QPK
+    assert r["level"] == (1 if inside else 2)
 
 
 def test_overshoot_of_the_plain_second_order():

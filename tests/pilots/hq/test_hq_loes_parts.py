@@ -1,0 +1,107 @@
+"""The LOES's parts (pilots.hq.loes): the model's response against the complex value written
+out, the plant's fixed phugoid part F chosen as the module docstring says (and refused where
+it says), and F's response against scipy's freqs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.signal import freqs
+
+from pilots.analysis import Plant
+from pilots.hq.loes import fit_loes, loes_response, low_frequency_part, low_frequency_response
+from pilots.hq.system import delayed_response
+
+PHUGOID = [1.0, 0.05, 0.06]  # ω_ph = 0.245 rad/s, ζ 0.1
+SHORT = [1.0, 4.8, 16.0]  # ω_sp 4, ζ 0.6
+
+
+def test_loes_response_is_the_model_written_out():
+    """K(T s + 1)e^{-τ s}/(s(s² + 2ζω s + ω²)): |·| in dB from the complex value; the phase
+    continuous (-90 + atan Tω - the short-period angle from 0 through 90 at ω_sp to 180 - ωτ)."""
+    K, T, zeta, wsp, tau = 3.0, 0.8, 0.4, 4.0, 0.1
+    w = np.array([0.1, 1.0, 4.0, 9.0, 40.0])
+    s = 1j * w
+    g = K * (T * s + 1) / (s * (s * s + 2 * zeta * wsp * s + wsp * wsp))
+    db, deg = loes_response(w, K, T, zeta, wsp, tau)
+    np.testing.assert_allclose(db, 20 * np.log10(np.abs(g)), rtol=1e-12)
+    sp_angle = np.unwrap(np.angle(s * s + 2 * zeta * wsp * s + wsp * wsp))
+    want = np.degrees(-math.pi / 2 + np.arctan(T * w) - sp_angle - w * tau)
+    np.testing.assert_allclose(deg, want, rtol=1e-12)
+    assert deg[2] == pytest.approx(-90 + math.degrees(math.atan(3.2)) - 90 - math.degrees(0.4), rel=1e-12)
+    # with a fixed low-frequency part (dB, deg) instead of 1/s: added as given
+    low = (np.full(w.size, 6.0), np.full(w.size, -100.0))
+    db2, deg2 = loes_response(list(w), K, T, zeta, wsp, tau, low)
+    np.testing.assert_allclose(db2, db + 20 * np.log10(w) + 6.0, rtol=1e-12)
+    np.testing.assert_allclose(deg2, deg + 90.0 - 100.0, rtol=1e-12)
+
+
+def test_the_phugoid_part_is_its_poles_and_the_slowest_zero():
+    """θ/δ = K(T s + 1)(s + 0.08)/((s² + 0.05 s + 0.06)(s² + 4.8 s + 16)): F = (s + 0.08)/
+    (s² + 0.05 s + 0.06), the phugoid's poles below 2 ω_ph and the one slowest zero."""
+    num = np.polymul([2.4, 3.0], [1.0, 0.08])
+    g = delayed_response((num, np.polymul(PHUGOID, SHORT)), 0.1)
+    zl, pl = low_frequency_part(g)
+    np.testing.assert_allclose(zl, [-0.08], rtol=1e-12)
+    np.testing.assert_allclose(np.sort_complex(pl), np.sort_complex(np.roots(PHUGOID)), rtol=1e-12)
+    w = np.geomspace(0.01, 30.0, 50)
+    db, deg = low_frequency_response((zl, pl), w)
+    _, h = freqs([1.0, 0.08], PHUGOID, w)
+    np.testing.assert_allclose(db, 20 * np.log10(np.abs(h)), rtol=1e-10, atol=1e-12)
+    # continuous, and on the branch of 1/s above the phugoid: 0 at low frequency, -90 above
+    np.testing.assert_allclose(deg, np.degrees(np.unwrap(np.angle(h))), rtol=1e-10, atol=1e-10)
+    assert deg[-1] == pytest.approx(-90.0, abs=0.5)
+    # the fit with F fixed: every short-period parameter and the gain exact
+    r = fit_loes(g)
+    assert r["low_frequency"] == "phugoid of the plant"
+    for key, want in (
+        ("K", 3.0),
+        ("T_theta2_s", 0.8),
+        ("zeta_sp", 0.6),
+        ("w_sp_rad_s", 4.0),
+        ("tau_e_s", 0.1),
+    ):
+        assert r[key] == pytest.approx(want, rel=1e-6), key
+
+
+@pytest.mark.parametrize(
+    "num, den, why",
+    [
+        ([2.4, 3.0], np.polymul([1.0, 0.0], SHORT), "an integrator: 1/s"),
+        (
+            np.polymul([2.4, 3.0], [1.0, 0.08]),
+            np.polymul([1.0, 0.0], np.polymul(PHUGOID, SHORT)),
+            "an integrator, even with a phugoid",
+        ),
+        ([1.0], [1.0, 11.0, 10.0], "no complex pair"),
+        (
+            np.polymul([1.0, 1.0], [1.0, 2.0]),
+            np.polymul([1.0, 1.0, 1.0], [1.0, 1.8, 3.24]),
+            "the slow pair (1 rad/s) is not below half the fastest pole (1.8 rad/s)",
+        ),
+        ([10.0], np.polymul(PHUGOID, SHORT), "no zero to go with the phugoid's two poles"),
+        ([1.0, 100.0], np.polymul(PHUGOID, SHORT), "the slowest zero (100 rad/s) above every pole"),
+    ],
+    ids=lambda x: x if isinstance(x, str) else "",
+)
+def test_no_phugoid_part(num, den, why):
+    g = delayed_response((num, den))
+    assert low_frequency_part(g) is None, why
+
+
+def test_the_pair_just_below_half_the_fastest_pole_is_a_phugoid():
+    """A pair at exactly half the fastest pole's magnitude is not slower than half (no
+    phugoid part); one a hair slower is. The poles are scaled copies (-0.6 ± 0.8j and twice
+    it), so the half is exact."""
+    slow = np.array([-0.6 + 0.8j, -0.6 - 0.8j])
+    zeros = np.array([-1.0, -3.0])
+    none = (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.zeros((1, 1)))
+    tie = Plant(zeros, np.concatenate([slow, 2 * slow]), 1.0, none)
+    assert low_frequency_part(delayed_response(tie)) is None
+    below = Plant(zeros, np.concatenate([slow * (1 - 1e-12), 2 * slow]), 1.0, none)
+    part = low_frequency_part(delayed_response(below))
+    assert part is not None
+    np.testing.assert_allclose(part[0], [-1.0], rtol=1e-12)
+    np.testing.assert_allclose(part[1], slow * (1 - 1e-12), rtol=1e-12)
