@@ -27,6 +27,7 @@ import zlib
 from pathlib import Path
 
 from bench.common import table
+from sim.engine.plan import FLUSH_EVERY_S
 from sim.engine.run import run
 from sim.engine.spec import RunSpec
 from sim.logs.encoding import SIGNALS_SCHEMA, SIGNALS_TOPIC, signals_schema
@@ -42,6 +43,7 @@ CASES = [
         (
             "unlogged",
             "rows only (floor)",
+            "rows only, one block",
             "McapRecorder",
             "McapRecorder, writer thread",
             "McapRecorder, numpy encoder",
@@ -53,7 +55,13 @@ CASES = [
         "pade:4",
         60.0,
         41,
-        ("unlogged", "rows only (floor)", "McapRecorder", "McapRecorder, writer thread"),
+        (
+            "unlogged",
+            "rows only (floor)",
+            "rows only, one block",
+            "McapRecorder",
+            "McapRecorder, writer thread",
+        ),
     ),
 ]
 """(scenario, delay, duration override, rounds, variants): a 20-s pitch step and a minute
@@ -100,7 +108,14 @@ class NaiveRecorder:
 
 
 class RowsOnly:
-    """Takes the rows and writes nothing: what logging costs the loop itself (the floor)."""
+    """Takes the rows and writes nothing: what logging costs the loop itself (the floor).
+
+    ``flush_every_s`` above the run's duration hands all rows over in one block at the end:
+    what is left is the cost of the logged pilot states, without the hand-over per block.
+    """
+
+    def __init__(self, flush_every_s: float = FLUSH_EVERY_S) -> None:
+        self.flush_every_s = flush_every_s
 
     def begin(self, spec, columns, engine="") -> None:
         pass
@@ -283,14 +298,16 @@ def _time(spec: RunSpec, make_recorder) -> tuple[float, float]:
     with tempfile.TemporaryDirectory(prefix="pitl-bench-") as tmp:
         inner = make_recorder(Path(tmp) / "run.mcap")
         recorder = None if inner is None else Timed(inner)
+        flush_every_s = getattr(inner, "flush_every_s", FLUSH_EVERY_S)
         start = time.perf_counter()
-        run(spec, tmp, recorder)
+        run(spec, tmp, recorder, flush_every_s=flush_every_s)
         return time.perf_counter() - start, 0.0 if recorder is None else recorder.seconds
 
 
 VARIANTS = {
     "unlogged": lambda p: None,
     "rows only (floor)": lambda p: RowsOnly(),
+    "rows only, one block": lambda p: RowsOnly(flush_every_s=1e9),
     "McapRecorder": McapRecorder,
     "McapRecorder, writer thread": ThreadedMcapRecorder,
     "McapRecorder, numpy encoder": lambda p: McapRecorder(p, encoder="numpy"),
@@ -389,8 +406,9 @@ def main() -> str:
         "'best ratio' divides best run times; 'median ratio' is the median over rounds of "
         "each run against the unlogged run of its round, with its 95 % confidence interval. "
         "'in recorder' is the time spent inside begin/write/end; the rest of the difference "
-        "is the run loop's own logging work (pilot states, keeping the rows, the signals held "
-        "per block: the 'rows only' row) and machine noise.\n\n"
+        "is the run loop's own logging work (the 'rows only' row: pilot states, and per block of "
+        "a simulated second the rows turned into signal columns, kept, and handed over with "
+        "the signals held; 'one block' hands them over once, at the end) and machine noise.\n\n"
         + table(
             [
                 "run",
