@@ -31,6 +31,7 @@ BENCHMARKS = [
     "bench.bench_identify",
     "bench.bench_realtime",
     "bench.bench_startup",
+    "bench.bench_studies",
 ]
 REPORT = ROOT / "docs" / "performance.md"
 
