@@ -19,6 +19,7 @@ thread can reach is ``1 + (floor + recorder - GIL-free) / unlogged``: that colum
 from __future__ import annotations
 
 import math
+import queue
 import statistics
 import tempfile
 import threading
@@ -130,51 +131,41 @@ class RowsOnly:
 class _ThreadedChunks(McapFile):
     """A :class:`McapFile` whose :meth:`chunk` (zstd, CRC-32, write, flush) runs on a thread.
 
-    One chunk in flight: the next ``chunk`` call waits for the previous one. Errors of the
-    thread are raised by the next call. A bench experiment, not the library's writer.
+    One chunk in flight: the next ``chunk`` call first waits for the previous one, and raises
+    its error if it failed. A bench experiment, not the library's writer.
     """
 
     def start(self) -> None:
-        self._job: tuple | None = None
-        self._error: BaseException | None = None
-        self._ready = threading.Condition()
+        self._jobs: queue.SimpleQueue = queue.SimpleQueue()
+        self._done: queue.SimpleQueue = queue.SimpleQueue()
+        self._in_flight = False
         self._thread = threading.Thread(target=self._serve, name="pitl-bench-chunks", daemon=True)
         self._thread.start()
 
     def _serve(self) -> None:
-        while True:
-            with self._ready:
-                while self._job is None:
-                    self._ready.wait()
-                job = self._job
-            if not job:  # () stops the thread
-                return
+        while (job := self._jobs.get()) is not None:
             try:
                 McapFile.chunk(self, *job)
             except BaseException as exc:
-                self._error = exc
-            with self._ready:
-                self._job = None
-                self._ready.notify_all()
+                self._done.put(exc)
+            else:
+                self._done.put(None)
 
     def _idle(self) -> None:
-        with self._ready:
-            while self._job is not None:
-                self._ready.wait()
-        if self._error is not None:
-            raise self._error
+        if self._in_flight:
+            self._in_flight = False
+            error = self._done.get()
+            if error is not None:
+                raise error
 
     def chunk(self, data, index) -> None:
         self._idle()
-        with self._ready:
-            self._job = (data, index)
-            self._ready.notify_all()
+        self._jobs.put((data, index))
+        self._in_flight = True
 
     def finish(self) -> None:
         self._idle()
-        with self._ready:
-            self._job = ()
-            self._ready.notify_all()
+        self._jobs.put(None)
         self._thread.join()
         super().finish()
 
