@@ -1,11 +1,21 @@
-"""Fixed set-up cost of a run, per catalogue aircraft: spec -> first step, on a fresh FDM.
+"""Fixed set-up cost of a run, per catalogue aircraft: spec -> first step, fresh and in a sweep.
 
-Rows: model load (``JSBSimAircraft``: a fresh ``FGFDMExec`` and ``load_model``), initial
+Fresh: model load (``JSBSimAircraft``: a fresh ``FGFDMExec`` and ``load_model``), initial
 condition and trim, and a whole run of one step with an MCAP recorder (load, trim,
 turbulence, the plan and its blocks, the recorder's open, one step, the finish) -- the
-cost every run pays before it flies. Set-up reuse (a loaded FDM reset to its initial
-condition) is not used: a reset FDM flies 3e-14 (c172p) to 4e-9 (f16) away from a fresh one
-(docs/engine.md), so these are the fresh-FDM numbers. Median of the rounds.
+cost every run pays before it flies. A loaded FDM reset to its initial condition is not
+used: it flies 3e-14 (c172p) to 4e-9 (f16) away from a fresh one (docs/engine.md).
+
+In a sweep (``sim.sweep.reuse``): a local worker's set-up process has loaded and trimmed
+the aircraft once and forks a child per run, which is bit-identical to a fresh run. Its
+per-run set-up is measured as the difference of two one-step logged sweep tasks
+(``sim.sweep.worker.execute``, the deviation and the log included), both from an aircraft
+trimmed beforehand: flown in a forked child through ``SetupReuse.execute`` (fork, the task
+and row through pipes, the copy-on-write faults, the child's end) less flown in this
+process (``sim.engine.setup.hold``, then ``execute``). A fresh set-up is the same task
+flown fresh less the held one in this process. The three alternate within each round; the
+ratio is taken per round (median, and its range over the rounds), wall time, with this
+2-core machine shared.
 """
 
 from __future__ import annotations
@@ -19,9 +29,13 @@ import aircraft as catalogue
 from bench.common import table
 from sim.engine.jsbsim_aircraft import JSBSimAircraft
 from sim.engine.run import run
+from sim.engine.setup import fresh_trimmed_aircraft, hold, setup_key
 from sim.engine.spec import RunSpec
 from sim.engine.tasks import make_task
 from sim.logs.recorder import McapRecorder
+from sim.sweep.reuse import SetupReuse
+from sim.sweep.worker import execute
+from sim.sweep.worker import make_task as sweep_task
 
 ROUNDS = 7
 
@@ -51,13 +65,75 @@ def measure(name: str, rounds: int = ROUNDS) -> dict[str, float]:
     return {k: statistics.median(v) * 1e3 for k, v in times.items()}
 
 
+REUSE_ROUNDS = 15
+
+
+def reuse(name: str, rounds: int = REUSE_ROUNDS) -> dict[str, float | list[float]]:
+    """Median ms of a one-step sweep task fresh, from a held aircraft, and forked; per-round ratios."""
+    one_step = RunSpec.from_scenario("pitch_step", aircraft=name, delay="pade:4", duration=1 / 120)
+    key = setup_key(one_step)
+    times: dict[str, list[float]] = {"fresh": [], "held": [], "forked": []}
+    with tempfile.TemporaryDirectory(prefix="pitl-bench-") as out:
+        pool = SetupReuse()
+        try:
+
+            def task(label: str, i: int):
+                return sweep_task(one_step.to_dict(), f"{label}{i}", out, is_baseline=True)
+
+            for warm in ("fresh", "forked"):  # imports, and the set-up process
+                (execute if warm == "fresh" else pool.execute)(task(f"warm-{warm}", 0))
+            for i in range(rounds):
+                hold(key, fresh_trimmed_aircraft(one_step, out))
+                for label, fly in (("held", execute), ("fresh", execute), ("forked", pool.execute)):
+                    t0 = time.perf_counter()
+                    row = fly(task(label, i))
+                    times[label].append(time.perf_counter() - t0)
+                    assert row["status"] == "completed", row
+            assert pool.forked == rounds + 1 and pool.set_up == 1
+        finally:
+            pool.close()
+    fresh = [f - h for f, h in zip(times["fresh"], times["held"], strict=True)]
+    forked = [f - h for f, h in zip(times["forked"], times["held"], strict=True)]
+    ratios = sorted(r / f for r, f in zip(forked, fresh, strict=True))
+    return {
+        "fresh": statistics.median(fresh) * 1e3,
+        "forked": statistics.median(forked) * 1e3,
+        "held": statistics.median(times["held"]) * 1e3,
+        "ratios": ratios,
+    }
+
+
 def main() -> str:
-    rows = []
+    rows, reused = [], []
     for name in catalogue.names():
         m = measure(name)
         rows.append([name, f"{m['load']:.1f}", f"{m['trim']:.1f}", f"{m['run']:.1f}"])
-    return f"### Set-up cost per run, fresh FDM (pitch_step, Padé-4, median of {ROUNDS}; ms)\n\n" + table(
-        ["aircraft", "model load", "IC + trim", "one-step logged run (all set-up)"], rows
+        r = reuse(name)
+        ratios = r["ratios"]
+        assert isinstance(ratios, list)
+        reused.append(
+            [
+                name,
+                f"{r['held']:.1f}",
+                f"{r['fresh']:.1f}",
+                f"{r['forked']:.1f}",
+                f"{statistics.median(ratios):.2f} ({ratios[0]:.2f} to {ratios[-1]:.2f})",
+            ]
+        )
+    return (
+        f"### Set-up cost per run, fresh FDM (pitch_step, Padé-4, median of {ROUNDS}; ms)\n\n"
+        + table(["aircraft", "model load", "IC + trim", "one-step logged run (all set-up)"], rows)
+        + f"\n\n### Per-run set-up in a sweep, forked from a held set-up (median of {REUSE_ROUNDS}; ms)\n\n"
+        + table(
+            [
+                "aircraft",
+                "one-step sweep task, held aircraft",
+                "fresh set-up",
+                "set-up in a sweep (fork)",
+                "sweep / fresh (target <= 0.30)",
+            ],
+            reused,
+        )
     )
 
 

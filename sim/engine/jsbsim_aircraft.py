@@ -194,6 +194,11 @@ class JSBSimAircraft:
             raise TrimError(f"aircraft {self.model!r} cannot be trimmed at {label}: {exc}") from None
 
     # -- output files -----------------------------------------------------------------------
+    @property
+    def writes_files(self) -> bool:
+        """Whether the model declares output files (JSBSim closes them when the FDM is freed)."""
+        return _writes_files(self.fdm)
+
     def move_output(self, output_dir: str | os.PathLike) -> bool:
         """Let the files the model writes continue in ``output_dir`` instead of the current folder.
 

@@ -112,6 +112,7 @@ def _fork() -> int:
 
 def _serve(task: SweepTask, requests: int, replies: int) -> None:
     """The set-up process: trim once, then fork a child per run asked for on ``requests``."""
+    from pilots.delays import DelaySpec
     from sim.engine.blas_threads import one_blas_thread
     from sim.engine.run import run
     from sim.engine.setup import fresh_trimmed_aircraft, hold, run_task, setup_key
@@ -122,8 +123,10 @@ def _serve(task: SweepTask, requests: int, replies: int) -> None:
     try:
         the_task = run_task(spec)
         key = setup_key(spec, the_task)
-        if not spec.is_custom_pilot and not spec.is_human_pilot:  # imports, caches: not per child
-            run(RunSpec(dict(spec.config, duration_s=spec.dt)), folder)
+        if not spec.is_custom_pilot and not spec.is_human_pilot:  # imports, caches: once, not per child
+            one_step = RunSpec(dict(spec.config, duration_s=spec.dt))
+            for warm in (one_step, one_step.with_delay(DelaySpec("pade", spec.delay.tau or 0.3, 2))):
+                run(warm, folder)  # a sweep's baseline comes first; its Padé runs import scipy.linalg
         import sim.logs.recorder  # noqa: F401  (the children log)
 
         aircraft = fresh_trimmed_aircraft(spec, folder, the_task)
@@ -148,7 +151,8 @@ def _serve(task: SweepTask, requests: int, replies: int) -> None:
                 os.close(replies)
                 exit_with_parent(me)
                 hold(key, aircraft)
-                del aircraft  # the run owns it now: it is freed (its files closed) when the run ends
+                if aircraft.writes_files:  # freed when the run ends, which closes its files
+                    del aircraft  # (else kept: freeing every JSBSim object would copy their pages)
                 _send(rows_w, execute(asked))
                 code = 0
             finally:
@@ -156,9 +160,11 @@ def _serve(task: SweepTask, requests: int, replies: int) -> None:
         os.close(rows_w)
         row = _recv(rows_r)
         os.close(rows_r)
+        if row is not None:  # its row is whole: the worker goes on while the child ends
+            _send(replies, ("row", row))
         _, status = os.waitpid(pid, 0)
-        code = os.waitstatus_to_exitcode(status)
-        _send(replies, ("row", row) if code == 0 and row is not None else ("died", code))
+        if row is None:
+            _send(replies, ("died", os.waitstatus_to_exitcode(status)))
     shutil.rmtree(folder, ignore_errors=True)
 
 
