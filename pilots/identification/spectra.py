@@ -352,7 +352,7 @@ def find_window(
         lo, hi = window_s
         finite = math.isfinite(lo) and math.isfinite(hi)  # round() of inf or NaN raises: check first
         start, end = (round((lo - t0) / dt), round((hi - t0) / dt)) if finite else (0, 0)
-        if not (0 <= start < end <= n) or not (math.isfinite(lo) and math.isfinite(hi)):
+        if not (0 <= start < end <= n):
             raise ConfigError(
                 f"--window must lie inside the record ({t0:g} .. {t0 + (n - 1) * dt:g} s) with "
                 f"start < end, got {lo:g}:{hi:g}"

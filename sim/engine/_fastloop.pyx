@@ -201,42 +201,48 @@ def chain_step_seconds(stages, long steps):
     return (time.perf_counter() - start) / steps
 
 
+cdef enum:
+    N_MEASURED = 14  # sim.engine.plan.MEASURED: the 12 reads before the pilot, then the beam's 2
+
+
 cdef class CompiledRun:
-    """One run of a plan: its carried values, chains and the property accessors."""
+    """One run of a plan: its carried values, channels and the property accessors."""
 
     NEXT_CHUNK = 0  # reached k1: the caller logs the rows and calls again
     CHECK_FAILED = 1  # the envelope/ground check ended the run at row done - 1 (reason: ended)
     LAST_ROW = 2  # wrote the last row (k == steps)
-    TASK_ENDED = 3  # the glide path ended the run at row done - 1
-    BAD_OUTPUT = 4  # the pilot's output (pilot_out) is not finite: the run ends before row done
+    TASK_ENDED = 3  # the approach ended the run at row done - 1
+    BAD_OUTPUT = 4  # a channel's output (pilot_out, channel bad_channel) is not finite: the run ends before row done
 
-    cdef public long done
+    cdef public long done, bad_channel
     cdef public double pilot_out, last_sink
     cdef public bint on_ground
     cdef public object ended
     cdef object r_theta, r_q, r_alpha, r_phi, r_psi, r_p, r_speed, r_alt, r_agl, r_hdot, r_lat, r_lon
-    cdef object r_elev, r_wow, set_elevator, set_aileron, throttles, step_fdm, check_fn
+    cdef object r_elev, r_wow, set_aileron, throttles, step_fdm, check_fn
+    cdef tuple chains, write_fns
     cdef double[:, ::1] out
-    cdef const double[::1] commands
-    cdef const double[::1] remnants
-    cdef bint has_remnant
-    cdef double remnant
+    cdef const double[:, ::1] tables
+    cdef const double[:, ::1] remnants
+    cdef long n_ch, n_writes, pitch
+    cdef long[::1] ch_div, ch_meas, ch_src, ch_table, ch_rem, ch_eff, ch_own, st_col, st_n, write_ch
+    cdef double[::1] ch_sign, ch_dt, ch_bias, ch_ki, ch_lo, ch_hi, ch_off
+    cdef double[::1] ch_cmd, ch_err, ch_out, ch_remv, ch_change, ch_int
     cdef Py_ssize_t c_remnant
-    cdef Chain pilot, outer
     cdef bint glide, autothrottle, leveller
     cdef long steps, divisor, check_div, lev_div, n_raw, n_logged
-    cdef double dt, sign, lim_hi, lim_lo, theta_lo, theta_hi, phi_max, alpha_max, speed_lo, speed_hi
+    cdef double dt, theta_lo, theta_hi, phi_max, alpha_max, speed_lo, speed_hi
     cdef double heading, bank_limit, bank_gain, roll_gain, aileron_limit
-    cdef double theta_trim, speed_trim, ki, pilot_dt, integral, speed_integral
+    cdef double theta_trim, speed_trim, pilot_dt, speed_integral
     cdef double speed_ref, throttle_trim, at_kp, at_ki
     cdef double semi_major, e2, tan_gs, gs_deg, end_agl, dh, max_dev
     cdef double o0, o1, o2, r00, r01, r02, r20, r21, r22
-    cdef double command, change, throttle, dev_ft, dev_deg
+    cdef double throttle, dev_ft, dev_deg
     cdef Py_ssize_t c_command, c_pilot, c_change, c_theta, c_q, c_elev, c_alpha, c_speed, c_alt
     cdef Py_ssize_t c_agl, c_hdot, c_phi, c_psi, c_lat, c_lon, c_throttle, c_dev_ft, c_dev_deg
 
-    def __init__(self, plan, readers, wow, set_elevator, set_aileron, throttles, step_fdm, out, check_fn):
-        from sim.engine.plan import GlideCommand
+    def __init__(self, plan, readers, wow, channel_writers, set_aileron, throttles, step_fdm, out, check_fn):
+        from sim.engine.plan import MEASURED, PITCH_CHANNEL
 
         import numpy as np
 
@@ -246,7 +252,9 @@ cdef class CompiledRun:
             for name in ("theta", "q", "alpha", "phi", "psi", "p", "airspeed", "altitude", "agl", "hdot",
                          "lat", "lon", "elevator_pos")
         ]
-        self.r_wow, self.set_elevator, self.set_aileron = wow, set_elevator, set_aileron
+        assert MEASURED == ("theta", "q", "alpha", "phi", "psi", "p", "airspeed", "altitude", "agl", "hdot",
+                            "lat", "lon", "gs_dev_ft", "gs_dev_deg")  # the order of vals in run()
+        self.r_wow, self.set_aileron = wow, set_aileron
         self.throttles, self.step_fdm, self.check_fn = tuple(throttles), step_fdm, check_fn
         self.out = out
         self.n_raw = len(plan.raw_columns)
@@ -259,45 +267,80 @@ cdef class CompiledRun:
                          "alpha", "airspeed", "altitude", "agl", "hdot", "phi", "psi", "lat", "lon",
                          "throttle", "gs_dev_ft", "gs_dev_deg")
         ]
-        self.has_remnant = plan.remnant is not None
-        self.remnants = np.ascontiguousarray(plan.remnant if self.has_remnant else np.zeros(1), dtype=float)
-        self.c_remnant = plan.raw_index("remnant") if self.has_remnant else -1
-        self.remnant = 0.0
+        self.c_remnant = plan.raw_index("remnant") if plan.remnant is not None else -1
+        # the channels, as arrays indexed by channel
+        channels = plan.channels
+        n = self.n_ch = len(channels)
+        names = [ch.name for ch in channels]
+        self.pitch = names.index(PITCH_CHANNEL)
+        as_long = lambda v: np.array(v, dtype=np.int_)
+        as_double = lambda v: np.array(v, dtype=float)
+        tables = [ch.command for ch in channels if ch.command is not None]
+        remnants = [ch.remnant for ch in channels if ch.remnant is not None]
+        self.tables = np.ascontiguousarray(np.stack(tables) if tables else np.zeros((1, 1)), dtype=float)
+        self.remnants = np.ascontiguousarray(np.stack(remnants) if remnants else np.zeros((1, 1)), dtype=float)
+        table_row, rem_row, own, st_col, st_n = [], [], [], [], []
+        own_at, st_at = self.n_raw - sum(len(ch.raw_columns()) for ch in channels), 0
+        for ch in channels:
+            table_row.append(-1 if ch.command is None else len([r for r in table_row if r >= 0]))
+            rem_row.append(-1 if ch.remnant is None else len([r for r in rem_row if r >= 0]))
+            width = len(ch.raw_columns())
+            own.append(own_at if width else -1)
+            own_at += width
+            states = len(ch.state_columns())
+            st_col.append(st_at); st_n.append(states)
+            st_at += states
+        self.ch_table, self.ch_rem, self.ch_own = as_long(table_row), as_long(rem_row), as_long(own)
+        self.st_col, self.st_n = as_long(st_col), as_long(st_n)
+        self.ch_div = as_long([ch.divisor for ch in channels])
+        self.ch_meas = as_long([MEASURED.index(ch.measured) for ch in channels])
+        self.ch_src = as_long([-1 if ch.source is None else names.index(ch.source) for ch in channels])
+        self.ch_eff = as_long([ch.effector is not None for ch in channels])
+        self.ch_sign = as_double([ch.sign for ch in channels])
+        self.ch_dt = as_double([ch.dt for ch in channels])
+        self.ch_bias = as_double([ch.bias for ch in channels])
+        self.ch_ki = as_double([ch.ki for ch in channels])
+        self.ch_lo = as_double([0.0 if ch.effector is None else ch.effector.change_lo for ch in channels])
+        self.ch_hi = as_double([0.0 if ch.effector is None else ch.effector.change_hi for ch in channels])
+        self.ch_off = as_double([0.0 if ch.effector is None else ch.effector.offset for ch in channels])
+        self.ch_cmd, self.ch_err, self.ch_out = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.ch_remv, self.ch_change, self.ch_int = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.chains = tuple(Chain(ch.chain) for ch in channels)
+        fns, which = [], []
+        for i, writers in enumerate(channel_writers):
+            for w in writers:
+                fns.append(w); which.append(i)
+        self.write_fns, self.write_ch, self.n_writes = tuple(fns), as_long(which or [0]), len(fns)
         sched, lim, lev, trim = plan.schedule, plan.limits, plan.leveller, plan.trim
         self.steps, self.divisor = sched.steps, sched.pilot_divisor
         self.check_div, self.lev_div = sched.check_divisor, sched.leveller_divisor
-        self.dt, self.sign, self.pilot_dt = plan.dt, plan.elevator_sign, plan.pilot_dt
-        self.lim_hi, self.lim_lo = lim.change_hi, lim.change_lo
+        self.dt, self.pilot_dt = plan.dt, plan.pilot_dt
         self.theta_lo, self.theta_hi, self.phi_max = lim.theta_lo, lim.theta_hi, lim.phi_max
         self.alpha_max, self.speed_lo, self.speed_hi = lim.alpha_max, lim.speed_lo, lim.speed_hi
         self.leveller, self.heading, self.bank_limit = lev.enabled, lev.heading_deg, lev.bank_limit_deg
         self.bank_gain, self.roll_gain, self.aileron_limit = lev.bank_gain, lev.roll_rate_gain, lev.aileron_limit
         self.theta_trim, self.speed_trim, self.throttle = trim.theta, trim.speed, trim.throttle
-        self.pilot = Chain(plan.pilot)
-        command = plan.command
-        self.glide = isinstance(command, GlideCommand)
-        if self.glide:
-            self.commands = np.zeros(1)
-            self.outer = Chain(command.outer)
-            self.ki, beam, at = command.ki, command.beam, command.autothrottle
-            self.theta_trim = command.theta_trim
+        approach, at = plan.approach, plan.autothrottle
+        self.glide = approach is not None
+        self.autothrottle = at is not None and at.enabled
+        if at is not None:
+            self.at_kp, self.at_ki = at.kp, at.ki
+            self.speed_ref, self.throttle_trim = at.speed_ref, at.throttle_trim
+        if approach is not None:
+            beam = approach.beam
             self.semi_major, self.e2 = beam.semi_major_ft, beam.e2
             self.tan_gs, self.gs_deg = beam.tan_gs, beam.glide_slope_deg
             self.o0, self.o1, self.o2 = [float(v) for v in beam.origin]
             r = beam.rotation
             self.r00, self.r01, self.r02 = float(r[0, 0]), float(r[0, 1]), float(r[0, 2])
             self.r20, self.r21, self.r22 = float(r[2, 0]), float(r[2, 1]), float(r[2, 2])
-            self.autothrottle, self.at_kp, self.at_ki = at.enabled, at.kp, at.ki
-            self.speed_ref, self.throttle_trim = at.speed_ref, at.throttle_trim
-            self.end_agl, self.dh = command.end_agl_ft, command.decision_height_ft
-            self.max_dev = command.max_dev_below_dh_ft
-        else:
-            self.commands = np.ascontiguousarray(command.values, dtype=float)
-            self.outer = Chain(())
-        self.integral = self.speed_integral = 0.0
-        self.command = self.pilot_out = self.change = self.last_sink = 0.0
+            self.end_agl, self.dh = approach.end_agl_ft, approach.decision_height_ft
+            self.max_dev = approach.max_dev_below_dh_ft
+        self.speed_integral = 0.0
+        self.pilot_out = self.last_sink = 0.0
         self.dev_ft = self.dev_deg = NAN
         self.done = 0
+        self.bad_channel = -1
         self.ended = None
 
     cdef void beam(self, double lat_deg, double lon_deg, double h):
@@ -316,11 +359,13 @@ cdef class CompiledRun:
 
     def run(self, long k0, long k1):
         """Run steps ``k0 .. k1 - 1``; return a code (NEXT_CHUNK, CHECK_FAILED, ...)."""
-        cdef long k
+        cdef long k, i, c, div
         cdef double theta, q, alpha, phi, psi, p, airspeed, alt, agl, hdot, lat, lon, elev
-        cdef double u, err, cmd, heading_error, phi_cmd, aileron
+        cdef double u, y, e, cmd, err, heading_error, phi_cmd, aileron, value
+        cdef double vals[N_MEASURED]
         cdef bint on_ground, bad, task_end
         cdef double[:, ::1] out = self.out
+        cdef Py_ssize_t pc = self.pitch
         for k in range(k0, k1):
             self.done = k
             theta = self.r_theta(); q = self.r_q(); alpha = self.r_alpha(); phi = self.r_phi()
@@ -345,21 +390,40 @@ cdef class CompiledRun:
                     self.last_sink = -hdot
             if self.glide and not bad:
                 task_end = agl <= self.end_agl or (agl < self.dh and fabs(self.dev_ft) > self.max_dev)
-            if not (bad or task_end) and (self.divisor == 1 or k % self.divisor == 0):
-                if self.glide:
-                    self.integral = self.integral + self.dev_ft * self.pilot_dt
-                    self.command = (self.theta_trim - self.outer.step(self.dev_ft)) - self.ki * self.integral
-                else:
-                    self.command = self.commands[k]
-                self.pilot_out = self.pilot.step(self.command - theta)
-                if not isfinite(self.pilot_out):
-                    return self.BAD_OUTPUT
-                if self.has_remnant:  # after the delay, before sign and clip
-                    self.remnant = self.remnants[k // self.divisor]
-                    self.pilot_out = self.pilot_out + self.remnant
-                u = self.sign * self.pilot_out
-                self.change = self.lim_hi if u > self.lim_hi else (self.lim_lo if u < self.lim_lo else u)
-                if self.glide and self.autothrottle:
+            if not (bad or task_end):
+                vals[0] = theta; vals[1] = q; vals[2] = alpha; vals[3] = phi; vals[4] = psi; vals[5] = p
+                vals[6] = airspeed; vals[7] = alt; vals[8] = agl; vals[9] = hdot; vals[10] = lat
+                vals[11] = lon; vals[12] = self.dev_ft; vals[13] = self.dev_deg
+                for c in range(self.n_ch):  # sim.engine.loop.fly_python's channel loop, operation for operation
+                    div = self.ch_div[c]
+                    if div != 1 and k % div != 0:
+                        continue
+                    if self.ch_table[c] >= 0:
+                        cmd = self.tables[self.ch_table[c], k]
+                    else:
+                        cmd = self.ch_out[self.ch_src[c]]
+                    self.ch_cmd[c] = cmd
+                    e = cmd - vals[self.ch_meas[c]]
+                    self.ch_err[c] = e
+                    y = (<Chain>self.chains[c]).step(e)
+                    if not isfinite(y):
+                        self.pilot_out = y
+                        self.bad_channel = c
+                        return self.BAD_OUTPUT
+                    if self.ch_rem[c] >= 0:  # after the delay, before sign and clip
+                        self.ch_remv[c] = self.remnants[self.ch_rem[c], k // div]
+                        y = y + self.ch_remv[c]
+                    if self.ch_eff[c]:
+                        u = self.ch_sign[c] * y
+                        self.ch_change[c] = self.ch_hi[c] if u > self.ch_hi[c] else (
+                            self.ch_lo[c] if u < self.ch_lo[c] else u)
+                        self.ch_out[c] = y
+                    else:
+                        self.ch_int[c] = self.ch_int[c] + e * self.ch_dt[c]
+                        y = (self.ch_bias[c] + self.ch_sign[c] * y) + self.ch_sign[c] * (self.ch_ki[c] * self.ch_int[c])
+                        self.ch_out[c] = y
+                        self.ch_change[c] = y
+                if self.autothrottle and (self.divisor == 1 or k % self.divisor == 0):
                     err = self.speed_ref - airspeed
                     self.speed_integral = self.speed_integral + err * self.pilot_dt
                     cmd = self.throttle_trim + self.at_kp * err + self.at_ki * self.speed_integral
@@ -367,17 +431,24 @@ cdef class CompiledRun:
                     for w in self.throttles:
                         w(self.throttle)
             elev = self.r_elev()
-            out[k, self.c_command] = self.command; out[k, self.c_pilot] = self.pilot_out
-            out[k, self.c_change] = self.change; out[k, self.c_theta] = theta; out[k, self.c_q] = q
+            out[k, self.c_command] = self.ch_cmd[pc]; out[k, self.c_pilot] = self.ch_out[pc]
+            out[k, self.c_change] = self.ch_change[pc]; out[k, self.c_theta] = theta; out[k, self.c_q] = q
             out[k, self.c_elev] = elev; out[k, self.c_alpha] = alpha; out[k, self.c_speed] = airspeed
             out[k, self.c_alt] = alt; out[k, self.c_agl] = agl; out[k, self.c_hdot] = hdot
             out[k, self.c_phi] = phi; out[k, self.c_psi] = psi; out[k, self.c_lat] = lat
             out[k, self.c_lon] = lon; out[k, self.c_throttle] = self.throttle
             out[k, self.c_dev_ft] = self.dev_ft; out[k, self.c_dev_deg] = self.dev_deg
-            if self.has_remnant:
-                out[k, self.c_remnant] = self.remnant
-            if self.n_logged:
-                self.pilot.store_state(out, k, self.n_raw, self.n_logged)
+            if self.c_remnant >= 0:
+                out[k, self.c_remnant] = self.ch_remv[pc]
+            for c in range(self.n_ch):
+                i = self.ch_own[c]
+                if i >= 0:
+                    out[k, i] = self.ch_cmd[c]; out[k, i + 1] = self.ch_err[c]
+                    out[k, i + 2] = self.ch_out[c]; out[k, i + 3] = self.ch_change[c]
+                    if self.ch_rem[c] >= 0:
+                        out[k, i + 4] = self.ch_remv[c]
+                if self.n_logged and self.st_n[c]:
+                    (<Chain>self.chains[c]).store_state(out, k, self.n_raw + self.st_col[c], self.st_n[c])
             self.done = k + 1
             if bad:
                 return self.CHECK_FAILED
@@ -385,7 +456,10 @@ cdef class CompiledRun:
                 return self.TASK_ENDED
             if k == self.steps:
                 return self.LAST_ROW
-            self.set_elevator(self.change)
+            for i in range(self.n_writes):  # a change about trim (the elevator's trim is the FCS's)
+                c = self.write_ch[i]
+                value = self.ch_change[c] if self.ch_off[c] == 0.0 else self.ch_off[c] + self.ch_change[c]
+                self.write_fns[i](value)
             if self.leveller and k % self.lev_div == 0:
                 heading_error = fmod(self.heading - psi + 180.0, 360.0)  # Python's floored % 360
                 if heading_error < 0.0:

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Protocol
@@ -29,16 +29,16 @@ from sim.engine.interrupts import interrupts_held
 from sim.engine.plan import (
     AILERON_CMD,
     CRASH,
-    ELEVATOR_CMD,
     ENVELOPE,
     LOGGED_COLUMNS,
+    MEASURED,
+    PITCH_CHANNEL,
     RAD2DEG,
     RAW_COLUMNS,
     WEIGHT_ON_WHEELS,
     Chain,
-    GlideCommand,
+    Channel,
     LinearStage,
-    PitchCommand,
     RunPlan,
     UserPilotWithState,
 )
@@ -328,10 +328,11 @@ def chain_executor(chain: Chain) -> tuple[StepFn, StateFn]:
     return step, state
 
 
-def _pilot_functions(plan: RunPlan) -> tuple[Callable[[float], object], StateFn]:
-    if plan.pilot is not None:
-        return chain_executor(plan.pilot)
-    user = plan.user_pilot
+def _pilot_functions(channel: Channel) -> tuple[Callable[[float], object], StateFn]:
+    """A channel's step function and state snapshot (its chain's, or its user pilot's)."""
+    if channel.chain is not None:
+        return chain_executor(channel.chain)
+    user = channel.user
     assert user is not None
     if not isinstance(user, UserPilotWithState):  # nothing to log (the plan has no state columns)
         return user.step, list
@@ -344,40 +345,67 @@ def _pilot_functions(plan: RunPlan) -> tuple[Callable[[float], object], StateFn]
     return user.step, state
 
 
+class _ChannelRun:
+    """The Python executor's carried values of one channel (see :class:`sim.engine.plan.Channel`)."""
+
+    def __init__(self, channel: Channel, index: Mapping[str, int], ac: FlightModel) -> None:
+        self.step, self.state = _pilot_functions(channel)
+        self.kind, self.div, self.sign, self.dt = channel.kind, channel.divisor, channel.sign, channel.dt
+        self.measured = MEASURED.index(channel.measured)
+        self.commands = None if channel.command is None else channel.command.tolist()
+        self.source = -1 if channel.source is None else index[channel.source]
+        self.remnants = None if channel.remnant is None else channel.remnant.tolist()
+        eff = channel.effector
+        self.writers = () if eff is None else tuple(ac.writer(name) for name in eff.properties)
+        self.offset = 0.0 if eff is None else eff.offset
+        self.lo, self.hi = (0.0, 0.0) if eff is None else (eff.change_lo, eff.change_hi)
+        self.bias, self.ki = channel.bias, channel.ki
+        self.own = bool(channel.raw_columns())
+        self.logs_state = bool(channel.state_columns())
+        self.command = self.error = self.out = self.remnant = self.change = self.integral = 0.0
+        self.snap: list[float] = [0.0] * len(channel.state_columns())
+
+    def own_row(self) -> tuple[float, ...]:
+        """Its own raw columns (:meth:`sim.engine.plan.Channel.raw_columns`)."""
+        row = (self.command, self.error, self.out, self.change)
+        return row if self.remnants is None else (*row, self.remnant)
+
+
 def fly_python(run_state: RunState) -> tuple[str, str] | None:
     """Execute the plan in Python (any pilot); returns (status, reason) if the run ended early."""
     plan, ac = run_state.plan, run_state.ac
     sched, lim, lev, trim = plan.schedule, plan.limits, plan.leveller, plan.trim
-    dt, sign, steps, divisor = plan.dt, plan.elevator_sign, sched.steps, sched.pilot_divisor
+    dt, steps, divisor = plan.dt, sched.steps, sched.pilot_divisor
     check_div, lev_div, flush_every = sched.check_divisor, sched.leveller_divisor, sched.flush_every
-    set_elevator, set_aileron = ac.writer(ELEVATOR_CMD), ac.writer(AILERON_CMD)
+    set_aileron = ac.writer(AILERON_CMD)
     throttles = [ac.writer(name) for name in plan.writes_throttle]
     r_theta, r_q, r_alpha, r_phi, r_psi, r_p, r_speed, r_alt, r_agl, r_hdot, r_lat, r_lon, r_elev = (
         ac.reader(name) for name in plan.reads
     )
     r_wow = ac.reader(WEIGHT_ON_WHEELS)
     raw: list[tuple[float, ...]] = []
-    snaps: list[list[float]] = []  # per step: the pilot state (logged runs only)
+    snaps: list[list[float]] = []  # per step: the channels' states (logged runs only)
     log_states, n_states = run_state.log_states, plan.n_states
-    pilot_step, pilot_state = _pilot_functions(plan)
-    snap = [0.0] * n_states
-    kind, isfinite = plan.pilot_kind, math.isfinite
-    command_source = plan.command
-    glide = command_source if isinstance(command_source, GlideCommand) else None
-    commands = command_source.values.tolist() if isinstance(command_source, PitchCommand) else None
-    if glide is not None:
-        outer_step = chain_executor(glide.outer)[0]
-        deviation, at, pilot_dt = glide.beam.deviation, glide.autothrottle, plan.pilot_dt
-        integral = speed_integral = 0.0
+    index = {ch.name: i for i, ch in enumerate(plan.channels)}
+    runs = [_ChannelRun(ch, index, ac) for ch in plan.channels]
+    pitch = runs[index[PITCH_CHANNEL]]
+    own = [c for c in runs if c.own]
+    stateful = [c for c in runs if c.logs_state]
+    writing = [c for c in runs if c.writers]
+    isfinite = math.isfinite
+    approach, at = plan.approach, plan.autothrottle
+    if approach is not None:
+        deviation = approach.beam.deviation
+    autothrottle = at is not None and at.enabled
+    pilot_dt = plan.pilot_dt
+    speed_integral = 0.0
     theta_lo, theta_hi, phi_max, alpha_max = lim.theta_lo, lim.theta_hi, lim.phi_max, lim.alpha_max
-    speed_lo, speed_hi, lim_hi, lim_lo = lim.speed_lo, lim.speed_hi, lim.change_hi, lim.change_lo
+    speed_lo, speed_hi = lim.speed_lo, lim.speed_hi
     bank_limit, aileron_limit = lev.bank_limit_deg, lev.aileron_limit
-    command = pilot_out = change = 0.0
     throttle, last_sink = trim.throttle, 0.0
     dev_ft = dev_deg = math.nan
     append, n_raw = raw.append, len(plan.raw_columns)
-    remnants = None if plan.remnant is None else plan.remnant.tolist()
-    remnant = 0.0
+    with_remnant = pitch.remnants is not None
 
     def pending(start: int) -> np.ndarray:
         # a Ctrl-C between the two appends of a step leaves one more row than state
@@ -403,7 +431,7 @@ def fly_python(run_state: RunState) -> tuple[str, str] | None:
         lat = r_lat()
         lon = r_lon()
         ended = None
-        if glide is not None:
+        if approach is not None:
             dev_ft, dev_deg = deviation(lat, lon, alt)
         # fast in-envelope test; check() names the reason
         if check_div == 1 or k % check_div == 0:
@@ -435,35 +463,42 @@ def fly_python(run_state: RunState) -> tuple[str, str] | None:
                 ended = check(obs, trim.theta, trim.speed, on_ground, last_sink)
             if ended is None:
                 last_sink = -hdot
-        if glide is not None and ended is None:
-            ended = glide.end(agl, dev_ft)
-        if ended is None and (divisor == 1 or k % divisor == 0):
-            if glide is None:
-                command = commands[k]  # type: ignore[index]
-            else:
-                integral += dev_ft * pilot_dt
-                command = glide.theta_trim - outer_step(dev_ft) - glide.ki * integral
-            pilot_out = pilot_step(command - theta)  # type: ignore[assignment]
-            if type(pilot_out) is not float or not isfinite(pilot_out):
-                pilot_out = pilot_output(pilot_out, kind)
-            if remnants is not None:  # after the delay, before sign and clip
-                remnant = remnants[k // divisor]
-                pilot_out = pilot_out + remnant
-            change = sign * pilot_out
-            change = lim_hi if change > lim_hi else (lim_lo if change < lim_lo else change)
-            if log_states:
-                snap = pilot_state()
-            if glide is not None and at.enabled:
-                err = at.speed_ref - airspeed
+        if approach is not None and ended is None:
+            ended = approach.end(agl, dev_ft)
+        if ended is None:
+            # the measured signals, in sim.engine.plan.MEASURED order
+            values = (theta, q, alpha, phi, psi, p, airspeed, alt, agl, hdot, lat, lon, dev_ft, dev_deg)
+            for c in runs:
+                if c.div != 1 and k % c.div != 0:
+                    continue
+                c.command = command = c.commands[k] if c.commands is not None else runs[c.source].out
+                c.error = error = command - values[c.measured]
+                out = c.step(error)
+                if type(out) is not float or not isfinite(out):
+                    out = pilot_output(out, c.kind)
+                if c.remnants is not None:  # after the delay, before sign and clip
+                    c.remnant = c.remnants[k // c.div]
+                    out = out + c.remnant
+                if c.writers:
+                    u = c.sign * out
+                    c.change = c.hi if u > c.hi else (c.lo if u < c.lo else u)
+                    c.out = out
+                else:
+                    c.integral += error * c.dt
+                    c.out = c.change = (c.bias + c.sign * out) + c.sign * (c.ki * c.integral)
+                if log_states and c.logs_state:
+                    c.snap = c.state()
+            if autothrottle and (divisor == 1 or k % divisor == 0):
+                err = at.speed_ref - airspeed  # type: ignore[union-attr]
                 speed_integral += err * pilot_dt
-                cmd = at.throttle_trim + at.kp * err + at.ki * speed_integral
+                cmd = at.throttle_trim + at.kp * err + at.ki * speed_integral  # type: ignore[union-attr]
                 throttle = 1.0 if cmd > 1.0 else (0.0 if cmd < 0.0 else cmd)
                 for w in throttles:
                     w(throttle)
-        row = (
-            command,
-            pilot_out,
-            change,
+        row: tuple[float, ...] = (
+            pitch.command,
+            pitch.out,
+            pitch.change,
             theta,
             q,
             r_elev(),
@@ -480,14 +515,24 @@ def fly_python(run_state: RunState) -> tuple[str, str] | None:
             dev_ft,
             dev_deg,
         )
-        append(row if remnants is None else (*row, remnant))
+        if with_remnant:
+            row = (*row, pitch.remnant)
+        for c in own:
+            row += c.own_row()
+        append(row)
         if log_states:
+            snap: list[float] = []
+            for c in stateful:
+                snap += c.snap
             snaps.append(snap)
         if run_state.recorder is not None and len(raw) - run_state.flushed >= flush_every:
             run_state.log(pending(run_state.flushed), run_state.flushed)
         if ended or k == steps:
             return ended
-        set_elevator(change)  # a change about trim: the FCS adds the pitch trim
+        for c in writing:  # a change about trim (the elevator's trim is the FCS's pitch trim)
+            value = c.change if c.offset == 0.0 else c.offset + c.change
+            for w in c.writers:
+                w(value)
         if lev.enabled and k % lev_div == 0:  # lateral helper: hold the heading
             heading_error = (lev.heading_deg - psi + 180.0) % 360.0 - 180.0
             phi_cmd = (
@@ -507,7 +552,7 @@ def fly_python(run_state: RunState) -> tuple[str, str] | None:
 
 # -- the compiled executor ------------------------------------------------------------------
 def fly_compiled(run_state: RunState) -> tuple[str, str] | None:
-    """Execute the plan through ``sim.engine._fastloop`` (a plan whose pilot is data)."""
+    """Execute the plan through ``sim.engine._fastloop`` (a plan whose channels are data)."""
     plan, ac = run_state.plan, run_state.ac
     assert CompiledRun is not None and plan.pilot is not None
     sched = plan.schedule
@@ -540,7 +585,10 @@ def fly_compiled(run_state: RunState) -> tuple[str, str] | None:
         plan,
         tuple(ac.reader(name) for name in plan.reads),
         ac.reader(WEIGHT_ON_WHEELS),
-        ac.writer(ELEVATOR_CMD),
+        tuple(
+            tuple(ac.writer(name) for name in ch.effector.properties) if ch.effector is not None else ()
+            for ch in plan.channels
+        ),
         ac.writer(AILERON_CMD),
         tuple(ac.writer(name) for name in plan.writes_throttle),
         ac.step,
@@ -556,14 +604,14 @@ def fly_compiled(run_state: RunState) -> tuple[str, str] | None:
         if run_state.recorder is not None:
             run_state.log(out[run_state.flushed : done], run_state.flushed)
         if code == runner.BAD_OUTPUT:  # the run ends before the bad output's row
-            pilot_output(runner.pilot_out, plan.pilot_kind)
+            pilot_output(runner.pilot_out, plan.channels[runner.bad_channel].kind)
         if code == runner.CHECK_FAILED:
             ended: tuple[str, str] = runner.ended
             return ended
         if code == runner.TASK_ENDED:
-            assert isinstance(plan.command, GlideCommand)
+            assert plan.approach is not None
             row = out[done - 1]
-            return plan.command.end(float(row[_RAW["agl"]]), float(row[_RAW["gs_dev_ft"]]))
+            return plan.approach.end(float(row[_RAW["agl"]]), float(row[_RAW["gs_dev_ft"]]))
         if code == runner.LAST_ROW:
             return None
         k0 = k1

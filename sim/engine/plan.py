@@ -239,7 +239,10 @@ class BeamGeometry:
 
 @dataclass(frozen=True)
 class Autothrottle:
-    """PI on airspeed at every pilot update: ``trim + kp e + ki ∫e``, clipped to [0, 1]."""
+    """A non-pilot stage: PI on airspeed at every pilot update, ``trim + kp e + ki ∫e`` in [0, 1].
+
+    It writes every engine's throttle (:attr:`RunPlan.writes_throttle`) and runs on approaches.
+    """
 
     enabled: bool
     kp: float
@@ -249,21 +252,11 @@ class Autothrottle:
 
 
 @dataclass(frozen=True)
-class PitchCommand:
-    """A pitch-attitude command table (deg), one value per JSBSim step."""
+class Approach:
+    """A non-pilot stage: the glide-slope beam (the measured ``gs_dev_ft``, ``gs_dev_deg``) and
+    the end conditions of an approach."""
 
-    values: np.ndarray
-
-
-@dataclass(frozen=True)
-class GlideCommand:
-    """The glide-path outer loop: ``θcmd = θtrim - outer(dev) - ki ∫dev`` and its end conditions."""
-
-    outer: Chain
-    ki: float
-    theta_trim: float
     beam: BeamGeometry
-    autothrottle: Autothrottle
     end_agl_ft: float
     decision_height_ft: float
     max_dev_below_dh_ft: float
@@ -280,7 +273,95 @@ class GlideCommand:
         return None
 
 
-Command = PitchCommand | GlideCommand
+# -- channels ---------------------------------------------------------------------------------
+BEAM_SIGNALS: tuple[str, ...] = ("gs_dev_ft", "gs_dev_deg")
+"""Measured signals an approach computes each step (after :data:`READS`)."""
+MEASURED: tuple[str, ...] = (*(name for name in READS if name != "elevator_pos"), *BEAM_SIGNALS)
+"""What a channel can measure: a read property (by its :data:`READS` name) or a beam deviation."""
+RUDDER_CMD = "fcs/rudder-cmd-norm"
+EFFECTOR_PROPERTIES: dict[str, str] = {"elevator": ELEVATOR_CMD, "aileron": AILERON_CMD, "rudder": RUDDER_CMD}
+"""What a channel can drive (besides another channel's command, and ``throttle``: every engine's)."""
+
+
+@dataclass(frozen=True)
+class Effector:
+    """Where a channel's output goes: ``offset + change`` into ``properties`` every step.
+
+    ``change`` is ``sign * output`` clipped to ``[change_lo, change_hi]``. The elevator's
+    offset is 0 (the FCS adds the pitch trim); the aileron's and rudder's are the trim's
+    residual commands, so that every change is about trim.
+    """
+
+    name: str
+    properties: tuple[str, ...]
+    offset: float
+    change_lo: float
+    change_hi: float
+
+
+LOG_PITCH, LOG_NONE, LOG_OWN = "pitch", "none", "own"
+"""How a channel is logged: the pitch columns of :data:`RAW_COLUMNS` and ``pilot_state_<i>``
+(the ``pitch`` channel), nothing of its own (the glide path's outer loop: its output is the
+``command`` column), or columns named by the channel (:meth:`Channel.raw_columns`)."""
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One loop of the pilot, as data: error -> chain (+ remnant) -> sign -> target.
+
+    Its error is ``command - measured``: ``command`` a table (one value per JSBSim step) or,
+    when ``source`` names another channel, that channel's output (an inner loop). Every
+    ``divisor`` steps the chain steps on the error (it holds its output in between) and
+    ``remnant[k // divisor]`` (if any) is added after it. An effector channel writes
+    ``change = clip(sign * y)`` (:class:`Effector`); a command channel (``effector`` None)
+    outputs ``(bias + sign * y) + sign * (ki * I)``, ``I`` the sum of ``error * dt``, in this
+    order of operations in both executors.
+    """
+
+    name: str
+    measured: str
+    """A :data:`MEASURED` name."""
+    command: np.ndarray | None
+    source: str | None
+    chain: Chain | None
+    """The pilot's stages, or None for a user class (:attr:`user`)."""
+    user: UserPilot | None
+    kind: str
+    sign: float
+    divisor: int
+    dt: float
+    """Its sample time (``divisor`` JSBSim steps)."""
+    effector: Effector | None
+    n_states: int
+    bias: float = 0.0
+    ki: float = 0.0
+    remnant: np.ndarray | None = None
+    log: str = LOG_OWN
+
+    def raw_columns(self) -> tuple[str, ...]:
+        """Its own raw (and logged) columns: command, error, pilot output, effector change."""
+        if self.log != LOG_OWN:
+            return ()
+        target = self.effector.name if self.effector is not None else "output"
+        cols = [f"{self.name}_command", f"{self.name}_error", f"{self.name}_pilot_output"]
+        cols.append(f"{self.name}_{target}" if self.effector is None else f"{self.name}_{target}_change")
+        if self.remnant is not None:
+            cols.append(f"{self.name}_remnant")
+        return tuple(cols)
+
+    def state_columns(self) -> tuple[str, ...]:
+        """Its logged state columns (``pilot_state_<i>`` for the pitch channel)."""
+        if self.log == LOG_NONE:
+            return ()
+        prefix = "pilot" if self.log == LOG_PITCH else self.name
+        return tuple(f"{prefix}_state_{i}" for i in range(self.n_states))
+
+
+def channel_units(channel: Channel) -> tuple[str, ...]:
+    """The units of :meth:`Channel.raw_columns` (the measured signal's, then norm)."""
+    unit = dict(LOGGED_COLUMNS).get(channel.measured, "")
+    units = (unit, unit, "norm", unit if channel.effector is None else "norm", "norm")
+    return units[: len(channel.raw_columns())]
 
 
 # -- schedule, limits, leveller, trim ---------------------------------------------------------
@@ -303,6 +384,10 @@ class Trim:
     speed: float
     elevator: float
     throttle: float
+    aileron: float = 0.0
+    """The trim's residual aileron command (the aileron channel's changes are about it)."""
+    rudder: float = 0.0
+    """The trim's residual rudder command."""
 
 
 @dataclass(frozen=True)
@@ -337,46 +422,90 @@ class RunPlan:
 
     dt: float
     pilot_dt: float
-    elevator_sign: float
     trim: Trim
     schedule: Schedule
     limits: Limits
     leveller: Leveller
-    command: Command
-    pilot: Chain | None
-    """The pilot's stages, or None for a user class (:attr:`user_pilot`)."""
-    user_pilot: UserPilot | None
-    n_states: int
-    """Number of pilot state values (logged when the run is logged)."""
-    pilot_kind: str
+    channels: tuple[Channel, ...]
+    """The pilot's loops, in the order they step (a channel after the one it takes its command from)."""
+    approach: Approach | None = None
+    autothrottle: Autothrottle | None = None
     reads: tuple[str, ...] = tuple(READS.values())
     """Properties read each step, in this order (named by :attr:`read_names`)."""
     read_names: tuple[str, ...] = tuple(READS)
     writes_throttle: tuple[str, ...] = field(default=())
-    remnant: np.ndarray | None = None
-    """The pilot remnant, one value per pilot update (step ``k`` uses ``k // pilot_divisor``), or None."""
     remnant_rms: float | None = None
-    """Its stationary RMS (resolved from ``ratio`` when given so), or None."""
+    """The pitch channel's remnant RMS (resolved from ``ratio`` when given so), or None."""
+
+    # -- the pitch channel: what the pitch-only plan had as fields ---------------------------
+    @property
+    def pitch(self) -> Channel:
+        """The channel that drives the elevator on the pitch attitude (``[pilot]``)."""
+        return self.channel(PITCH_CHANNEL)
+
+    def channel(self, name: str) -> Channel:
+        """The channel called ``name``."""
+        for ch in self.channels:
+            if ch.name == name:
+                return ch
+        raise KeyError(name)
+
+    @property
+    def elevator_sign(self) -> float:
+        """Pitch pilot output to elevator change."""
+        return self.pitch.sign
+
+    @property
+    def pilot(self) -> Chain | None:
+        """The pitch channel's stages; None when any channel is a user class (Python executor only)."""
+        if any(ch.chain is None for ch in self.channels):
+            return None
+        return self.pitch.chain
+
+    @property
+    def user_pilot(self) -> UserPilot | None:
+        """The user pilot class instance of a channel, or None."""
+        return next((ch.user for ch in self.channels if ch.user is not None), None)
+
+    @property
+    def pilot_kind(self) -> str:
+        """The pitch channel's pilot kind."""
+        return self.pitch.kind
+
+    @property
+    def remnant(self) -> np.ndarray | None:
+        """The pitch channel's remnant, one value per pilot update, or None."""
+        return self.pitch.remnant
+
+    @property
+    def n_states(self) -> int:
+        """Number of logged state values (every channel's, in :attr:`columns` order)."""
+        return sum(len(ch.state_columns()) for ch in self.channels)
 
     @property
     def raw_columns(self) -> tuple[str, ...]:
-        """The columns of a raw row before the pilot states: RAW_COLUMNS (+ ``remnant``)."""
-        return RAW_COLUMNS if self.remnant is None else (*RAW_COLUMNS, REMNANT_COLUMN[0])
+        """The columns of a raw row before the states: RAW_COLUMNS (+ ``remnant``) + the channels'."""
+        base = RAW_COLUMNS if self.remnant is None else (*RAW_COLUMNS, REMNANT_COLUMN[0])
+        return base + tuple(c for ch in self.channels for c in ch.raw_columns())
 
     @property
     def signal_columns(self) -> tuple[tuple[str, str], ...]:
-        """The logged columns before the pilot states: LOGGED_COLUMNS (+ ``remnant``)."""
-        return LOGGED_COLUMNS if self.remnant is None else (*LOGGED_COLUMNS, REMNANT_COLUMN)
+        """The logged columns before the states: LOGGED_COLUMNS (+ ``remnant``) + the channels'."""
+        base = LOGGED_COLUMNS if self.remnant is None else (*LOGGED_COLUMNS, REMNANT_COLUMN)
+        own = tuple(
+            pair for ch in self.channels for pair in zip(ch.raw_columns(), channel_units(ch), strict=True)
+        )
+        return base + own
 
     @property
     def has_glide_path(self) -> bool:
-        """The command is the glide-path outer loop."""
-        return isinstance(self.command, GlideCommand)
+        """The run is an approach (its pitch command is the glide-path channel's output)."""
+        return self.approach is not None
 
     @property
     def columns(self) -> list[tuple[str, str]]:
-        """The logged columns: :attr:`signal_columns`, then the pilot states."""
-        return list(self.signal_columns) + [(f"pilot_state_{i}", "") for i in range(self.n_states)]
+        """The logged columns: :attr:`signal_columns`, then every channel's states."""
+        return list(self.signal_columns) + [(name, "") for ch in self.channels for name in ch.state_columns()]
 
     def raw_index(self, name: str) -> int:
         """Column of raw signal ``name`` in a raw row."""
@@ -385,6 +514,14 @@ class RunPlan:
     def read_index(self, name: str) -> int:
         """Position of signal ``name`` in :attr:`reads`."""
         return self.read_names.index(name)
+
+    def measured_index(self, name: str) -> int:
+        """Position of measured signal ``name`` in the executors' per-step values (:data:`MEASURED`)."""
+        return MEASURED.index(name)
+
+
+PITCH_CHANNEL = "pitch"
+GLIDE_PATH_CHANNEL = "glide_path"
 
 
 def limits_for(trim: Trim, changes: tuple[float, float] = (1.0, -1.0)) -> Limits:
@@ -446,35 +583,11 @@ def plan(
     cfg, dt = spec.config, spec.dt
     steps = round(cfg["duration_s"] / dt)
     glide = bool(task.has_glide_path)
-    schedule = Schedule(
-        steps=steps,
-        pilot_divisor=int(cfg["pilot_divisor"]),
-        check_divisor=1 if glide else CHECK_DIVISOR,
-        leveller_divisor=LEVELLER_DIVISOR,
-        flush_every=max(1, round(flush_every_s / dt)),
-    )
+    divisor = int(cfg["pilot_divisor"])
     pilot_dt = spec.pilot_dt
-    chain: Chain | None = None
-    user: UserPilot | None = None
-    pilot_spec = spec.pilot_spec()
-    if pilot_spec is not None:
-        chain = chain_of(pilot_spec.build(pilot_dt))
-    if chain is None:
-        if user_pilot is None:
-            raise ValueError("a user pilot class needs its builder")  # pragma: no cover - a bug
-        user = user_pilot()
-        user.reset()
-        state = user.state if isinstance(user, UserPilotWithState) else None
-        n_states = 0 if state is None else int(np.asarray(state).size)
-    else:
-        n_states = chain_state_size(chain)
-    command: Command
-    if glide:
-        command = _glide_command(cfg["task"], trim, pilot_dt, task)
-    else:
-        sequence = task.command_sequence()
-        assert sequence is not None
-        command = PitchCommand(np.ascontiguousarray(sequence, dtype=float))
+    extra = dict(cfg["task"].get("channels") or {})
+    writes_throttle = tuple(throttle_property(i) for i in range(engine_count))
+    effectors = _effectors(trim, writes_throttle)
     remnant_cfg = cfg["pilot"].get("remnant")
     remnant = None
     if remnant_cfg is not None:
@@ -484,28 +597,138 @@ def plan(
             remnant_rms = resolved_remnant_rms(spec)  # type: ignore[arg-type]
         assert remnant_rms is not None
         remnant = remnant_sequence(
-            steps // schedule.pilot_divisor + 1,
-            pilot_dt,
-            float(remnant_cfg["Tn"]),
-            remnant_rms,
-            int(cfg["seed"]),
+            steps // divisor + 1, pilot_dt, float(remnant_cfg["Tn"]), remnant_rms, int(cfg["seed"])
         )
+    channels: list[Channel] = []
+    approach = autothrottle = None
+    if glide:
+        approach, autothrottle, outer = _glide_path(cfg["task"], trim, pilot_dt, task, steps, divisor)
+        channels.append(outer)
+        pitch_command = None
+    else:
+        sequence = task.command_sequence()
+        assert sequence is not None
+        pitch_command = np.ascontiguousarray(sequence, dtype=float)
+    pilot_spec = spec.pilot_spec()
+    chain = None if pilot_spec is None else chain_of(pilot_spec.build(pilot_dt))
+    user = None
+    if chain is None:
+        if user_pilot is None:
+            raise ValueError("a user pilot class needs its builder")  # pragma: no cover - a bug
+        user = user_pilot()
+    channels.append(
+        _channel(
+            PITCH_CHANNEL,
+            "theta",
+            pitch_command,
+            GLIDE_PATH_CHANNEL if glide else None,
+            chain,
+            user,
+            str(cfg["pilot"]["kind"]),
+            float(spec.aircraft.elevator_sign),
+            divisor,
+            pilot_dt,
+            effectors["elevator"],
+            remnant=remnant,
+            log=LOG_PITCH,
+        )
+    )
+    for name, ch_cfg in extra.items():
+        channels.append(_extra_channel(name, ch_cfg, steps, dt, divisor, effectors))
+    drives_aileron = any(ch.effector is not None and ch.effector.name == "aileron" for ch in channels)
+    schedule = Schedule(
+        steps=steps,
+        pilot_divisor=divisor,
+        check_divisor=1 if glide else CHECK_DIVISOR,
+        leveller_divisor=LEVELLER_DIVISOR,
+        flush_every=max(1, round(flush_every_s / dt)),
+    )
     return RunPlan(
         dt=dt,
         pilot_dt=pilot_dt,
-        elevator_sign=float(spec.aircraft.elevator_sign),
         trim=trim,
         schedule=schedule,
         limits=limits_for(trim),
-        leveller=Leveller(bool(cfg["task"].get("wings_leveller", True)), float(task.heading)),
-        command=command,
-        pilot=chain,
-        user_pilot=user,
-        n_states=n_states,
-        pilot_kind=str(cfg["pilot"]["kind"]),
-        writes_throttle=tuple(throttle_property(i) for i in range(engine_count)),
-        remnant=remnant,
+        leveller=Leveller(
+            bool(cfg["task"].get("wings_leveller", True)) and not drives_aileron, float(task.heading)
+        ),
+        channels=tuple(channels),
+        approach=approach,
+        autothrottle=autothrottle,
+        writes_throttle=writes_throttle,
         remnant_rms=None if remnant is None else float(remnant_rms),  # type: ignore[arg-type]
+    )
+
+
+def _effectors(trim: Trim, throttles: tuple[str, ...]) -> dict[str, Effector]:
+    """Every effector of the aircraft, its change range keeping the total command in its range."""
+    lim = limits_for(trim)
+    return {
+        "elevator": Effector("elevator", (ELEVATOR_CMD,), 0.0, lim.change_lo, lim.change_hi),
+        "aileron": Effector("aileron", (AILERON_CMD,), trim.aileron, -1.0 - trim.aileron, 1.0 - trim.aileron),
+        "rudder": Effector("rudder", (RUDDER_CMD,), trim.rudder, -1.0 - trim.rudder, 1.0 - trim.rudder),
+        "throttle": Effector("throttle", throttles, trim.throttle, -trim.throttle, 1.0 - trim.throttle),
+    }
+
+
+def _channel(
+    name: str,
+    measured: str,
+    command: np.ndarray | None,
+    source: str | None,
+    chain: Chain | None,
+    user: UserPilot | None,
+    kind: str,
+    sign: float,
+    divisor: int,
+    dt: float,
+    effector: Effector | None,
+    **more: Any,
+) -> Channel:
+    """A channel (``dt`` its sample time) with its state size counted (a user pilot is reset and asked for its state)."""
+    if chain is not None:
+        n_states = chain_state_size(chain)
+    else:
+        assert user is not None
+        user.reset()
+        state = user.state if isinstance(user, UserPilotWithState) else None
+        n_states = 0 if state is None else int(np.asarray(state).size)
+    return Channel(
+        name, measured, command, source, chain, user, kind, sign, divisor, dt, effector, n_states, **more
+    )
+
+
+def _extra_channel(
+    name: str, cfg: Mapping[str, Any], steps: int, dt: float, divisor: int, effectors: Mapping[str, Effector]
+) -> Channel:
+    """A ``[task.channels.NAME]`` table's channel (validated by the scenario schema)."""
+    from scenarios.commands import command_values
+    from sim.engine.spec import delay_from_config
+
+    div = int(cfg.get("pilot_divisor") or divisor)
+    kind = str(cfg["kind"])
+    chain = user = None
+    if ":" in kind:
+        from sim.engine.custom_pilot import build_custom_pilot  # it imports this module
+
+        user = build_custom_pilot(kind, cfg["params"], dt * div)
+    else:
+        spec = PilotSpec(kind, cfg["params"], delay_from_config(cfg["delay"]))
+        chain = chain_of(spec.build(dt * div))
+    command = np.ascontiguousarray(command_values(cfg["command"], np.arange(steps + 1) * dt), dtype=float)
+    command += float(cfg["command_offset"])
+    return _channel(
+        name,
+        str(cfg["measured"]),
+        command,
+        None,
+        chain,
+        user,
+        kind,
+        float(cfg["sign"]),
+        div,
+        dt * div,
+        effectors[cfg["effector"]],
     )
 
 
@@ -540,30 +763,51 @@ class HasElevatorSign(Protocol):
         """Pilot output to elevator change."""
 
 
-def _glide_command(task_cfg: Mapping[str, Any], trim: Trim, pilot_dt: float, task: object) -> GlideCommand:
+def _glide_path(
+    task_cfg: Mapping[str, Any], trim: Trim, pilot_dt: float, task: object, steps: int, divisor: int
+) -> tuple[Approach, Autothrottle, Channel]:
+    """The approach's beam and end conditions, its autothrottle and its outer channel.
+
+    The outer channel's error is ``0 - deviation`` (ft below the beam) and its output the
+    pitch channel's command, ``(θtrim + outer(e)) + ki ∫e``.
+    """
     frame = task.frame  # type: ignore[attr-defined]
     outer_spec: PilotSpec = task.outer_spec  # type: ignore[attr-defined]
     outer = chain_of(outer_spec.build(pilot_dt))
     assert outer is not None  # a built-in kind (checked by RunSpec)
     at = task_cfg["autothrottle"]
-    return GlideCommand(
-        outer=outer,
-        ki=float(task_cfg["outer_pilot"]["ki"]),
-        theta_trim=trim.theta,
-        beam=BeamGeometry(
+    approach = Approach(
+        BeamGeometry(
             np.ascontiguousarray(frame.origin, dtype=float),
             np.ascontiguousarray(frame.rotation, dtype=float),
             math.tan(math.radians(task_cfg["glide_slope_deg"])),
             float(task_cfg["glide_slope_deg"]),
         ),
-        autothrottle=Autothrottle(
-            bool(at["enabled"]),
-            float(at.get("kp", 0.0)),
-            float(at.get("ki", 0.0)),
-            float(task.speed_ref),  # type: ignore[attr-defined]
-            trim.throttle,
-        ),
         end_agl_ft=float(task_cfg["end_agl_ft"]),
         decision_height_ft=float(task_cfg["decision_height_ft"]),
         max_dev_below_dh_ft=float(task_cfg["max_dev_below_dh_ft"]),
     )
+    autothrottle = Autothrottle(
+        bool(at["enabled"]),
+        float(at.get("kp", 0.0)),
+        float(at.get("ki", 0.0)),
+        float(task.speed_ref),  # type: ignore[attr-defined]
+        trim.throttle,
+    )
+    channel = _channel(
+        GLIDE_PATH_CHANNEL,
+        "gs_dev_ft",
+        np.zeros(steps + 1),
+        None,
+        outer,
+        None,
+        outer_spec.kind,
+        1.0,
+        divisor,
+        pilot_dt,
+        None,
+        bias=trim.theta,
+        ki=float(task_cfg["outer_pilot"]["ki"]),
+        log=LOG_NONE,
+    )
+    return approach, autothrottle, channel

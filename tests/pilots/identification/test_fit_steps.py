@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pilots.identification import DescribingFunction, PilotModel, Window
+from pilots.identification import DescribingFunction, PilotModel, Window, predict, vaf
 from pilots.identification.fitting import _linear_gain, _stderr
 
 W = 2 * np.pi / 40.0 * np.array([2, 5, 9, 15, 26])
@@ -66,3 +66,23 @@ def test_the_linear_gain_is_the_real_least_squares_gain():
     assert _linear_gain(model, described(0.7 * g), weights, others) == pytest.approx(0.7, rel=1e-12)
     assert _linear_gain(model, described(-0.7 * g), weights, others) == pytest.approx(-0.7, rel=1e-12)
     assert _linear_gain(model, described(h), np.zeros(W.size), others) == 1.0  # nothing weighed: 1
+
+
+def test_a_prediction_from_float32_samples_is_computed_in_double_precision():
+    # u(t) = Kp e(t - τ) for e = 2t: on float32 sample times, computed in double precision, it
+    # is the closed form at those times to 1e-15; in single precision t - τ is off by ~1e-8
+    t = np.arange(0.0, 3.0, 0.01).astype(np.float32)
+    u = predict(PilotModel.parse("P-TD"), {"Kp": 0.04, "tau": 0.3}, t, 2.0 * t)
+    t64 = t.astype(float)
+    want = np.where(t64 >= 0.3, 0.04 * 2.0 * (t64 - 0.3), 0.0)
+    np.testing.assert_allclose(u, want, rtol=0, atol=1e-15)
+
+
+def test_the_vaf_of_float32_samples_is_computed_in_double_precision():
+    # u alternates between a and b (float32 values near 1): var(u) = ((a - b)/2)²; the residual
+    # alternates by a quarter of the swing, var (a - b)²/16: VAF 75 %. In single precision the mean
+    # (a + b)/2 rounds by ~1e-8, and var(u) by ~1e-8 of itself: VAF 74.9999996
+    u = np.array([1.0003, 0.9998] * 4, dtype=np.float32)
+    a, b = float(u[0]), float(u[1])
+    residual = (a - b) / 4 * np.array([1.0, -1.0] * 4)
+    assert vaf(u, u.astype(float) - residual) == pytest.approx(75.0, rel=1e-12)

@@ -238,10 +238,12 @@ def test_a_built_in_pilot_gone_infinite_is_an_error_in_both_engines(tmp_path, mo
 
     def huge_gain(*args, **kwargs):
         plan = make_plan(*args, **kwargs)
-        stage = plan.pilot[0]
+        pitch = plan.pitch
+        stage = pitch.chain[0]
         matrix = stage.matrix.copy()
         matrix[-1, -1] = 1e308
-        return dataclasses.replace(plan, pilot=(LinearStage(matrix, stage.x0), *plan.pilot[1:]))
+        chain = (LinearStage(matrix, stage.x0), *pitch.chain[1:])
+        return dataclasses.replace(plan, channels=(dataclasses.replace(pitch, chain=chain),))
 
     make_plan = run_module.plan
     monkeypatch.setattr(run_module, "plan", huge_gain)
