@@ -103,16 +103,29 @@ def test_a_signal_zero_outside_its_middle_third_does_not_repeat(n, signal):
         forcing_period(x)  # and it is not periodic over the record either
 
 
-@pytest.mark.parametrize("share, found", [(COMPARED_ENERGY * 1.02, 2000), (COMPARED_ENERGY * 0.98, None)])
-def test_a_repeat_counts_only_over_samples_that_hold_the_signal(share, found):
-    # thirds a, b, a: b a large sine, a a small one, the same in the first and last thirds, so the
-    # signal repeats after 2/3 of the record over samples holding `share` of its energy. With
-    # unit-amplitude sines of whole cycles, the energy is m/2 (b) + 2·m/2·ε² (a, a); the samples
-    # compared at lag 2m hold 2·m/2·ε² of 2·(m/2)(1 + 2ε²): share = ε²/(1 + 2ε²)
+@pytest.mark.parametrize(
+    "m, energy, factor, found",
+    [
+        (1000, None, 1.02, 2000),
+        (1000, None, 0.98, None),
+        (1000, 0.6, 0.98, None),  # a signal of energy 0.6: the floor is 1e-4 of 2·0.6
+        (10, None, 1 + 8e-6, 20),  # 10-sample thirds: the floor is 1e-4 of all the energy, to 1e-5
+        (10, None, 1 - 8e-6, None),
+    ],
+)
+def test_a_repeat_counts_only_over_samples_that_hold_the_signal(m, energy, factor, found):
+    # thirds a, b, a: b a large sine, a a small one (ε cos), the same in the first and last thirds,
+    # so the signal repeats after 2/3 of the record over samples holding `share` of its energy.
+    # Sines of whole cycles: the energy is m/2 (b) + 2·m/2·ε² (a, a); the samples compared at lag
+    # 2m hold 2·m/2·ε² of 2·(m/2)(1 + 2ε²): share = ε²/(1 + 2ε²)
     assert COMPARED_ENERGY == 1e-4
-    m = 1000
+    share = COMPARED_ENERGY * factor
     eps = np.sqrt(share / (1 - 2 * share))
     s = np.arange(m) / m
-    a = eps * np.sin(2 * np.pi * 7 * s)
+    a = eps * np.cos(2 * np.pi * (7 if m > 10 else 1) * s)
     b = np.sin(2 * np.pi * 3 * s + 0.4)
-    assert signal_period(np.concatenate([a, b, a])) == found
+    x = np.concatenate([a, b, a])
+    if energy is not None:
+        x *= np.sqrt(energy / (m / 2 * (1 + 2 * eps**2)))
+        assert np.sum(x * x) == pytest.approx(energy, rel=1e-12)
+    assert signal_period(x) == found
