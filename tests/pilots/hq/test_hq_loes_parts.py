@@ -105,3 +105,42 @@ def test_the_pair_just_below_half_the_fastest_pole_is_a_phugoid():
     assert part is not None
     np.testing.assert_allclose(part[0], [-1.0], rtol=1e-12)
     np.testing.assert_allclose(part[1], slow * (1 - 1e-12), rtol=1e-12)
+
+
+NONE = (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.zeros((1, 1)))
+PH = np.array([-0.06 + 0.08j, -0.06 - 0.08j])  # |p| 0.1: the phugoid
+SP = np.array([-2.4 + 3.2j, -2.4 - 3.2j])  # |p| 4: the short period
+
+
+def part_of(zeros, poles):
+    return low_frequency_part(
+        delayed_response(Plant(np.asarray(zeros, complex), np.asarray(poles, complex), 1.0, NONE))
+    )
+
+
+def test_the_phugoid_part_takes_every_pole_below_twice_the_phugoid():
+    """A real pole slower than the phugoid (an altitude mode at 0.02 rad/s) is one of F's
+    poles (ω_L = 2|p_ph| from the slowest complex pair, not from the slowest pole), with one
+    more zero; a pole at exactly 2|p_ph| is not below it."""
+    zl, pl = part_of([-0.03, -0.08, -1.25], [-0.02, *PH, *SP])
+    np.testing.assert_allclose(np.sort(zl.real), [-0.08, -0.03], rtol=1e-12)
+    np.testing.assert_allclose(np.sort_complex(pl), np.sort_complex([-0.02, *PH]), rtol=1e-12)
+    edge = -2 * float(np.abs(PH[0]))  # exactly 2|p_ph|
+    zl, pl = part_of([-0.08, -1.25, -3.0], [edge, *PH, *SP])
+    np.testing.assert_allclose(np.sort_complex(pl), np.sort_complex(PH), rtol=1e-12)
+    np.testing.assert_allclose(zl, [-0.08], rtol=1e-12)
+
+
+def test_the_phugoid_part_with_exactly_one_zero_fewer():
+    """As many zeros as F needs (one fewer than its poles) and no more: F is found."""
+    zl, pl = part_of([-0.08], [*PH, *SP])
+    np.testing.assert_allclose(zl, [-0.08], rtol=1e-12)
+    assert pl.size == 2
+
+
+def test_a_zero_as_fast_as_the_fastest_pole_is_no_phugoid_zero():
+    """The slowest zero at exactly the largest pole magnitude: refused (≥), a hair slower: F."""
+    fastest = float(np.abs(SP[0]))
+    assert part_of([-fastest], [*PH, *SP]) is None
+    zl, _ = part_of([-fastest * (1 - 1e-12)], [*PH, *SP])
+    np.testing.assert_allclose(zl, [-fastest * (1 - 1e-12)], rtol=1e-15)
