@@ -281,6 +281,8 @@ MEASURED: tuple[str, ...] = (*(name for name in READS if name != "elevator_pos")
 RUDDER_CMD = "fcs/rudder-cmd-norm"
 EFFECTOR_PROPERTIES: dict[str, str] = {"elevator": ELEVATOR_CMD, "aileron": AILERON_CMD, "rudder": RUDDER_CMD}
 """What a channel can drive (besides another channel's command, and ``throttle``: every engine's)."""
+EFFECTOR_NAMES: tuple[str, ...] = (*EFFECTOR_PROPERTIES, "throttle")
+"""Every effector a channel can drive (:func:`plan` builds each one's :class:`Effector`)."""
 
 
 @dataclass(frozen=True)

@@ -46,9 +46,11 @@ from sim.engine.jsbsim_aircraft import JSBSimAircraft
 from sim.engine.loop import COMPILED_AVAILABLE, FlightModel, RunState, fly_compiled, fly_python
 from sim.engine.metrics import RunMetrics, compute_metrics
 from sim.engine.plan import (
+    AILERON_CMD,
     FLUSH_EVERY_S,
     PITCH_TRIM_CMD,
     READS,
+    RUDDER_CMD,
     RunPlan,
     Trim,
     UserPilot,
@@ -284,6 +286,8 @@ def _run(
         speed=ac.get(READS["airspeed"]),
         elevator=ac.get(PITCH_TRIM_CMD),
         throttle=ac.get(throttle_property(0)),
+        aileron=ac.get(AILERON_CMD),
+        rudder=ac.get(RUDDER_CMD),
     )
     task.start(trimmed.theta, trimmed.throttle, spec.pilot_dt)
     the_plan = plan(spec, task, trimmed, ac.engine_count, lambda: _user_pilot(spec), flush_every_s)
