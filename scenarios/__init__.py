@@ -114,7 +114,27 @@ GLIDE_PATH_SCHEMA = {
     "autothrottle": {"enabled": Field((bool,), True), "kp": number(0.05), "ki": number(0.01)},
     "wings_leveller": Field((bool,), True),
 }
-PITCH_SCHEMA = {"type": string(), "command": Field((dict,)), "wings_leveller": Field((bool,), True)}
+CHANNEL_SCHEMA = {
+    # one more loop of the pilot (``[task.channels.NAME]``): error = command - measured, the
+    # pilot's output (sign applied, clipped about trim) drives the effector; the names a
+    # channel may measure and drive are the engine's (sim.engine.plan.MEASURED, EFFECTOR_NAMES)
+    "measured": string(),
+    "effector": string(),
+    "command": Field((dict,)),  # a command table (as task.command), in the measured signal's unit
+    "command_offset": number(0.0),  # added to the command table
+    "sign": number(1.0),  # pilot output -> effector change
+    "kind": string(),
+    "params": MapOf(Field((float, int, str)), {}),
+    "delay": DELAY_SCHEMA,
+    "pilot_divisor": Field((int,), None),  # its own rate; absent: the run's pilot_divisor
+}
+PITCH_SCHEMA = {
+    "type": string(),
+    "command": Field((dict,)),
+    "wings_leveller": Field((bool,), True),  # off while a channel drives the ailerons
+    # optional: absent from the canonical config (and the run id) unless given
+    "channels": MapOf(Field((dict,)), None),
+}
 TASK_TYPES = ("pitch", "glide_path")
 
 
@@ -353,8 +373,38 @@ MAX_NAME_LENGTH = 100
 suffixes), which most file systems limit to 255 bytes."""
 
 
+CHANNEL_RANGES: Mapping[str, Range] = {
+    "command_offset": Range(-360, 360),
+    "sign": Range(-10, 10),
+    "pilot_divisor": RANGES["pilot_divisor"],
+    "delay.tau": DELAY_RANGE,
+    "delay.order": RANGES["pilot.delay.order"],
+    **{
+        path.removeprefix("task."): allowed
+        for path, allowed in RANGES.items()
+        if path.startswith("task.command.")
+    },
+}
+"""Stated ranges of a ``[task.channels.NAME]`` table's keys (its command's as ``task.command``'s;
+an amplitude in deg is an attitude's, within ±90)."""
+
+
+def _validated_command(command: Mapping[str, Any], source: str, prefix: str) -> dict:
+    """A command table checked against its type's schema."""
+    ctype = command.get("type")
+    if ctype not in commands.SCHEMAS:
+        raise ConfigError(
+            f"{source}: '{prefix}type' must be one of {', '.join(map(repr, commands.SCHEMAS))}, got {ctype!r}"
+        )
+    return validate(command, commands.SCHEMAS[ctype], source, prefix)
+
+
 def _check_ranges(config: Mapping[str, Any], source: str) -> None:
-    for path, allowed in RANGES.items():
+    checks = list(RANGES.items())
+    for name in config["task"].get("channels") or {}:
+        prefix = f"task.channels.{name}."
+        checks += [(prefix + path, allowed) for path, allowed in CHANNEL_RANGES.items()]
+    for path, allowed in checks:
         node: Any = config
         for key in path.split("."):
             node = node.get(key) if isinstance(node, Mapping) else None
@@ -465,13 +515,14 @@ def validate_config(data: Mapping[str, Any], source: str) -> dict:
         )
     if kind == "pitch":
         task = validate(task, PITCH_SCHEMA, source, "task.")
-        ctype = task["command"].get("type")
-        if ctype not in commands.SCHEMAS:
-            raise ConfigError(
-                f"{source}: 'task.command.type' must be one of "
-                f"{', '.join(map(repr, commands.SCHEMAS))}, got {ctype!r}"
-            )
-        task["command"] = validate(task["command"], commands.SCHEMAS[ctype], source, "task.command.")
+        task["command"] = _validated_command(task["command"], source, "task.command.")
+        for name, channel in (task.get("channels") or {}).items():
+            prefix = f"task.channels.{name}."
+            if not (isinstance(name, str) and name.isidentifier() and name.islower()):
+                raise ConfigError(f"{source}: channel name {name!r} must be a lower-case identifier")
+            channel = validate(channel, CHANNEL_SCHEMA, source, prefix)
+            channel["command"] = _validated_command(channel["command"], source, prefix + "command.")
+            task["channels"][name] = channel
     else:
         task = validate(task, GLIDE_PATH_SCHEMA, source, "task.")
     config["task"] = task

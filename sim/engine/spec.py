@@ -41,6 +41,32 @@ def _with_human_input(config: Mapping[str, Any]) -> Mapping[str, Any]:
     return {**config, "pilot": {**pilot, "input": {}}}
 
 
+def _check_channel(name: str, channel: Mapping[str, Any], source: str) -> None:
+    """A ``[task.channels.NAME]`` table names a free channel, a measured signal, an effector
+    no other channel drives, and a pilot within its ranges (or a user class)."""
+    from sim.engine.plan import EFFECTOR_NAMES, GLIDE_PATH_CHANNEL, MEASURED, PITCH_CHANNEL, READS
+
+    where = f"{source}: 'task.channels.{name}"
+    if name in (PITCH_CHANNEL, GLIDE_PATH_CHANNEL):
+        raise ConfigError(f"{where}': the name {name!r} is the [pilot] loop's; choose another")
+    measurable = [m for m in MEASURED if m in READS]  # a pitch task has no beam
+    if channel["measured"] not in measurable:
+        raise ConfigError(
+            f"{where}.measured' must be one of {', '.join(measurable)}, got {channel['measured']!r}"
+        )
+    drivable = [e for e in EFFECTOR_NAMES if e != "elevator"]  # the [pilot] loop drives the elevator
+    if channel["effector"] not in drivable:
+        raise ConfigError(
+            f"{where}.effector' must be one of {', '.join(drivable)}, got {channel['effector']!r}"
+        )
+    if ":" not in channel["kind"]:
+        _checked_pilot(
+            f"task.channels.{name}",
+            source,
+            lambda: PilotSpec(channel["kind"], channel["params"], delay_from_config(channel["delay"])),
+        )
+
+
 def delay_from_config(cfg: Mapping[str, Any]) -> DelaySpec:
     """DelaySpec from a validated ``delay`` table."""
     return DelaySpec(cfg["kind"], cfg["tau"], cfg.get("order"), cfg["method"])
@@ -166,6 +192,8 @@ class RunSpec:
             _checked_pilot("pilot.input.device", source, lambda: parse_device(pilot["input"]["device"]))
         spec = cls(canonical)
         _checked_pilot("pilot", source, spec.pilot_spec)  # kind and parameters in their ranges
+        for name, channel in (canonical["task"].get("channels") or {}).items():
+            _check_channel(name, channel, source)
         if canonical["task"]["type"] == "glide_path":
             outer = canonical["task"]["outer_pilot"]
             _checked_pilot(
