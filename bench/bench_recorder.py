@@ -4,8 +4,9 @@ Rows: the run unlogged; with a recorder that takes the rows and writes nothing (
 own logging work: the floor of any recorder); with :class:`sim.logs.recorder.McapRecorder`
 (records encoded a chunk at a time by the compiled ``sim.logs._mcap_chunk``, 10 Hz poses); with
 the same recorder handing each chunk's zstd, CRC-32 and write to a background thread (one
-chunk in flight: the experiment of issue 24, not the library's recorder); with the recorder's
-numpy encoder (the fallback without a compiler); and with a naive recorder building one
+chunk in flight: the experiment of issue 24, not the library's recorder); with zstd and the
+write made free (chunks stored uncompressed and discarded: the most a writer thread could
+take off the loop, measured); with the recorder's numpy encoder (the fallback without a compiler); and with a naive recorder building one
 protobuf object per step through mcap's writer (the approach the recorder avoids). Several
 rounds, each running every variant once in a rotated order.
 
@@ -47,6 +48,7 @@ CASES = [
             "rows only, one block",
             "McapRecorder",
             "McapRecorder, writer thread",
+            "McapRecorder, zstd and write free (bound)",
             "McapRecorder, numpy encoder",
             "naive protobuf",
         ),
@@ -62,6 +64,7 @@ CASES = [
             "rows only, one block",
             "McapRecorder",
             "McapRecorder, writer thread",
+            "McapRecorder, zstd and write free (bound)",
         ),
     ),
 ]
@@ -177,6 +180,41 @@ class ThreadedMcapRecorder(McapRecorder):
         super()._begin(*args)
         self._file.__class__ = _ThreadedChunks  # the same file, its chunk() moved to a thread
         self._file.start()
+
+
+class _Stored:
+    """A compressor that stores (returns its input)."""
+
+    def compress(self, data):
+        return data
+
+
+class _Discarded:
+    """A file that counts what is written to it and keeps nothing."""
+
+    def __init__(self, position: int) -> None:
+        self.position = position
+
+    def write(self, data) -> int:
+        self.position += len(data)
+        return len(data)
+
+    def tell(self) -> int:
+        return self.position
+
+    def flush(self) -> None:
+        pass
+
+
+class FreeWritesRecorder(McapRecorder):
+    """:class:`McapRecorder` whose chunks are neither compressed nor written after the header:
+    what the recorder would cost if zstd and the write were free (as if a thread took them;
+    the CRC-32 stays). A bound for the bench, not a log: the file keeps only its start."""
+
+    def _begin(self, *args) -> None:
+        super()._begin(*args)
+        f = self._file
+        f._zstd, f.stream = _Stored(), _Discarded(self._stream.tell())
 
 
 PROFILE_CLOCK = time.thread_time
@@ -301,6 +339,7 @@ VARIANTS = {
     "rows only, one block": lambda p: RowsOnly(flush_every_s=1e9),
     "McapRecorder": McapRecorder,
     "McapRecorder, writer thread": ThreadedMcapRecorder,
+    "McapRecorder, zstd and write free (bound)": FreeWritesRecorder,
     "McapRecorder, numpy encoder": lambda p: McapRecorder(p, encoder="numpy"),
     "naive protobuf": NaiveRecorder,
 }
