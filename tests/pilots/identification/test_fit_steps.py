@@ -10,8 +10,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pilots.identification import DescribingFunction, PilotModel, Window, predict, vaf
-from pilots.identification.fitting import _linear_gain, _stderr
+from pilots.errors import ConfigError
+from pilots.identification import FIT_BOUNDS, DescribingFunction, PilotModel, Window, fit, predict, vaf
+from pilots.identification.fitting import SCREENED, _linear_gain, _starts, _stderr
+from pilots.identification.model import START_RANGES
 
 W = 2 * np.pi / 40.0 * np.array([2, 5, 9, 15, 26])
 JAC = np.array([[2.0, 0.0], [0.0, 4.0], [0.0, 0.0], [0.0, 0.0]])  # JᵀJ = diag(4, 16)
@@ -86,3 +88,128 @@ def test_the_vaf_of_float32_samples_is_computed_in_double_precision():
     a, b = float(u[0]), float(u[1])
     residual = (a - b) / 4 * np.array([1.0, -1.0] * 4)
     assert vaf(u, u.astype(float) - residual) == pytest.approx(75.0, rel=1e-12)
+
+
+def test_the_linear_gain_does_not_depend_on_the_scale_of_the_weights():
+    model = PilotModel.parse("P-1O-TD")
+    others = {"T1": 0.4, "tau": 0.15}
+    g = model.response(W, others | {"Kp": 1.0})
+    weights = np.full(W.size, 0.01)  # Σ|w g|² well below 1
+    assert _linear_gain(model, described(0.7 * g), weights, others) == pytest.approx(0.7, rel=1e-12)
+
+
+def middle(name):
+    a, b = START_RANGES[name]
+    return float(np.sqrt(a * b))  # the middle of the range on a log scale
+
+
+def test_the_first_candidate_start_is_the_middle_of_the_ranges_with_its_least_squares_gain():
+    model = PilotModel.parse("P-1O-TD")
+    truth = {"Kp": 0.7, "T1": middle("T1"), "tau": middle("tau")}
+    df = described(model.response(W, truth))
+    (start,) = _starts(model, df, np.ones(W.size), 1, 0)  # the middle has cost 0: the best
+    np.testing.assert_allclose(start, [0.7, truth["T1"], truth["tau"]], rtol=1e-12)
+
+
+def test_candidate_starts_are_clipped_to_the_bounds():
+    model = PilotModel.parse("P-1O-TD")
+    lo, hi = FIT_BOUNDS["Kp"]
+    for kp, want in [(3 * hi, hi), (3 * lo, lo)]:
+        df = described(model.response(W, {"Kp": kp, "T1": middle("T1"), "tau": middle("tau")}))
+        starts = _starts(model, df, np.ones(W.size), 4, 0)
+        assert all(s[0] == want for s in starts)  # every linear gain is beyond the bound
+
+
+def test_the_starts_are_the_lowest_cost_candidates_in_order_and_depend_on_the_seed_only():
+    # a truth far from the middle of the ranges: some of the 63 draws are nearer than the middle
+    model = PilotModel.parse("P-1O-TD")
+    df = described(model.response(W, {"Kp": 0.7, "T1": 2.5, "tau": 0.55}))
+    weights = np.linspace(0.5, 2.0, W.size)
+
+    def cost(x):
+        return float(np.sum(np.abs(weights * (model.response(W, model.values(x)) - df.values)) ** 2))
+
+    starts = _starts(model, df, weights, 4, 3)
+    costs = [cost(x) for x in starts]
+    assert costs == sorted(costs) and len(set(costs)) == 4
+    the_middle = [_linear_gain(model, df, weights, {"T1": middle("T1"), "tau": middle("tau")})]
+    assert costs[0] < cost(np.array([*the_middle, middle("T1"), middle("tau")]))
+    for again in (_starts(model, df, weights, 4, 3), _starts(model, df, weights, 4, 3)):
+        assert all(np.array_equal(a, b) for a, b in zip(starts, again, strict=True))
+    other = _starts(model, df, weights, 4, 4)
+    assert not all(np.array_equal(a, b) for a, b in zip(starts, other, strict=True))
+    assert len(_starts(model, df, weights, SCREENED + 6, 3)) == SCREENED + 6  # more than screened
+
+
+@pytest.mark.parametrize(
+    "n_starts, shown",
+    [(0, "n_starts must be an integer >= 1, got 0"), (1.5, "n_starts must be an integer >= 1, got 1.5")],
+)
+def test_a_fit_needs_a_whole_number_of_starts(n_starts, shown):
+    model = PilotModel.parse("P-TD")
+    df = described(model.response(W, {"Kp": 0.5, "tau": 0.2}))
+    with pytest.raises(ConfigError) as caught:
+        fit(df, model, n_starts=n_starts)
+    assert str(caught.value) == shown
+
+
+def test_a_fit_with_more_parameters_than_lines_is_refused_in_its_words():
+    model = PilotModel.parse("P-1O-TD")
+    df = described(model.response(W[:2], {"Kp": 0.5, "T1": 0.3, "tau": 0.2}))
+    with pytest.raises(ConfigError) as caught:
+        fit(df, model)
+    assert str(caught.value) == (
+        "model P-1O-TD has 3 free parameters (Kp, T1, tau) but the record has only 2 forcing lines; "
+        "fix some (--fix NAME=VALUE) or add lines"
+    )
+
+
+def test_the_fit_cost_is_the_weighted_error_at_the_optimum():
+    # J = ½ Σ w²|H(θ) − Ĥ|², w = (var + (1e-3 |Ĥ|)²)^(-1/2); a line without a remnant estimate (NaN)
+    # is weighed by the floor alone
+    model = PilotModel.parse("P-1O-TD")
+    rng = np.random.default_rng(6)
+    h = model.response(W, {"Kp": 0.7, "T1": 0.3, "tau": 0.2})
+    h = h * (1 + 0.02 * (rng.standard_normal(W.size) + 1j * rng.standard_normal(W.size)))
+    variance = (0.02 * np.abs(h)) ** 2
+    variance[2] = np.nan
+    result = fit(described(h, variance), model)
+    w = 1 / np.sqrt(np.where(np.isnan(variance), 0.0, variance) + (1e-3 * np.abs(h)) ** 2)
+    want = 0.5 * np.sum(w**2 * np.abs(result.response(W) - h) ** 2)
+    assert result.cost == pytest.approx(want, rel=1e-9)
+    assert want > 1.0  # the noise is seen: the cost is not the rounding of a perfect fit
+
+
+def test_the_fit_stays_inside_the_bounds():
+    # a pilot of gain 3e4, beyond the fit's 1e4: the fitted gain stops at the bound
+    model = PilotModel.parse("P-TD")
+    result = fit(described(model.response(W, {"Kp": 3e4, "tau": 0.2})), model)
+    assert FIT_BOUNDS["Kp"][1] == 1e4
+    assert result.params["Kp"] <= 1e4 and result.params["Kp"] == pytest.approx(1e4, rel=1e-9)
+    assert result.params["tau"] == pytest.approx(0.2, abs=1e-4)
+
+
+def test_the_default_seed_is_0():
+    model = PilotModel.parse("P-1O-TD")
+    rng = np.random.default_rng(6)
+    h = model.response(W, {"Kp": 0.7, "T1": 0.3, "tau": 0.2}) + 0.01 * rng.standard_normal(W.size)
+    df = described(h, np.full(W.size, 1e-4))
+    default, zero = fit(df, model, n_starts=1), fit(df, model, n_starts=1, seed=0)
+    assert default.params == zero.params and default.cost == zero.cost
+
+
+def test_a_model_response_at_float32_frequencies_is_computed_in_double_precision():
+    # the response of K e^{-jωτ}/(T1 jω + 1) at float32 ω, written out, to 1e-15
+    model = PilotModel.parse("P-1O-TD")
+    w = np.array([0.3, 1.7, 9.1], dtype=np.float32)
+    w64 = w.astype(float)
+    want = 0.7 * np.exp(-1j * w64 * 0.2) / (0.3j * w64 + 1)
+    got = model.response(w, {"Kp": 0.7, "T1": 0.3, "tau": 0.2})
+    np.testing.assert_allclose(got, want, rtol=1e-15)
+
+
+def test_values_need_one_number_per_free_parameter():
+    model = PilotModel.parse("P-TD")
+    assert model.values([0.5, 0.2]) == {"Kp": 0.5, "tau": 0.2}
+    with pytest.raises(ValueError):
+        model.values([0.5])

@@ -195,3 +195,18 @@ def test_a_line_of_0_02_cycles_is_refused_as_at_dc():
 def test_a_float32_forcing_signal_has_the_period_of_its_samples():
     x = np.tile(np.sin(2 * np.pi * np.arange(100) / 100).astype(np.float32), 3)
     assert forcing_period(x) == 100
+
+
+def test_the_forcing_is_the_instrument_over_several_records():
+    # two records of one forcing f: e = f ± g, u = 0.05 e ± m. The remnant m cancels in Σ U F̄
+    # (the instrument: Ĥ = 0.05 exactly); against the error itself (Σ U Ē / Σ |E|²) it does not
+    f = tone(10) + tone(31, 1.0, 0.7)
+    g = tone(10, 0.5, 1.0) + tone(31, 0.5, 2.0)
+    m = tone(10, 0.1, 0.4) + tone(31, 0.1, 2.5)
+    with_forcing = [Record(T, f + g, 0.05 * (f + g) + m, (f,)), Record(T, f - g, 0.05 * (f - g) - m, (f,))]
+    df = describing_function(with_forcing)
+    assert df.window.length == N and df.n_records == 2
+    np.testing.assert_allclose(df.values, [0.05, 0.05], rtol=1e-9)
+    without = [Record(r.time, r.error, r.output) for r in with_forcing]
+    biased = describing_function(without, [rad_s([10, 31])]).values
+    assert np.all(np.abs(biased - 0.05) > 1e-3), biased
