@@ -15,11 +15,14 @@ and row through pipes, the copy-on-write faults, the child's end) less flown in 
 process (``sim.engine.setup.hold``, then ``execute``). A fresh set-up is the same task
 flown fresh less the held one in this process. The three alternate within each round; the
 ratio is taken per round (median, and its range over the rounds), wall time, with this
-2-core machine shared.
+2-core machine shared. What bounds it: a bare ``os.fork`` of this process (numpy, JSBSim,
+mcap loaded, an FDM held), whose child only exits, waited for.
 """
 
 from __future__ import annotations
 
+import os
+import resource
 import statistics
 import tempfile
 import time
@@ -72,7 +75,7 @@ def reuse(name: str, rounds: int = REUSE_ROUNDS) -> dict[str, float | list[float
     """Median ms of a one-step sweep task fresh, from a held aircraft, and forked; per-round ratios."""
     one_step = RunSpec.from_scenario("pitch_step", aircraft=name, delay="pade:4", duration=1 / 120)
     key = setup_key(one_step)
-    times: dict[str, list[float]] = {"fresh": [], "held": [], "forked": []}
+    times: dict[str, list[float]] = {"fresh": [], "held": [], "forked": [], "fork": []}
     with tempfile.TemporaryDirectory(prefix="pitl-bench-") as out:
         pool = SetupReuse()
         try:
@@ -89,18 +92,72 @@ def reuse(name: str, rounds: int = REUSE_ROUNDS) -> dict[str, float | list[float
                     row = fly(task(label, i))
                     times[label].append(time.perf_counter() - t0)
                     assert row["status"] == "completed", row
+                t0 = time.perf_counter()
+                if (pid := os.fork()) == 0:  # the floor: a child of this process that does nothing
+                    os._exit(0)
+                os.waitpid(pid, 0)
+                times["fork"].append(time.perf_counter() - t0)
             assert pool.forked == rounds + 1 and pool.set_up == 1
         finally:
             pool.close()
     fresh = [f - h for f, h in zip(times["fresh"], times["held"], strict=True)]
     forked = [f - h for f, h in zip(times["forked"], times["held"], strict=True)]
     ratios = sorted(r / f for r, f in zip(forked, fresh, strict=True))
+    floor = sorted(k / f for k, f in zip(times["fork"], fresh, strict=True))
     return {
+        "fork": statistics.median(times["fork"]) * 1e3,
+        "floor": floor,
         "fresh": statistics.median(fresh) * 1e3,
         "forked": statistics.median(forked) * 1e3,
         "held": statistics.median(times["held"]) * 1e3,
         "ratios": ratios,
     }
+
+
+CPU_ROUNDS, CPU_RUNS = 5, 10
+
+
+def _cpu() -> float:
+    """CPU s of this process and of its children that ended and were waited for."""
+    me, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + children.ru_utime + children.ru_stime
+
+
+def reuse_cpu(name: str, rounds: int = CPU_ROUNDS, runs: int = CPU_RUNS) -> dict[str, list[float]]:
+    """Per round, CPU ms per one-step sweep task: fresh, from a held aircraft, forked (all processes)."""
+    one_step = RunSpec.from_scenario("pitch_step", aircraft=name, delay="pade:4", duration=1 / 120)
+    key = setup_key(one_step)
+    out: dict[str, list[float]] = {"fresh": [], "held": [], "forked": []}
+    with tempfile.TemporaryDirectory(prefix="pitl-bench-") as folder:
+
+        def task(label: str, i: int):
+            return sweep_task(one_step.to_dict(), f"{label}{i}", folder, is_baseline=True)
+
+        def forked(n: int) -> float:  # a set-up process started, n + 1 runs, ended: all its CPU
+            c0 = _cpu()
+            pool = SetupReuse()
+            try:
+                for i in range(n + 1):
+                    assert pool.execute(task("forked", i))["status"] == "completed"
+            finally:
+                pool.close()
+            return _cpu() - c0
+
+        execute(task("warm", 0))
+        for _ in range(rounds):
+            c0 = _cpu()
+            for i in range(runs):
+                execute(task("fresh", i))
+            out["fresh"].append((_cpu() - c0) / runs * 1e3)
+            held = 0.0
+            for i in range(runs):
+                hold(key, fresh_trimmed_aircraft(one_step, folder))
+                c0 = _cpu()
+                execute(task("held", i))
+                held += _cpu() - c0
+            out["held"].append(held / runs * 1e3)
+            out["forked"].append((forked(runs) - forked(0)) / runs * 1e3)
+    return out
 
 
 def main() -> str:
@@ -109,8 +166,8 @@ def main() -> str:
         m = measure(name)
         rows.append([name, f"{m['load']:.1f}", f"{m['trim']:.1f}", f"{m['run']:.1f}"])
         r = reuse(name)
-        ratios = r["ratios"]
-        assert isinstance(ratios, list)
+        ratios, floor = r["ratios"], r["floor"]
+        assert isinstance(ratios, list) and isinstance(floor, list)
         reused.append(
             [
                 name,
@@ -118,6 +175,8 @@ def main() -> str:
                 f"{r['fresh']:.1f}",
                 f"{r['forked']:.1f}",
                 f"{statistics.median(ratios):.2f} ({ratios[0]:.2f} to {ratios[-1]:.2f})",
+                f"{r['fork']:.1f}",
+                f"{statistics.median(floor):.2f}",
             ]
         )
     return (
@@ -131,6 +190,8 @@ def main() -> str:
                 "fresh set-up",
                 "set-up in a sweep (fork)",
                 "sweep / fresh (target <= 0.30)",
+                "bare fork + exit + wait",
+                "bare fork / fresh (the floor)",
             ],
             reused,
         )

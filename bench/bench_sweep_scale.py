@@ -1,4 +1,13 @@
-"""Sweep machinery at scale: its own cost per run, a 10,000-run sweep, a 100,000-row resume.
+"""Sweep machinery at scale: 231 short runs end to end, its own cost per run, a 10,000-run sweep, a 100,000-row resume.
+
+231 runs end to end: ``pitl sweep pitch_step --orders 1-20 --taus 0.1:0.2:0.01 --set
+duration_s=0.05 --workers 2`` as a process (interpreter start, worker start, set-ups,
+runs, summary and plots: all of it), against the same 231 logged runs each set up fresh and
+flown one after another in this already-started process (``run_logged``), per core: the
+sweep's runs/s over 2 cores divided by the sequential runs/s (target >= 0.5). The same
+sweep in this process (``run_sweep`` on a warmed-up ``LocalPool(2)``) with set-up reuse
+(``sim.sweep.reuse``) and without it shows what the reuse changes. The variants alternate
+within each round; ratios are per round (median and range).
 
 Machinery per run: a sweep of short runs on one worker (local process, or one Dask worker
 whose logs come back as bytes), its wall time less the time its runs took inside the
@@ -18,6 +27,9 @@ then ``min_order.csv`` and both plots from its rows. Expanding the grid
 from __future__ import annotations
 
 import csv
+import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -25,6 +37,7 @@ from pathlib import Path
 import psutil
 
 from bench.common import table
+from sim.logs.recorder import run_logged
 from sim.sweep.grid import build_points
 from sim.sweep.plots import plot_deviation, plot_heatmap, write_min_order
 from sim.sweep.pool import DaskPool, LocalPool
@@ -116,9 +129,79 @@ def synthetic_resume(tmp: Path) -> dict[str, float]:
     return times
 
 
+E2E_ARGS = ["pitch_step", "--orders", "1-20", "--taus", "0.1:0.2:0.01", "--set", "duration_s=0.05"]
+E2E_ROUNDS = 3
+
+
+def _e2e_points():
+    return build_points(
+        "pitch_step", range(1, 21), [round(0.1 + 0.01 * i, 6) for i in range(11)], duration=SHORT_S
+    )
+
+
+def end_to_end(tmp: Path) -> dict[str, list[float]]:
+    """Per round: wall s of the CLI sweep, of the same runs fresh in this process, of run_sweep with and without reuse."""
+    pitl = Path(sys.executable).with_name("pitl")
+    points = _e2e_points()
+    run_logged(points[0].spec, tmp / "warm", name="warm")  # this process is already started
+    times: dict[str, list[float]] = {"cli": [], "sequential": [], "reuse": [], "no reuse": []}
+    pools = {"reuse": LocalPool(2), "no reuse": LocalPool(2, reuse_setups=False)}
+    try:
+        for label, pool in pools.items():
+            _warm(pool, tmp / label.replace(" ", "_"))
+        for i in range(E2E_ROUNDS):
+            out = tmp / f"cli{i}"
+            t0 = time.perf_counter()
+            subprocess.run(
+                [str(pitl), "sweep", *E2E_ARGS, "--workers", "2", "--out", str(out)],
+                check=True,
+                capture_output=True,
+            )
+            times["cli"].append(time.perf_counter() - t0)
+            _, written = read_rows(out / "summary.csv")
+            assert len(written) == len(points) and all(r["status"] == "completed" for r in written)
+            t0 = time.perf_counter()
+            for p in points:
+                run_logged(p.spec, tmp / f"seq{i}", name=p.run_id)
+            times["sequential"].append(time.perf_counter() - t0)
+            for label, pool in pools.items():
+                t0 = time.perf_counter()
+                rows = run_sweep(points, tmp / f"{label.replace(' ', '_')}{i}", pool)
+                times[label].append(time.perf_counter() - t0)
+                assert len(rows) == len(points) and all(r["status"] == "completed" for r in rows)
+    finally:
+        for pool in pools.values():
+            pool.close()
+    return times
+
+
+def _e2e_table(times: dict[str, list[float]]) -> str:
+    n = len(_e2e_points())
+    cores = 2
+
+    def spread(values: list[float]) -> str:
+        values = sorted(values)
+        return f"{statistics.median(values):.2f} ({values[0]:.2f} to {values[-1]:.2f})"
+
+    rows = []
+    for label, what in (
+        ("sequential", "fresh set-up per run, one after another in this process"),
+        ("cli", "`pitl sweep ... --workers 2`, end to end"),
+        ("reuse", "run_sweep in this process, 2 workers, set-up reuse"),
+        ("no reuse", "run_sweep in this process, 2 workers, fresh set-up per run"),
+    ):
+        per_core = [t_seq / t / cores for t, t_seq in zip(times[label], times["sequential"], strict=True)]
+        rate = n / statistics.median(times[label])
+        rows.append([what, f"{rate:.1f}", "-" if label == "sequential" else spread(per_core)])
+    return f"### {n} runs of {SHORT_S:g} s, end to end (median of {E2E_ROUNDS} rounds)\n\n" + table(
+        ["mode", "runs/s", "per core / sequential (target >= 0.5)"], rows
+    )
+
+
 def main() -> str:
     with tempfile.TemporaryDirectory() as name:
         tmp = Path(name)
+        e2e = _e2e_table(end_to_end(tmp / "e2e"))
         rows = []
         for label, make in (
             ("1 local worker", lambda: LocalPool(1)),
@@ -130,8 +213,10 @@ def main() -> str:
             finally:
                 pool.close()
             rows.append([label, str(n), f"{inside:.1f}", f"{ms:.2f}"])
-        out = "### Sweep machinery per run (0.05-s runs)\n\n" + table(
-            ["pool", "runs", "run time in the worker (ms/run)", "machinery (ms/run)"], rows
+        out = (
+            e2e
+            + "\n\n### Sweep machinery per run (0.05-s runs)\n\n"
+            + table(["pool", "runs", "run time in the worker (ms/run)", "machinery (ms/run)"], rows)
         )
         big = big_sweep(tmp)
         rss = big["rss"]

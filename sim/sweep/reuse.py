@@ -19,8 +19,9 @@ child starts from the trimmed state bit for bit.
 * Each process dies with its parent (``PR_SET_PDEATHSIG``): kill -9 of the sweep ends its
   workers, their set-up processes and the runs they fork. SIGINT is ignored by all of them,
   as by the worker: the sweep's process handles it.
-* At most :data:`MAX_SETUPS` set-up processes per worker; the least recently used one
-  ends when another is needed.
+* At most :data:`MAX_SETUPS` set-up processes per worker. When another is needed, the least
+  recently used one ends if it has not flown for :data:`IDLE_RUNS` runs; otherwise the run
+  is set up fresh (many set-ups interleaved cost no more than without reuse).
 
 Linux only (``os.fork`` from a process with a known set of threads, ``/proc/self/fd``);
 elsewhere :func:`available` is False and every run is set up fresh.
@@ -45,7 +46,9 @@ from typing import Any
 from sim.sweep.worker import Row, SweepTask, died_row, execute
 
 MAX_SETUPS = 4
-"""Set-up processes a worker keeps (one per distinct set-up, least recently used ends first)."""
+"""Set-up processes a worker keeps (one per distinct set-up)."""
+IDLE_RUNS = 16
+"""Runs of a worker without a set-up process's key after which it may end for another."""
 _PR_SET_PDEATHSIG = 1
 _HEADER = struct.Struct("<Q")
 
@@ -233,6 +236,8 @@ class SetupReuse:
         self._max = max_setups
         self._setups: OrderedDict[Any, _Setup] = OrderedDict()
         self._fresh: set[Any] = set()  # keys whose set-up failed: flown fresh here
+        self._runs = 0
+        self._last_run: dict[Any, int] = {}  # key -> self._runs when it last flew
         self.forked = 0
         """Runs flown in a child forked from a held set-up."""
         self.set_up = 0
@@ -256,6 +261,7 @@ class SetupReuse:
             key = setup_key(RunSpec(task["config"]))
         except Exception:  # a bad config: the fresh path turns it into its row
             return execute(task)
+        self._runs += 1
         setup = self._setup(key, task)
         if setup is None:
             return execute(task)
@@ -278,9 +284,13 @@ class SetupReuse:
         setup = self._setups.get(key)
         if setup is not None:
             self._setups.move_to_end(key)
+            self._last_run[key] = self._runs
             return setup
-        while len(self._setups) >= self._max:
-            self._drop(next(iter(self._setups)))
+        if len(self._setups) >= self._max:
+            oldest = next(iter(self._setups))
+            if self._runs - self._last_run[oldest] <= IDLE_RUNS:
+                return None  # all in use lately: this one is set up fresh
+            self._drop(oldest)
         others = [fd for s in self._setups.values() for fd in s.fds]
         setup = _Setup(task, (*self._inherited, *others))
         self.set_up += 1
@@ -289,6 +299,7 @@ class SetupReuse:
             self._fresh.add(key)
             return None
         self._setups[key] = setup
+        self._last_run[key] = self._runs
         return setup
 
     def _drop(self, key: Any) -> None:

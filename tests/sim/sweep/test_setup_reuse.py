@@ -19,6 +19,7 @@ import psutil
 import pytest
 
 import aircraft as catalogue
+import sim.sweep.reuse as reuse_module
 from pilots.errors import TrimError
 from sim.engine import setup
 from sim.engine.run import run
@@ -72,17 +73,18 @@ def test_forked_runs_are_fresh_runs_bit_for_bit_with_and_without_turbulence(name
     assert not np.array_equal(thetas["turbulent"][0], thetas["turbulent"][1])
 
 
-def test_a_new_initial_condition_gets_its_own_set_up(tmp_path):
+def test_a_new_initial_condition_gets_its_own_set_up(tmp_path, monkeypatch):
+    monkeypatch.setattr(reuse_module, "IDLE_RUNS", 1)
     reuse = SetupReuse(max_setups=1)
     try:
-        specs = [_spec("c172p", [], delay="exact"), _spec("c172p", ["trim='approach'"], delay="exact")]
-        specs.append(specs[0])
-        for s in specs:
-            row = reuse.execute(
-                make_task(s.to_dict(), f"{s.run_id}-{reuse.forked}", str(tmp_path), is_baseline=True)
-            )
+        cruise = _spec("c172p", [], delay="exact")
+        approach = _spec("c172p", ["trim='approach'"], delay="exact")
+        # a new key while the set-up in use flew within IDLE_RUNS runs: fresh; after that, it takes over
+        specs = [cruise, cruise, approach, approach, cruise, cruise]
+        for i, s in enumerate(specs):
+            row = reuse.execute(make_task(s.to_dict(), f"{s.run_id}-{i}", str(tmp_path), is_baseline=True))
             _same_as_fresh(row, s, tmp_path)
-        assert reuse.set_up == 3 and reuse.forked == 3  # one set-up kept: the first was ended for the second
+        assert reuse.set_up == 3 and reuse.forked == 4  # cruise, approach, cruise again; 2 runs fresh
     finally:
         reuse.close()
 
