@@ -52,6 +52,8 @@ class RunMetrics(TypedDict, total=False):
     airspeed_error_max_kt: float | None
     realtime: dict[str, Any]
     live_view: dict[str, Any]
+    channels: dict[str, dict[str, Any]]
+    """Per ``[task.channels.NAME]`` loop (:func:`channel_metrics`); absent when the run has none."""
 
 
 def compute_metrics(signals: Mapping[str, np.ndarray], spec: RunSpec, theta_trim: float) -> RunMetrics:
@@ -78,7 +80,40 @@ def compute_metrics(signals: Mapping[str, np.ndarray], spec: RunSpec, theta_trim
         )
     if task["type"] == "glide_path":
         out.update(glide_metrics(signals, spec))
+    if task.get("channels"):
+        out["channels"] = {
+            name: channel_metrics(signals, name, cfg) for name, cfg in task["channels"].items()
+        }
     return cast(RunMetrics, _clean(out))
+
+
+def channel_metrics(
+    signals: Mapping[str, np.ndarray], name: str, channel: Mapping[str, Any]
+) -> dict[str, Any]:
+    """A channel's tracking figures, as the pitch loop's: its error's RMS and largest size, its
+    effector change's RMS, and for a step command the step response of its measured signal.
+
+    Parameters
+    ----------
+    signals : mapping of str to numpy.ndarray
+        The run's logged signals (the channel's are ``NAME_command``, ``NAME_error``, ...).
+    name : str
+        The channel.
+    channel : mapping
+        Its ``[task.channels.NAME]`` table.
+    """
+    err = signals[f"{name}_error"]
+    change = signals[f"{name}_{channel['effector']}_change"]
+    out: dict[str, Any] = {
+        "rms_error": _rms(err),
+        "max_abs_error": float(np.max(np.abs(err))) if err.size else None,
+        "effector_rms": _rms(change),
+    }
+    command = channel["command"]
+    if command["type"] == "step":
+        measured = signals[channel["measured"]] - float(channel["command_offset"])
+        out.update(step_metrics(signals["time"], measured, command["amplitude_deg"], command["start_s"]))
+    return out
 
 
 def step_metrics(t: np.ndarray, y: np.ndarray, amplitude: float, start: float) -> dict[str, Any]:

@@ -226,3 +226,19 @@ def test_channel_tables_stay_out_of_the_run_id_of_a_scenario_without_them():
     spec = RunSpec.from_scenario("pitch_step")
     assert "channels" not in spec.config["task"]
     assert "channels" in RunSpec.from_scenario("roll_step").config["task"]
+
+
+@pytest.mark.jsbsim
+def test_a_channel_has_its_own_metrics(tmp_path):
+    spec = RunSpec.from_scenario("roll_step", duration=12.0)
+    result = run(spec, tmp_path)
+    s, m = result.signals, result.metrics["channels"]["roll"]
+    assert m["rms_error"] == pytest.approx(np.sqrt(np.mean(s["roll_error"] ** 2)), rel=1e-12)
+    assert m["max_abs_error"] == np.max(np.abs(s["roll_error"]))
+    assert 19.9 < m["max_abs_error"] <= 20.0 + abs(s["phi"][0])  # at the step, before the bank moves
+    assert m["effector_rms"] == pytest.approx(np.sqrt(np.mean(s["roll_aileron_change"] ** 2)), rel=1e-12)
+    after = s["time"] >= 1.0
+    peak = np.max(s["phi"][after])
+    assert m["final_value_deg"] == pytest.approx(np.mean(s["phi"][s["time"] >= 11.0]), rel=1e-12)
+    assert m["overshoot_pct"] == pytest.approx(max(0.0, 100 * (peak - 20.0) / 20.0), abs=1e-9)
+    assert "channels" not in run(RunSpec.from_scenario("pitch_step", duration=2.0), tmp_path).metrics
