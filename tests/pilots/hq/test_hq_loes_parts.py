@@ -144,3 +144,63 @@ def test_a_zero_as_fast_as_the_fastest_pole_is_no_phugoid_zero():
     assert part_of([-fastest], [*PH, *SP]) is None
     zl, _ = part_of([-fastest * (1 - 1e-12)], [*PH, *SP])
     np.testing.assert_allclose(zl, [-fastest * (1 - 1e-12)], rtol=1e-15)
+
+
+def test_mismatch_is_the_standard_sum_and_the_fit_its_minimum():
+    """A plant the LOES cannot match (an actuator lag 1/(s/15 + 1) on the short period): the
+    reported mismatch is M = (20/n) Σ [ΔdB² + 0.01745 Δdeg²] at the n = 40 log-spaced
+    frequencies over 0.1-10 rad/s, recomputed here from the fitted parameters (both phases
+    continuous, from numpy's values unwrapped on a fine grid), and moving any parameter by
+    1e-4 of itself makes M larger."""
+    tau = 0.05
+    num = [2.4 * 15, 3.0 * 15]
+    den = np.polymul([1.0, 15.0], [1.0, 4.8, 16.0, 0.0])
+    r = fit_loes(delayed_response((num, den), tau))
+    grid = np.geomspace(1e-3, 10.0, 400_001)
+    phase = np.unwrap(np.angle(np.polyval(num, 1j * grid) / np.polyval(den, 1j * grid))) - grid * tau
+    phase -= 2 * math.pi * round((phase[0] + math.pi / 2) / (2 * math.pi))
+    w = np.geomspace(0.1, 10.0, 40)
+    g_db = 20 * np.log10(np.abs(np.polyval(num, 1j * w) / np.polyval(den, 1j * w)))
+    g_deg = np.degrees(np.interp(w, grid, phase))
+
+    def mismatch(K, T, zeta, wsp, tau_e):
+        s = 1j * w
+        sp = s * s + 2 * zeta * wsp * s + wsp * wsp
+        db = 20 * np.log10(np.abs(K * (T * s + 1) / (s * sp)))
+        deg = np.degrees(-math.pi / 2 + np.arctan(T * w) - np.unwrap(np.angle(sp)) - w * tau_e)
+        return 20 / w.size * np.sum((db - g_db) ** 2 + 0.01745 * (deg - g_deg) ** 2)
+
+    x = [r["K"], r["T_theta2_s"], r["zeta_sp"], r["w_sp_rad_s"], r["tau_e_s"]]
+    m = mismatch(*x)
+    assert 0.01 < m < 10  # a real equivalent-system mismatch, not 0
+    assert r["mismatch"] == pytest.approx(m, rel=1e-6)
+    for i in range(5):
+        for sign in (-1, 1):
+            y = list(x)
+            y[i] *= 1 + sign * 1e-4
+            assert mismatch(*y) > m, (i, sign)
+
+
+def test_the_starting_frequencies():
+    """The fit's starts (module docstring: "the plant's own short-period-like poles and a
+    fixed set of frequencies"): the magnitudes of the plant's complex poles within
+    0.1-30 rad/s (3 × the band's top, both ends included), fastest first, at most two, then
+    1, 3 and 8 rad/s unless already there; and how many are the plant's own."""
+    from pilots.hq.loes import _starts
+
+    def starts(poles):
+        return _starts(delayed_response(Plant(np.zeros(0, complex), np.asarray(poles, complex), 1.0, NONE)))
+
+    pair = lambda w: [w * (-0.6 + 0.8j), w * (-0.6 - 0.8j)]  # noqa: E731  (|p| = w)
+    assert starts([-0.5, -40.0]) == ([1.0, 3.0, 8.0], 0)  # real poles are no start
+    got, n = starts([*pair(0.1), *pair(30.0), -2.0])
+    assert n == 2 and got[2:] == [1.0, 3.0, 8.0]
+    np.testing.assert_allclose(got[:2], [30.0, 0.1], rtol=1e-15)  # both ends of the range
+    got, n = starts([*pair(0.1 * (1 - 1e-9)), *pair(30.0 * (1 + 1e-9))])
+    assert (got, n) == ([1.0, 3.0, 8.0], 0)
+    got, n = starts([*pair(2.0), *pair(5.0), *pair(20.0)])  # the two fastest
+    assert n == 2
+    np.testing.assert_allclose(got, [20.0, 5.0, 1.0, 3.0, 8.0], rtol=1e-15)
+    got, n = starts([*pair(3.0), -1.0])  # a spread frequency already there: not twice
+    assert n == 1
+    np.testing.assert_allclose(got, [3.0, 1.0, 8.0], rtol=1e-15)
