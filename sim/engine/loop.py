@@ -1,15 +1,16 @@
 """The executors of a :class:`sim.engine.plan.RunPlan`: Python (reference) and compiled.
 
-Per step (the plan's schedule): observe (13 cached property reads) -> checks -> command
--> pilot -> elevator change (sign, clip about trim) -> autothrottle -> raw row ->
-elevator write -> wings leveller -> JSBSim step. Both executors store raw rows
-(:data:`RAW_COLUMNS`, then the pilot state when the run is logged);
-:meth:`RunState.rows_to_signals` turns blocks of them into the logged
-:data:`LOGGED_COLUMNS` columns, in numpy, for both.
+Per step (the plan's schedule): observe (13 cached property reads) -> beam -> checks ->
+each channel in order (error, chain, remnant, sign and clip, or a command for the next
+channel) -> autothrottle -> raw row -> effector writes -> wings leveller -> JSBSim step.
+Both executors store raw rows (the plan's raw columns, then the channels' states when the
+run is logged); :meth:`RunState.rows_to_signals` turns blocks of them into the logged
+columns, in numpy, for both.
 
-:func:`fly_python` runs every plan, user pilot classes included; :func:`fly_compiled`
-runs a plan whose pilot is data (every built-in kind, task and delay) through
-``sim.engine._fastloop`` (Cython, optional). Both give the same bits.
+:func:`fly_python` runs every plan, user pilot classes on any channel included;
+:func:`fly_compiled` runs a plan whose channels are data (every built-in kind, task,
+delay and channel graph) through ``sim.engine._fastloop`` (Cython, optional). Both give
+the same bits.
 """
 
 from __future__ import annotations

@@ -1,11 +1,23 @@
 """The description of a run's per-step work, built once: :class:`RunPlan` and :func:`plan`.
 
-A run step is: read the aircraft (:data:`READS`), check the limits (every
-``check_divisor`` steps), compute the command (a precomputed pitch table or the
-glide-path outer loop on the beam deviation), step the pilot (every ``pilot_divisor``
-steps; it holds its output in between), turn its output into an elevator change (sign,
-clip about trim), drive the autothrottle (glide path), store one raw row
-(:data:`RAW_COLUMNS`, then ``remnant`` when the run has one, then the pilot state), write the elevator, run the wings leveller
+The pilot is a tuple of :class:`Channel` (plain data): each names its error (a command
+table or another channel's output, minus a measured signal, :data:`MEASURED`), its chain
+(pilot blocks with their own delay block: exact ring, Padé-n or none; or a user class),
+its remnant, its rate and its target: an :class:`Effector` (elevator, aileron, rudder,
+throttle) or, with no effector, the command of the channel that names it as ``source``.
+A pitch run is one channel (``pitch``: theta -> elevator); a glide-path run is two
+(``glide_path``: beam deviation -> the pitch channel's command, then ``pitch``); a
+``[task.channels.NAME]`` table adds one (``roll_step``: bank -> aileron). Beside them
+stand the plan's non-pilot stages: the :class:`Approach` (beam geometry, end conditions),
+the :class:`Autothrottle` and the wings :class:`Leveller` (off while a channel drives the
+ailerons).
+
+A run step is: read the aircraft (:data:`READS`), compute the beam deviation (approach),
+check the limits (every ``check_divisor`` steps) and the approach's end, step each channel
+in order (every ``divisor`` steps; it holds its output in between), drive the autothrottle
+(every ``pilot_divisor`` steps), store one raw row (:data:`RAW_COLUMNS`, then ``remnant``
+when the pitch channel has one, then each ``own``-logged channel's columns, then the
+channels' states), write every effector (its offset + change), run the wings leveller
 (every ``leveller_divisor`` steps) and advance JSBSim. The rows are handed to the log
 every ``flush_every`` steps.
 
@@ -15,7 +27,7 @@ the beam geometry, the row layout -- is a field of the plan; the two executors
 from there and type none of it themselves.
 
 The pilot remnant (``[pilot.remnant]``, :mod:`pilots.remnant`) is a precomputed
-sequence, one value per pilot update, added to the pilot's output (after its delay,
+sequence, one value per pilot update, added to the pitch channel's output (after its delay,
 before the sign and the clip: it is part of what the pilot commands) and logged as the
 ``remnant`` column (only when the run has one, after :data:`LOGGED_COLUMNS`).
 
@@ -168,12 +180,12 @@ class UserPilot(Protocol):
         """Return to the initial state."""
 
     def step(self, u: float) -> object:
-        """Take the pitch error, return the output.
+        """Take its channel's error, return the output.
 
         Parameters
         ----------
         u : float
-            The pitch error, deg.
+            The channel's error (the pitch channel's: deg of pitch attitude).
         """
 
 

@@ -192,8 +192,15 @@ class RunSpec:
             _checked_pilot("pilot.input.device", source, lambda: parse_device(pilot["input"]["device"]))
         spec = cls(canonical)
         _checked_pilot("pilot", source, spec.pilot_spec)  # kind and parameters in their ranges
+        driven: dict[str, str] = {}
         for name, channel in (canonical["task"].get("channels") or {}).items():
             _check_channel(name, channel, source)
+            other = driven.setdefault(channel["effector"], name)
+            if other != name:
+                raise ConfigError(
+                    f"{source}: 'task.channels.{name}.effector': {channel['effector']!r} is driven by "
+                    f"channel {other!r} already"
+                )
         if canonical["task"]["type"] == "glide_path":
             outer = canonical["task"]["outer_pilot"]
             _checked_pilot(

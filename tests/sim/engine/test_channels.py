@@ -214,6 +214,10 @@ def test_a_channel_at_its_own_rate(both_executors, tmp_path):
             "lower-case",
         ),
         ("task.channels.roll.flavour=1", "unknown key"),
+        (
+            'task.channels.roll2={measured="p", effector="aileron", command={type="step"}, kind="P-TD", params={Kp=0.01}}',
+            "driven by channel 'roll' already",
+        ),
     ],
 )
 def test_a_bad_channel_is_a_one_line_config_error(override, words):
