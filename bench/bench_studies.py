@@ -6,9 +6,10 @@ Each command runs in a fresh interpreter (``python -c``, as the ``pitl`` script 
 jsbsim, mcap"``, measured in every round. Each round runs the floor and every command once, in
 a rotated order; the ratio is taken within the round; medians over the rounds with their
 distribution-free 95 % confidence intervals. The commands' CPU time (user + system, the
-command and every process it waited for, from ``RUSAGE_CHILDREN``) is shown beside: on a host
-with N cores no command can end before CPU / N, so ``CPU / N / floor`` is the host's ceiling
-for the ratio (a command that draws in a side process uses more CPU than wall time).
+command and every process it waited for, from ``RUSAGE_CHILDREN``) is shown beside, against the
+floor's own CPU time: on a host with N cores no command can end before CPU / N, so that ratio
+over N is the host's ceiling for the wall ratio (a command that draws in a side process uses
+more CPU than wall time). CPU ratios hardly move with the machine's load; wall ratios do.
 Targets (issue 24): demo ≤ 8, hq ≤ 8, analyze ≤ 12, convergence ≤ 15, paper ≤ 25× the floor.
 """
 
@@ -83,19 +84,20 @@ def measure(trees: dict[str, Path], rounds: int = ROUNDS) -> dict[tuple[str, str
         jobs: list[tuple[str, str | None]] = [(t, c) for t in trees for c in [None, *COMMANDS]]
         for k in range(rounds):
             rotated = jobs[k % len(jobs) :] + jobs[: k % len(jobs)]
-            floors: dict[str, float] = {}
+            floors: dict[str, tuple[float, float]] = {}
             results: dict[tuple[str, str], tuple[float, float]] = {}
             for tree, command in rotated:
                 env = _environment(trees[tree], cache)
                 if command is None:
-                    floors[tree] = _time(None, env, scratch[tree])[0]
+                    floors[tree] = _time(None, env, scratch[tree])
                 else:
                     results[tree, command] = _time(COMMANDS[command], env, scratch[tree])
             for (tree, command), (wall, cpu) in results.items():
-                s = samples.setdefault((tree, command), {"wall": [], "cpu": [], "floor": []})
+                s = samples.setdefault((tree, command), {"wall": [], "cpu": [], "floor": [], "floor_cpu": []})
                 s["wall"].append(wall)
                 s["cpu"].append(cpu)
-                s["floor"].append(floors[tree])
+                s["floor"].append(floors[tree][0])
+                s["floor_cpu"].append(floors[tree][1])
         for folder in scratch.values():
             shutil.rmtree(folder, ignore_errors=True)
     return samples
@@ -107,7 +109,7 @@ def rows(samples: dict[tuple[str, str], dict[str, list[float]]]) -> list[list[st
     out = []
     for (tree, command), s in samples.items():
         ratio = median_with_ci([w / f for w, f in zip(s["wall"], s["floor"], strict=True)])
-        cpu = statistics.median(c / f for c, f in zip(s["cpu"], s["floor"], strict=True))
+        cpu = statistics.median(c / f for c, f in zip(s["cpu"], s["floor_cpu"], strict=True))
         out.append(
             [
                 tree,
@@ -129,8 +131,8 @@ HEADERS = [
     "floor ms",
     "wall s",
     "wall / floor, median (95 % CI)",
-    "CPU / floor",
-    "ceiling: CPU / cores / floor",
+    "CPU / floor's CPU",
+    "ceiling: that / cores",
     "target",
 ]
 
