@@ -16,7 +16,10 @@ process (``sim.engine.setup.hold``, then ``execute``). A fresh set-up is the sam
 flown fresh less the held one in this process. The three alternate within each round; the
 ratio is taken per round (median, and its range over the rounds), wall time, with this
 2-core machine shared. What bounds it: a bare ``os.fork`` of this process (numpy, JSBSim,
-mcap loaded, an FDM held), whose child only exits, waited for.
+mcap loaded, an FDM held), whose child only exits, waited for. The same in CPU time, which
+a busy host disturbs less: this process's and its ended children's CPU (``getrusage``);
+a forked run's is that of a set-up process started, given n + 1 runs and ended, less the
+same with one run, over n.
 """
 
 from __future__ import annotations
@@ -160,29 +163,46 @@ def reuse_cpu(name: str, rounds: int = CPU_ROUNDS, runs: int = CPU_RUNS) -> dict
     return out
 
 
+def _spread(values: list[float]) -> str:
+    values = sorted(values)
+    return f"{statistics.median(values):.2f} ({values[0]:.2f} to {values[-1]:.2f})"
+
+
 def main() -> str:
-    rows, reused = [], []
+    rows, wall, cpu = [], [], []
     for name in catalogue.names():
         m = measure(name)
         rows.append([name, f"{m['load']:.1f}", f"{m['trim']:.1f}", f"{m['run']:.1f}"])
         r = reuse(name)
         ratios, floor = r["ratios"], r["floor"]
         assert isinstance(ratios, list) and isinstance(floor, list)
-        reused.append(
+        wall.append(
             [
                 name,
                 f"{r['held']:.1f}",
                 f"{r['fresh']:.1f}",
                 f"{r['forked']:.1f}",
-                f"{statistics.median(ratios):.2f} ({ratios[0]:.2f} to {ratios[-1]:.2f})",
+                _spread(ratios),
                 f"{r['fork']:.1f}",
                 f"{statistics.median(floor):.2f}",
+            ]
+        )
+        c = reuse_cpu(name)
+        fresh = [f - h for f, h in zip(c["fresh"], c["held"], strict=True)]
+        forked = [f - h for f, h in zip(c["forked"], c["held"], strict=True)]
+        cpu.append(
+            [
+                name,
+                f"{statistics.median(c['held']):.1f}",
+                f"{statistics.median(fresh):.1f}",
+                f"{statistics.median(forked):.1f}",
+                _spread([k / f for k, f in zip(forked, fresh, strict=True)]),
             ]
         )
     return (
         f"### Set-up cost per run, fresh FDM (pitch_step, Padé-4, median of {ROUNDS}; ms)\n\n"
         + table(["aircraft", "model load", "IC + trim", "one-step logged run (all set-up)"], rows)
-        + f"\n\n### Per-run set-up in a sweep, forked from a held set-up (median of {REUSE_ROUNDS}; ms)\n\n"
+        + f"\n\n### Per-run set-up in a sweep, forked from a held set-up: wall (median of {REUSE_ROUNDS}; ms)\n\n"
         + table(
             [
                 "aircraft",
@@ -193,7 +213,18 @@ def main() -> str:
                 "bare fork + exit + wait",
                 "bare fork / fresh (the floor)",
             ],
-            reused,
+            wall,
+        )
+        + f"\n\n### The same in CPU time, every process counted ({CPU_ROUNDS} rounds of {CPU_RUNS} runs; ms/run)\n\n"
+        + table(
+            [
+                "aircraft",
+                "one-step sweep task, held aircraft",
+                "fresh set-up",
+                "set-up in a sweep (fork)",
+                "sweep / fresh (target <= 0.30)",
+            ],
+            cpu,
         )
     )
 

@@ -32,6 +32,7 @@ from __future__ import annotations
 import gc
 import os
 import pickle
+import select
 import shutil
 import signal
 import struct
@@ -140,35 +141,62 @@ def _serve(task: SweepTask, requests: int, replies: int) -> None:
     one_blas_thread().__enter__()  # for good: a run would restore BLAS's threads, which then spin
     gc.freeze()  # the collector would touch (and so copy) every page in every child
     me = os.getpid()
-    while True:
-        asked = _recv(requests)
-        if asked is None:  # the worker closed its end, or died
-            break
-        rows_r, rows_w = os.pipe()
+    held, writes_files = [aircraft], aircraft.writes_files  # the one reference, that a child can drop
+    del aircraft
+
+    def spawn() -> tuple[int, int]:
+        """A child, forked ahead of its run: it waits for its task on a pipe of its own."""
+        task_r, task_w = os.pipe()
         pid = _fork()
         if pid == 0:  # the run
             code = 1
             try:
-                os.close(rows_r)
+                os.close(task_w)
                 os.close(requests)
-                os.close(replies)
                 exit_with_parent(me)
-                hold(key, aircraft)
-                if aircraft.writes_files:  # freed when the run ends, which closes its files
-                    del aircraft  # (else kept: freeing every JSBSim object would copy their pages)
-                _send(rows_w, execute(asked))
+                asked = _recv(task_r)
+                if asked is not None:
+                    hold(key, held[0])
+                    if writes_files:  # the run's alone: freed when it ends, which closes its files
+                        held.clear()  # (else kept: freeing every JSBSim object would copy their pages)
+                    _reply(replies, ("row", execute(asked)), folder)
                 code = 0
             finally:
                 os._exit(code)
-        os.close(rows_w)
-        row = _recv(rows_r)
-        os.close(rows_r)
-        if row is not None:  # its row is whole: the worker goes on while the child ends
-            _send(replies, ("row", row))
+        os.close(task_r)
+        return pid, task_w
+
+    ahead = spawn()
+    while True:
+        asked = _recv(requests)
+        if asked is None:  # the worker closed its end, or died
+            break
+        pid, task_w = ahead
+        try:
+            _send(task_w, asked)
+        except OSError:  # it died waiting (a signal): another takes the run
+            os.waitpid(pid, 0)
+            pid, task_w = spawn()
+            _send(task_w, asked)
+        os.close(task_w)
+        ahead = spawn()  # while this run flies, not after it
         _, status = os.waitpid(pid, 0)
-        if row is None:
-            _send(replies, ("died", os.waitstatus_to_exitcode(status)))
+        if status != 0:  # after its row, if it sent one: the worker takes the first for its run
+            _send(replies, ("died", asked["run_id"], os.waitstatus_to_exitcode(status)))
+    os.close(ahead[1])
+    os.waitpid(ahead[0], 0)
     shutil.rmtree(folder, ignore_errors=True)
+
+
+def _reply(fd: int, reply: tuple[str, Any], folder: str) -> None:
+    """Send a run's reply in one write (atomic on a pipe), a large one through a file."""
+    data = pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL)
+    if _HEADER.size + len(data) > select.PIPE_BUF:
+        path = os.path.join(folder, f"row-{os.getpid()}.pickle")
+        with open(path, "wb") as f:
+            f.write(data)
+        data = pickle.dumps(("file", reply[1]["run_id"], path), protocol=pickle.HIGHEST_PROTOCOL)
+    os.write(fd, _HEADER.pack(len(data)) + data)
 
 
 class _Setup:
@@ -205,7 +233,20 @@ class _Setup:
             _send(self.requests, task)
         except OSError:
             return None
-        return _recv(self.replies)
+        while True:
+            reply = _recv(self.replies)
+            if reply is None:
+                return None
+            if reply[0] == "row" and reply[1]["run_id"] == task["run_id"]:
+                return reply
+            if reply[0] == "file" and reply[1] == task["run_id"]:
+                with open(reply[2], "rb") as f:
+                    found = pickle.loads(f.read())
+                os.unlink(reply[2])
+                return found
+            if reply[0] == "died" and reply[1] == task["run_id"]:
+                return "died", reply[2]
+            # else: an earlier run's child that died after sending its row
 
     def close(self) -> None:
         for fd in self.fds:

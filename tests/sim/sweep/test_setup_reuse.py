@@ -9,6 +9,8 @@ turbulence; the second run of a set-up is forked from the same set-up process as
 from __future__ import annotations
 
 import os
+import pickle
+import select
 import signal
 import subprocess
 import time
@@ -191,3 +193,18 @@ def test_kill9_of_a_sweep_leaves_no_worker_set_up_or_run(pitl_script, tmp_path):
     finally:
         if sweep.poll() is None:
             sweep.kill()
+
+
+def test_a_row_larger_than_a_pipe_write_comes_back_whole(tmp_path):
+    """A 5-s baseline's row carries its signals (14 kB): it travels through a file, not one pipe write."""
+    spec = RunSpec.from_scenario("pitch_step", duration=5.0, delay="exact")
+    reuse = SetupReuse()
+    try:
+        row = reuse.execute(make_task(spec.to_dict(), "big", str(tmp_path), is_baseline=True))
+        assert reuse.forked == 1
+    finally:
+        reuse.close()
+    assert len(pickle.dumps(row)) > 3 * select.PIPE_BUF
+    truth = _same_as_fresh(row, spec, tmp_path)
+    for k, v in row["baseline_signals"].items():
+        assert np.array_equal(v, truth.signals[k])
