@@ -146,16 +146,10 @@ def test_a_zero_as_fast_as_the_fastest_pole_is_no_phugoid_zero():
     np.testing.assert_allclose(zl, [-fastest * (1 - 1e-12)], rtol=1e-15)
 
 
-def test_mismatch_is_the_standard_sum_and_the_fit_its_minimum():
-    """A plant the LOES cannot match (an actuator lag 1/(s/15 + 1) on the short period): the
-    reported mismatch is M = (20/n) Σ [ΔdB² + 0.01745 Δdeg²] at the n = 40 log-spaced
-    frequencies over 0.1-10 rad/s, recomputed here from the fitted parameters (both phases
-    continuous, from numpy's values unwrapped on a fine grid), and moving any parameter by
-    1e-4 of itself makes M larger."""
-    tau = 0.05
-    num = [2.4 * 15, 3.0 * 15]
-    den = np.polymul([1.0, 15.0], [1.0, 4.8, 16.0, 0.0])
-    r = fit_loes(delayed_response((num, den), tau))
+def standard_mismatch(num, den, tau):
+    """M(K, T, ζ, ω, τ_e) = (20/n) Σ [ΔdB² + 0.01745 Δdeg²] against num/den e^{-sτ} at the n = 40
+    log-spaced frequencies over 0.1-10 rad/s, both phases continuous (the plant's from
+    numpy's values unwrapped on a fine grid from -90 deg)."""
     grid = np.geomspace(1e-3, 10.0, 400_001)
     phase = np.unwrap(np.angle(np.polyval(num, 1j * grid) / np.polyval(den, 1j * grid))) - grid * tau
     phase -= 2 * math.pi * round((phase[0] + math.pi / 2) / (2 * math.pi))
@@ -170,7 +164,21 @@ def test_mismatch_is_the_standard_sum_and_the_fit_its_minimum():
         deg = np.degrees(-math.pi / 2 + np.arctan(T * w) - np.unwrap(np.angle(sp)) - w * tau_e)
         return 20 / w.size * np.sum((db - g_db) ** 2 + 0.01745 * (deg - g_deg) ** 2)
 
-    x = [r["K"], r["T_theta2_s"], r["zeta_sp"], r["w_sp_rad_s"], r["tau_e_s"]]
+    return mismatch
+
+
+def fitted(r):
+    return [r["K"], r["T_theta2_s"], r["zeta_sp"], r["w_sp_rad_s"], r["tau_e_s"]]
+
+
+def test_mismatch_is_the_standard_sum_and_the_fit_its_minimum():
+    """A plant the LOES cannot match (an actuator lag 1/(s/15 + 1) on the short period): the
+    reported mismatch is M recomputed here from the fitted parameters, and moving any
+    parameter by 1e-4 of itself makes M larger."""
+    num, den, tau = [2.4 * 15, 3.0 * 15], np.polymul([1.0, 15.0], [1.0, 4.8, 16.0, 0.0]), 0.05
+    r = fit_loes(delayed_response((num, den), tau))
+    mismatch = standard_mismatch(num, den, tau)
+    x = fitted(r)
     m = mismatch(*x)
     assert 0.01 < m < 10  # a real equivalent-system mismatch, not 0
     assert r["mismatch"] == pytest.approx(m, rel=1e-6)
@@ -179,6 +187,18 @@ def test_mismatch_is_the_standard_sum_and_the_fit_its_minimum():
             y = list(x)
             y[i] *= 1 + sign * 1e-4
             assert mismatch(*y) > m, (i, sign)
+
+
+def test_the_equivalent_delay_stays_at_its_bound():
+    """More phase lead than the LOES has (a lead (s/5 + 1)/(s/50 + 1) on it): a negative τ_e
+    would fit better (M is lower at τ_e = -0.01 s), but τ_e is bounded at 0 (BOUNDS)."""
+    num, den = np.polymul([2.4, 3.0], [0.2, 1.0]), np.polymul([0.02, 1.0], [1.0, 4.8, 16.0, 0.0])
+    r = fit_loes(delayed_response((num, den)))
+    assert 0.0 <= r["tau_e_s"] < 1e-9
+    mismatch = standard_mismatch(num, den, 0.0)
+    x = fitted(r)
+    assert r["mismatch"] == pytest.approx(mismatch(*x), rel=1e-6)
+    assert mismatch(*x[:4], -0.01) < mismatch(*x)
 
 
 def test_the_starting_frequencies():
