@@ -23,6 +23,7 @@ BENCHMARKS = [
     "bench.bench_recorder",
     "bench.bench_reader",
     "bench.bench_loop",
+    "bench.bench_channels",
     "bench.bench_setup",
     "bench.bench_sweep",
     "bench.bench_sweep_scale",
