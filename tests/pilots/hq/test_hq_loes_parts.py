@@ -195,6 +195,7 @@ def test_the_equivalent_delay_stays_at_its_bound():
     num, den = np.polymul([2.4, 3.0], [0.2, 1.0]), np.polymul([0.02, 1.0], [1.0, 4.8, 16.0, 0.0])
     r = fit_loes(delayed_response((num, den)))
     assert 0.0 <= r["tau_e_s"] < 1e-9
+    assert r["low_frequency"] == "1/s"
     mismatch = standard_mismatch(num, den, 0.0)
     x = fitted(r)
     assert r["mismatch"] == pytest.approx(mismatch(*x), rel=1e-6)

@@ -174,6 +174,7 @@ def test_phase_crossing_lowest_highest_and_below():
     assert g.phase_crossing(t180, last=True) == pytest.approx(high180, rel=1e-10)
     assert g.phase_crossing(t135, below=high135 * 0.999, last=True) == pytest.approx(low135, rel=1e-10)
     assert g.phase_crossing(t135, below=low135 * 0.999) is None
+    assert g.phase_crossing(t135, below=g.phase_crossing(t135)) is None  # strictly below
     assert g.phase_crossing(t135 - 2 * math.pi) is None  # mod 2π the same target, not on the branch
     assert g.phase_crossing(-0.25 * math.pi) is None
 
