@@ -246,3 +246,40 @@ def test_a_channel_has_its_own_metrics(tmp_path):
     assert m["final_value_deg"] == pytest.approx(np.mean(s["phi"][s["time"] >= 11.0]), rel=1e-12)
     assert m["overshoot_pct"] == pytest.approx(max(0.0, 100 * (peak - 20.0) / 20.0), abs=1e-9)
     assert "channels" not in run(RunSpec.from_scenario("pitch_step", duration=2.0), tmp_path).metrics
+
+
+@pytest.mark.jsbsim
+def test_a_pade_delay_on_the_roll_channel_is_bit_identical(both_executors, tmp_path):
+    overrides = ['task.channels.roll.delay={kind="pade", order=6, tau=0.25}']
+    spec = RunSpec.from_scenario("roll_step", overrides, delay="pade:3", duration=5.0)
+    compiled, _ = exact(both_executors, spec, tmp_path)
+    assert compiled.status == "completed", compiled.reason
+    # a Padé chain's states: the roll channel's 6 and the pitch channel's 3
+    assert sum(n.startswith("roll_state_") for n in compiled.signals) == 6
+    assert sum(n.startswith("pilot_state_") for n in compiled.signals) == 3
+
+
+@pytest.mark.jsbsim
+def test_a_throttle_channel_writes_every_engine(both_executors, tmp_path):
+    # the 737's two throttles from one airspeed channel: change = clip(sign y) within [-trim, 1 - trim]
+    trim = RunSpec.from_scenario("pitch_step", aircraft="737").trim_point
+    speed = (
+        "task.channels.speed={measured='airspeed', effector='throttle', kind='P-TD', params={Kp=0.05}, "
+        f"command={{type='step', amplitude_deg=-10.0, start_s=1.0}}, command_offset={trim.speed_kts}, "
+        "delay={kind='exact', tau=0.5}}"
+    )
+    spec = RunSpec.from_scenario("pitch_step", [speed], aircraft="737", duration=6.0)
+    compiled, _ = exact(both_executors, spec, tmp_path)
+    s = compiled.signals
+    assert compiled.status == "completed", compiled.reason
+    change = s["speed_throttle_change"]
+    assert np.any(change != 0.0)
+    throttle_trim = s["throttle"][0]  # no autothrottle: the logged throttle stays the trim's
+    assert np.all(s["throttle"] == throttle_trim)
+    np.testing.assert_array_equal(
+        change, np.clip(s["speed_pilot_output"], -throttle_trim, 1.0 - throttle_trim)
+    )
+    # and the engines got it: less thrust, slower than the same run without the channel
+    plain = run(RunSpec.from_scenario("pitch_step", aircraft="737", duration=6.0), tmp_path)
+    late = s["time"] >= 4.0
+    assert np.all(s["airspeed"][late] < plain.signals["airspeed"][late])
