@@ -170,3 +170,72 @@ def test_bandwidth_numbers_in_their_order():
     got = bandwidth_numbers(part)
     np.testing.assert_array_equal(np.isnan(got), [False, False, True, False, True])
     np.testing.assert_allclose(got[[0, 1, 3]], [q, q, 2 * q], rtol=1e-12)
+
+
+def crossings_of(num, den, tau, target_deg, lo, hi):
+    """Every ω in [lo, hi] where the continuous phase of num/den e^{-sτ} (numpy's values
+    unwrapped on a fine grid from its low-frequency branch, 0 or -90 deg) is target_deg,
+    bracketed on the grid and solved by brentq."""
+    from scipy.optimize import brentq
+
+    w = np.geomspace(lo, hi, 200_001)
+    ph = np.degrees(np.unwrap(np.angle(np.polyval(num, 1j * w) / np.polyval(den, 1j * w))) - tau * w)
+    shift = 360 * round(ph[0] / 360) if abs(ph[0]) < 45 else 360 * round((ph[0] + 90) / 360)
+
+    def f(x):
+        p = math.degrees(np.angle(np.polyval(num, 1j * x) / np.polyval(den, 1j * x))) - math.degrees(tau * x)
+        return p + 360 * round((np.interp(x, w, ph) - shift - p) / 360) - target_deg
+
+    idx = np.nonzero(np.diff(np.sign(ph - shift - target_deg)))[0]
+    return [brentq(f, w[i], w[i + 1], xtol=1e-15, rtol=1e-14) for i in idx]
+
+
+def test_the_phase_bandwidth_is_the_highest_crossing_below_w_180():
+    """A phugoid (ζ 0.1, 0.25 rad/s) before the zero at 1 rad/s: the phase passes -135 deg at
+    0.33 and 0.54 rad/s (the phugoid) and again at 2.6 rad/s (the short period) before
+    -180 deg at 4.3 rad/s: ω_BW,phase is the last of these, not the phugoid's."""
+    num = np.polymul([0.8 * 9, 9.0], [1.0, 1.0])
+    den = np.polymul([1.0, 0.05, 0.0625], [1.0, 3.0, 9.0])
+    c135 = crossings_of(num, den, 0.1, -135.0, 0.01, 30.0)
+    c180 = crossings_of(num, den, 0.1, -180.0, 0.01, 30.0)
+    assert len(c135) == 3 and c135[2] < c180[0]
+    r = bandwidth(delayed_response((num, den), 0.1), "A")
+    assert r["w_180_rad_s"] == pytest.approx(c180[0], rel=1e-10)
+    assert r["w_bw_phase_rad_s"] == pytest.approx(c135[2], rel=1e-10)
+
+
+def test_the_phase_bandwidth_is_below_w_180_without_a_delay():
+    """(s/4 + 1)²/(s(4 s + 1)²): the phase dips to -213.8 deg and comes back to -90, so -135 deg
+    is crossed at 0.11 rad/s, -180 at 0.29, and both again above 3 rad/s: ω_BW,phase is the
+    -135 crossing below ω_180 (the lowest -180 crossing), not the higher one."""
+    num = np.polymul([0.25, 1.0], [0.25, 1.0])
+    den = np.polymul([1.0, 0.0], np.polymul([4.0, 1.0], [4.0, 1.0]))
+    c135 = crossings_of(num, den, 0.0, -135.0, 0.001, 1000.0)
+    c180 = crossings_of(num, den, 0.0, -180.0, 0.001, 1000.0)
+    assert len(c135) == len(c180) == 2
+    r = bandwidth(delayed_response((num, den)))
+    assert r["w_180_rad_s"] == pytest.approx(c180[0], rel=1e-10)
+    assert r["w_bw_phase_rad_s"] == pytest.approx(c135[0], rel=1e-10)
+    assert r["w_bw_gain_rad_s"] < c180[0]
+
+
+def test_the_gain_bandwidth_is_below_w_180_even_with_a_resonance_above():
+    """K e^{-0.1 s}/s with a structural mode at 30 rad/s (ζ 0.02): |G| climbs back through
+    2|G(jω_180)| on the mode's flank, between ω_180 and 2ω_180; the gain bandwidth is the
+    crossing below ω_180 (solved here on |G| from numpy's values)."""
+    from scipy.optimize import brentq
+
+    num = [2.0 * 900.0]
+    den = np.polymul([1.0, 0.0], [1.0, 2 * 0.02 * 30.0, 900.0])
+    (w180,) = crossings_of(num, den, 0.1, -180.0, 0.01, 25.0)
+
+    def mag(x):
+        return abs(np.polyval(num, 1j * x) / np.polyval(den, 1j * x))
+
+    target = 2 * mag(w180)
+    above = np.geomspace(w180, 2 * w180, 20001)
+    assert np.max([mag(x) for x in above]) > target  # a crossing of 2|G(ω_180)| above ω_180
+    w_gain = brentq(lambda x: mag(x) - target, 0.01, w180, xtol=1e-15, rtol=1e-14)
+    r = bandwidth(delayed_response((num, den), 0.1))
+    assert r["w_180_rad_s"] == pytest.approx(w180, rel=1e-10)
+    assert r["w_bw_gain_rad_s"] == pytest.approx(w_gain, rel=1e-10)
