@@ -6,8 +6,10 @@ runs, summary and plots: all of it), against the same 231 logged runs each set u
 flown one after another in this already-started process (``run_logged``), per core: the
 sweep's runs/s over 2 cores divided by the sequential runs/s (target >= 0.5). The same
 sweep in this process (``run_sweep`` on a warmed-up ``LocalPool(2)``) with set-up reuse
-(``sim.sweep.reuse``) and without it shows what the reuse changes. The variants alternate
-within each round; ratios are per round (median and range).
+(``sim.sweep.reuse``) and without it shows what the reuse changes, in wall time and in CPU
+time and page faults per run of every process (``getrusage`` of this process and its
+waited-for children, less the same for a pool started, warmed up and closed). The variants
+alternate within each round; ratios are per round (median and range).
 
 Machinery per run: a sweep of short runs on one worker (local process, or one Dask worker
 whose logs come back as bytes), its wall time less the time its runs took inside the
@@ -27,6 +29,7 @@ then ``min_order.csv`` and both plots from its rows. Expanding the grid
 from __future__ import annotations
 
 import csv
+import resource
 import statistics
 import subprocess
 import sys
@@ -139,39 +142,61 @@ def _e2e_points():
     )
 
 
+def _cpu() -> tuple[float, int]:
+    """CPU s and minor page faults of this process and its ended, waited-for children."""
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime, me.ru_minflt + kids.ru_minflt
+
+
+def _pool_sweep(reuse: bool, points, folder: Path) -> tuple[float, float, int]:
+    """(wall s of run_sweep, CPU s and faults of it all) on a new warmed-up LocalPool(2), closed after."""
+    c0, f0 = _cpu()
+    pool = LocalPool(2, reuse_setups=reuse)
+    try:
+        _warm(pool, folder / "warm")
+        t0 = time.perf_counter()
+        if points:
+            rows = run_sweep(points, folder / "sweep", pool)
+            assert len(rows) == len(points) and all(r["status"] == "completed" for r in rows)
+        wall = time.perf_counter() - t0
+    finally:
+        pool.close()
+    c1, f1 = _cpu()
+    return wall, c1 - c0, f1 - f0
+
+
 def end_to_end(tmp: Path) -> dict[str, list[float]]:
-    """Per round: wall s of the CLI sweep, of the same runs fresh in this process, of run_sweep with and without reuse."""
+    """Per round: wall s of the CLI sweep, of the same runs fresh in this process, of run_sweep
+    with and without reuse; and CPU ms and page faults per run of the latter two (every process)."""
     pitl = Path(sys.executable).with_name("pitl")
     points = _e2e_points()
     run_logged(points[0].spec, tmp / "warm", name="warm")  # this process is already started
-    times: dict[str, list[float]] = {"cli": [], "sequential": [], "reuse": [], "no reuse": []}
-    pools = {"reuse": LocalPool(2), "no reuse": LocalPool(2, reuse_setups=False)}
-    try:
-        for label, pool in pools.items():
-            _warm(pool, tmp / label.replace(" ", "_"))
-        for i in range(E2E_ROUNDS):
-            out = tmp / f"cli{i}"
-            t0 = time.perf_counter()
-            subprocess.run(
-                [str(pitl), "sweep", *E2E_ARGS, "--workers", "2", "--out", str(out)],
-                check=True,
-                capture_output=True,
-            )
-            times["cli"].append(time.perf_counter() - t0)
-            _, written = read_rows(out / "summary.csv")
-            assert len(written) == len(points) and all(r["status"] == "completed" for r in written)
-            t0 = time.perf_counter()
-            for p in points:
-                run_logged(p.spec, tmp / f"seq{i}", name=p.run_id)
-            times["sequential"].append(time.perf_counter() - t0)
-            for label, pool in pools.items():
-                t0 = time.perf_counter()
-                rows = run_sweep(points, tmp / f"{label.replace(' ', '_')}{i}", pool)
-                times[label].append(time.perf_counter() - t0)
-                assert len(rows) == len(points) and all(r["status"] == "completed" for r in rows)
-    finally:
-        for pool in pools.values():
-            pool.close()
+    times: dict[str, list[float]] = {"cli": [], "sequential": []}
+    for label in ("reuse", "no reuse"):
+        times.update({label: [], f"{label} cpu": [], f"{label} faults": []})
+    n = len(points)
+    for i in range(E2E_ROUNDS):
+        out = tmp / f"cli{i}"
+        t0 = time.perf_counter()
+        subprocess.run(
+            [str(pitl), "sweep", *E2E_ARGS, "--workers", "2", "--out", str(out)],
+            check=True,
+            capture_output=True,
+        )
+        times["cli"].append(time.perf_counter() - t0)
+        _, written = read_rows(out / "summary.csv")
+        assert len(written) == n and all(r["status"] == "completed" for r in written)
+        t0 = time.perf_counter()
+        for p in points:
+            run_logged(p.spec, tmp / f"seq{i}", name=p.run_id)
+        times["sequential"].append(time.perf_counter() - t0)
+        for label, reuse in (("reuse", True), ("no reuse", False)):
+            folder = tmp / f"{label.replace(' ', '_')}{i}"
+            _, idle_cpu, idle_faults = _pool_sweep(reuse, [], folder / "idle")  # start, warm-up, close
+            wall, cpu, faults = _pool_sweep(reuse, points, folder)
+            times[label].append(wall)
+            times[f"{label} cpu"].append((cpu - idle_cpu) / n * 1e3)
+            times[f"{label} faults"].append((faults - idle_faults) / n)
     return times
 
 
@@ -186,15 +211,24 @@ def _e2e_table(times: dict[str, list[float]]) -> str:
     rows = []
     for label, what in (
         ("sequential", "fresh set-up per run, one after another in this process"),
-        ("cli", "`pitl sweep ... --workers 2`, end to end"),
-        ("reuse", "run_sweep in this process, 2 workers, set-up reuse"),
+        ("cli", "`pitl sweep ... --workers 2`, end to end (fresh set-ups)"),
+        ("reuse", "run_sweep in this process, 2 workers, set-up reuse (fork per run)"),
         ("no reuse", "run_sweep in this process, 2 workers, fresh set-up per run"),
     ):
         per_core = [t_seq / t / cores for t, t_seq in zip(times[label], times["sequential"], strict=True)]
         rate = n / statistics.median(times[label])
-        rows.append([what, f"{rate:.1f}", "-" if label == "sequential" else spread(per_core)])
+        cpu = f"{statistics.median(times[label + ' cpu']):.1f}" if label + " cpu" in times else "-"
+        faults = f"{statistics.median(times[label + ' faults']):.0f}" if label + " faults" in times else "-"
+        rows.append([what, f"{rate:.1f}", "-" if label == "sequential" else spread(per_core), cpu, faults])
     return f"### {n} runs of {SHORT_S:g} s, end to end (median of {E2E_ROUNDS} rounds)\n\n" + table(
-        ["mode", "runs/s", "per core / sequential (target >= 0.5)"], rows
+        [
+            "mode",
+            "runs/s",
+            "per core / sequential (target >= 0.5)",
+            "CPU ms per run, all processes",
+            "page faults per run",
+        ],
+        rows,
     )
 
 

@@ -81,7 +81,7 @@ def _worker_main(conn: Connection, parent_pid: int | None = None, reuse_setups: 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if parent_pid is not None:
         _die_with_parent(parent_pid)
-    reuse = SetupReuse(inherited=[conn.fileno()]) if reuse_setups and available() else None
+    reuse = SetupReuse() if reuse_setups and available() else None
     try:
         _serve_batches(conn, execute if reuse is None else reuse.execute)
     finally:
@@ -142,9 +142,12 @@ class LocalPool:
     it dies, the run it was flying is recorded as ``worker_died`` and the rest of its
     batches go to its replacement.
 
-    Each worker reuses set-ups (:mod:`sim.sweep.reuse`): per distinct aircraft, step and
-    initial condition it loads and trims once and forks a child per run, whose results are
-    bit-identical to a fresh set-up's; a child that dies is its run's ``worker_died`` row.
+    With ``reuse_setups``, each worker reuses set-ups (:mod:`sim.sweep.reuse`): per distinct
+    aircraft, step and initial condition it loads and trims once and forks a child per run,
+    whose results are bit-identical to a fresh set-up's; a child that dies is its run's
+    ``worker_died`` row. Off by default: on the 2-core VM it was measured on, a forked short
+    run cost more CPU than a fresh set-up saves (its copy-on-write page faults,
+    ``bench/bench_sweep_scale.py``).
 
     Parameters
     ----------
@@ -153,13 +156,13 @@ class LocalPool:
     start_method : str
         multiprocessing start method (``spawn`` is safe with threads in the parent).
     reuse_setups : bool
-        Fork each run from a held set-up (Linux; elsewhere, or False, every run is set up
-        fresh in the worker).
+        Fork each run from a held set-up (Linux only; elsewhere every run is set up fresh
+        in the worker).
     """
 
     writes_logs = True
 
-    def __init__(self, workers: int, start_method: str = "spawn", reuse_setups: bool = True) -> None:
+    def __init__(self, workers: int, start_method: str = "spawn", reuse_setups: bool = False) -> None:
         self._ctx = _context(start_method)
         self._reuse_setups = reuse_setups
         self.capacity = workers * BATCHES_PER_WORKER

@@ -13,6 +13,7 @@ import pickle
 import select
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -21,7 +22,6 @@ import psutil
 import pytest
 
 import aircraft as catalogue
-import sim.sweep.reuse as reuse_module
 from pilots.errors import TrimError
 from sim.engine import setup
 from sim.engine.run import run
@@ -75,18 +75,16 @@ def test_forked_runs_are_fresh_runs_bit_for_bit_with_and_without_turbulence(name
     assert not np.array_equal(thetas["turbulent"][0], thetas["turbulent"][1])
 
 
-def test_a_new_initial_condition_gets_its_own_set_up(tmp_path, monkeypatch):
-    monkeypatch.setattr(reuse_module, "IDLE_RUNS", 1)
+def test_a_new_initial_condition_gets_its_own_set_up(tmp_path):
     reuse = SetupReuse(max_setups=1)
     try:
         cruise = _spec("c172p", [], delay="exact")
         approach = _spec("c172p", ["trim='approach'"], delay="exact")
-        # a new key while the set-up in use flew within IDLE_RUNS runs: fresh; after that, it takes over
-        specs = [cruise, cruise, approach, approach, cruise, cruise]
+        specs = [cruise, cruise, approach, approach, cruise]  # one kept: cruise is set up again
         for i, s in enumerate(specs):
             row = reuse.execute(make_task(s.to_dict(), f"{s.run_id}-{i}", str(tmp_path), is_baseline=True))
             _same_as_fresh(row, s, tmp_path)
-        assert reuse.set_up == 3 and reuse.forked == 4  # cruise, approach, cruise again; 2 runs fresh
+        assert reuse.set_up == 3 and reuse.forked == 5
     finally:
         reuse.close()
 
@@ -164,28 +162,42 @@ def test_a_set_up_that_fails_is_the_fresh_runs_error(tmp_path):
         for i in range(2):
             row = reuse.execute(make_task(spec.to_dict(), f"r{i}", str(tmp_path), is_baseline=True))
             assert row["status"] == "error" and str(fresh.value).splitlines()[0] in row["reason"], row
-        assert reuse.set_up == 1 and reuse.forked == 0
+        assert reuse.set_up == 0 and reuse.forked == 0  # tried once, then fresh
     finally:
         reuse.close()
 
 
+SWEEP_WITH_REUSE = """
+import sys
+from pathlib import Path
+
+from sim.sweep.grid import build_points
+from sim.sweep.pool import LocalPool
+from sim.sweep.runner import run_sweep
+
+if __name__ == "__main__":
+    points = build_points("pitch_step", range(1, 21), [0.1 + 0.01 * i for i in range(21)], duration=1.0)
+    run_sweep(points, Path(sys.argv[1]), LocalPool(2, reuse_setups=True))
+"""
+
+
 @pytest.mark.slow
-def test_kill9_of_a_sweep_leaves_no_worker_set_up_or_run(pitl_script, tmp_path):
-    out = tmp_path / "sw"
-    args = ["sweep", "pitch_step", "--orders", "1-20", "--taus", "0.1:0.3:0.01", "--duration", "1"]
+def test_kill9_of_a_sweep_leaves_no_worker_or_forked_run(tmp_path):
+    script, out = tmp_path / "sweep_with_reuse.py", tmp_path / "sw"
+    script.write_text(SWEEP_WITH_REUSE)
     sweep = subprocess.Popen(
-        [pitl_script, *args, "--workers", "2", "--out", str(out)], stderr=subprocess.DEVNULL
+        [sys.executable, str(script), str(out)], stderr=subprocess.DEVNULL, env=os.environ.copy()
     )
     try:
         deadline = time.monotonic() + 120
+        forked: list[psutil.Process] = []
         family: list[psutil.Process] = []
-        while time.monotonic() < deadline:  # workers, their set-up processes and a forked run
+        while time.monotonic() < deadline and not forked:  # a run forked by a worker
             family = psutil.Process(sweep.pid).children(recursive=True)
-            summary = out / "summary.csv"
-            if len(family) >= 5 and summary.exists() and summary.read_text().count("\n") > 3:
-                break
-            time.sleep(0.05)
-        assert len(family) >= 4, family
+            workers = {p.pid for p in psutil.Process(sweep.pid).children()}
+            forked = [p for p in family if p.pid not in workers]
+            time.sleep(0.02)
+        assert forked, family
         sweep.kill()
         sweep.wait(30)
         _, alive = psutil.wait_procs(family, timeout=30)
