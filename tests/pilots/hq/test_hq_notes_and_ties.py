@@ -239,3 +239,13 @@ def test_the_gain_bandwidth_is_below_w_180_even_with_a_resonance_above():
     r = bandwidth(delayed_response((num, den), 0.1))
     assert r["w_180_rad_s"] == pytest.approx(w180, rel=1e-10)
     assert r["w_bw_gain_rad_s"] == pytest.approx(w_gain, rel=1e-10)
+
+
+def test_the_category_is_read_case_and_space_free():
+    assert [lv.check_category(c) for c in ("a", " B ", "c\n", "A")] == ["A", "B", "C", "A"]
+    from pilots.errors import ConfigError
+
+    for bad, shown in (("D", "'D'"), ("", "''"), (3, "3"), ("AB", "'AB'")):
+        with pytest.raises(ConfigError) as e:
+            lv.check_category(bad)
+        assert str(e.value) == f"category must be one of A, B, C, got {shown}"
