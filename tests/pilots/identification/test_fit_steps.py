@@ -213,3 +213,14 @@ def test_values_need_one_number_per_free_parameter():
     assert model.values([0.5, 0.2]) == {"Kp": 0.5, "tau": 0.2}
     with pytest.raises(ValueError):
         model.values([0.5])
+
+
+def test_a_model_names_its_numeric_parameters_when_refusing_one_and_its_spec_has_no_delay():
+    with pytest.raises(ConfigError) as caught:
+        PilotModel.parse("crossover", free=["wnm"], fixed={"element": "rate"})
+    assert str(caught.value) == "model crossover has no parameter 'wnm'; parameters: Kp, TI, Tf, tau"
+    with pytest.raises(ConfigError) as caught:
+        PilotModel.parse(3)  # type: ignore[arg-type]
+    assert str(caught.value) == "--model must be a pilot kind name, got 3"
+    spec = PilotModel.parse("P-1O-TD").spec({"Kp": 0.5, "T1": 0.3, "tau": 0.2})
+    assert spec.delay.kind == "none" and dict(spec.params) == {"Kp": 0.5, "T1": 0.3}

@@ -210,3 +210,16 @@ def test_the_forcing_is_the_instrument_over_several_records():
     without = [Record(r.time, r.error, r.output) for r in with_forcing]
     biased = describing_function(without, [rad_s([10, 31])]).values
     assert np.all(np.abs(biased - 0.05) > 1e-3), biased
+
+
+def test_frequencies_of_any_number_type_are_counted_in_double_precision():
+    # this float32 ω makes 399.980006 cycles in 10 s (within 0.02 of 400, in double precision);
+    # in single precision the count rounds to 399.97998, outside
+    from pilots.identification import Window
+
+    w = np.array([251.31484985351562], dtype=np.float32)
+    assert abs(float(w[0]) * 10.0 / (2 * np.pi) - 400) == pytest.approx(0.019994, abs=1e-6)
+    assert line_bins(w, Window(0, 1000, 0, 0.01)).tolist() == [400]
+    # integer frequencies are shown as numbers of rad/s in a refusal
+    with pytest.raises(ConfigError, match=r"got \[0\.0, 1\.0\]$"):
+        common_period([0, 1])
