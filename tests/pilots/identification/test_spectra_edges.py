@@ -223,3 +223,12 @@ def test_frequencies_of_any_number_type_are_counted_in_double_precision():
     # integer frequencies are shown as numbers of rad/s in a refusal
     with pytest.raises(ConfigError, match=r"got \[0\.0, 1\.0\]$"):
         common_period([0, 1])
+
+
+def test_a_period_with_a_weak_fast_ripple_is_the_first_matching_lag():
+    # a sine of 400 samples with a tenth of one of 8: rel dips every 8 lags before it reaches 0
+    # at 400, so the search must start at the first lag that matches, not before it
+    i = np.arange(600)
+    x = np.sin(2 * np.pi * i / 400) + 0.1 * np.sin(2 * np.pi * i / 8 + 0.3)
+    assert signal_period(x) == 400
+    assert signal_period(x[:599]) is None  # 2/3 of 599 is 399: the period is not looked at
