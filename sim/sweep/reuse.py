@@ -110,16 +110,9 @@ def _fork() -> int:
         return os.fork()
 
 
-def _fork() -> int:
-    with warnings.catch_warnings():  # Python >= 3.12 warns of forking with threads: see available()
-        warnings.simplefilter("ignore", DeprecationWarning)
-        return os.fork()
-
-
 def _warm_up(spec: Any, folder: str) -> None:
     """Fly one step of ``spec`` and of its Padé-2 twin here: imports and caches, once, not per child."""
     from pilots.delays import DelaySpec
-    from sim.engine.blas_threads import one_blas_thread
     from sim.engine.run import run
     from sim.engine.spec import RunSpec
     from sim.logs.recorder import McapRecorder
@@ -128,7 +121,6 @@ def _warm_up(spec: Any, folder: str) -> None:
     for warm in (one_step, one_step.with_delay(DelaySpec("pade", spec.delay.tau or 0.3, 2))):
         run(warm, folder, McapRecorder(os.path.join(folder, "warm-up.mcap")))  # a baseline's Padé
         # runs come next and import scipy.linalg; the children log
-    one_blas_thread().__enter__()  # for good: setting BLAS's threads in a child restarts them, spinning
 
 
 class SetupReuse:
@@ -188,18 +180,21 @@ class SetupReuse:
         if key in self._setups:
             self._setups.move_to_end(key)
             return True
+        from sim.engine.blas_threads import one_blas_thread
         from sim.engine.setup import fresh_trimmed_aircraft
 
         try:
-            if not self._warm and not spec.is_custom_pilot and not spec.is_human_pilot:
-                _warm_up(spec, self._folder)
+            if not self._warm:
+                if not spec.is_custom_pilot and not spec.is_human_pilot:  # a user's may end the process
+                    _warm_up(spec, self._folder)
+                one_blas_thread().__enter__()  # for good: set in a child, BLAS's threads restart, spinning
                 self._warm = True
             aircraft = fresh_trimmed_aircraft(
                 spec, os.path.join(self._folder, str(len(self._fresh) + self.set_up))
             )
         except Exception:
             self._fresh.add(key)
-            return None
+            return False
         self.set_up += 1
         while len(self._setups) >= self._max:
             self._setups.popitem(last=False)
