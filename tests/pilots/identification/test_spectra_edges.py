@@ -232,3 +232,11 @@ def test_a_period_with_a_weak_fast_ripple_is_the_first_matching_lag():
     x = np.sin(2 * np.pi * i / 400) + 0.1 * np.sin(2 * np.pi * i / 8 + 0.3)
     assert signal_period(x) == 400
     assert signal_period(x[:599]) is None  # 2/3 of 599 is 399: the period is not looked at
+
+
+def test_a_signal_of_energy_1e_300_is_constant_and_one_just_above_it_alternates():
+    x = np.array([5e-151, -5e-151] * 2)  # energy 4 × 2.5e-301 = 1e-300 exactly
+    assert np.sum(x * x) == 1e-300
+    with pytest.raises(ConfigError, match=r"^no forcing lines: the forcing signal is constant$"):
+        signal_period(x)
+    assert signal_period(x * (1 + 1e-6)) == 2
