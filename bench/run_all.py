@@ -46,7 +46,16 @@ def machine() -> str:
     except (OSError, StopIteration):
         pass
     packages = ", ".join(f"{name} {version(name)}" for name in ("jsbsim", "numpy", "mcap", "dask"))
-    return f"{os.cpu_count()} cores ({cpu}), Python {platform.python_version()}, {packages}"
+    return f"{os.cpu_count()} cores ({cpu}), Python {platform.python_version()}, {packages}; {load()}"
+
+
+def load() -> str:
+    """The host's load average now (1, 5, 15 min): others' work on the machine shows in the ratios."""
+    try:
+        one, five, fifteen = os.getloadavg()
+    except OSError:
+        return "load average unknown"
+    return f"load average {one:.2f}, {five:.2f}, {fifteen:.2f}"
 
 
 def section(module) -> str:
@@ -71,6 +80,7 @@ def main() -> None:
         text = section(importlib.import_module(name))
         print(text, flush=True)
         parts.append(text)
+    parts.append(f"At the end of the run: {load()}.\n")
     REPORT.write_text("\n".join(parts))
     print(f"written: {REPORT.relative_to(ROOT)}")
 
