@@ -18,7 +18,6 @@ and the ratio is taken within the round; medians over the rounds with their dist
 
 from __future__ import annotations
 
-import argparse
 import os
 import shutil
 import statistics
@@ -29,7 +28,7 @@ import time
 from pathlib import Path
 
 from bench.bench_recorder import median_with_ci
-from bench.common import table
+from bench.common import table, trees_and_rounds
 
 ROOT = Path(__file__).resolve().parent.parent
 ROUNDS = 21
@@ -172,11 +171,5 @@ def main(rounds: int = ROUNDS) -> str:
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.partition("\n")[0])
-    parser.add_argument("--rounds", type=int, default=ROUNDS)
-    parser.add_argument(
-        "--before", type=Path, help="another checkout, measured side by side (e.g. a worktree)"
-    )
-    args = parser.parse_args()
-    trees = {"after": ROOT, "before": args.before} if args.before else {"pitl": ROOT}
-    print(table(HEADERS, rows(measure(trees, args.rounds))))
+    trees, rounds = trees_and_rounds(__doc__.partition("\n")[0], ROUNDS, ROOT)
+    print(table(HEADERS, rows(measure(trees, rounds))))
