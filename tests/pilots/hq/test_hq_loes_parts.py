@@ -155,7 +155,8 @@ def standard_mismatch(num, den, tau):
     phase -= 2 * math.pi * round((phase[0] + math.pi / 2) / (2 * math.pi))
     w = np.geomspace(0.1, 10.0, 40)
     g_db = 20 * np.log10(np.abs(np.polyval(num, 1j * w) / np.polyval(den, 1j * w)))
-    g_deg = np.degrees(np.interp(w, grid, phase))
+    exact = np.angle(np.polyval(num, 1j * w) / np.polyval(den, 1j * w)) - w * tau  # on the grid's branch:
+    g_deg = np.degrees(exact + 2 * math.pi * np.round((np.interp(w, grid, phase) - exact) / (2 * math.pi)))
 
     def mismatch(K, T, zeta, wsp, tau_e):
         s = 1j * w
@@ -171,11 +172,22 @@ def fitted(r):
     return [r["K"], r["T_theta2_s"], r["zeta_sp"], r["w_sp_rad_s"], r["tau_e_s"]]
 
 
-def test_mismatch_is_the_standard_sum_and_the_fit_its_minimum():
-    """A plant the LOES cannot match (an actuator lag 1/(s/15 + 1) on the short period): the
-    reported mismatch is M recomputed here from the fitted parameters, and moving any
-    parameter by 1e-4 of itself makes M larger."""
-    num, den, tau = [2.4 * 15, 3.0 * 15], np.polymul([1.0, 15.0], [1.0, 4.8, 16.0, 0.0]), 0.05
+# plants the LOES cannot match: an actuator lag 1/(s/15 + 1) on the short period (τ 0.05 s);
+# an actuator 20/(s + 20), a structural mode (14 rad/s, ζ 0.7) and a slow, well-damped short
+# period (1.5 rad/s, ζ 0.7; τ 0.1 s)
+UNMATCHED = [
+    ([2.4 * 15, 3.0 * 15], np.polymul([1.0, 15.0], [1.0, 4.8, 16.0, 0.0]), 0.05),
+    ([200.0, 400.0], np.polymul(np.polymul([1.0, 20.0], [1.0, 28.0, 400.0]), [1.0, 2.1, 2.25, 0.0]), 0.1),
+]
+
+
+@pytest.mark.parametrize("num, den, tau", UNMATCHED)
+def test_mismatch_is_the_standard_sum_and_the_fit_its_minimum(num, den, tau):
+    """The reported mismatch is M recomputed here from the fitted parameters, and the fit is
+    M's minimum to the solver's tolerance: each derivative x ∂M/∂x (central differences of
+    1e-6 of x) is below 2e-6 (the fit's 1e-12 tolerances leave at most 3e-7 on these plants,
+    scipy's default 1e-8 up to 1.5e-5), and moving any parameter by 1e-4 of itself makes
+    M larger."""
     r = fit_loes(delayed_response((num, den), tau))
     mismatch = standard_mismatch(num, den, tau)
     x = fitted(r)
@@ -187,6 +199,10 @@ def test_mismatch_is_the_standard_sum_and_the_fit_its_minimum():
             y = list(x)
             y[i] *= 1 + sign * 1e-4
             assert mismatch(*y) > m, (i, sign)
+        up, down = list(x), list(x)
+        up[i] *= 1 + 1e-6
+        down[i] *= 1 - 1e-6
+        assert abs(mismatch(*up) - mismatch(*down)) / 2e-6 < 2e-6, i
 
 
 def test_the_equivalent_delay_stays_at_its_bound():
