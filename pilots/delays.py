@@ -276,7 +276,7 @@ def _discrete_pade(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``discretise(approximant.state_space(), dt, method)``, computed once per (τ, n, dt, method)."""
     dt = check_step(dt, "dt")
-    if not isinstance(method, str):  # not a key: discretise refuses it in its words
+    if method not in DISCRETISATION_METHODS:  # discretise refuses it, in its words
         return discretise(*approximant.state_space(), dt=dt, method=method)
     return _discrete_pade_cached(approximant.tau, approximant.order, dt, method)
 
