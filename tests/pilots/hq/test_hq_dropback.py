@@ -46,6 +46,7 @@ CASES = [
     (0.05, 0.5, 2.0),  # almost no zero: overshoot e^{-ζπ/√(1-ζ²)} nearly
     (0.8, 1.5, 4.0),  # inside Gibson's box: Level 1
     (0.2, 0.3, 20.0),  # dropback inside the box, q_pk/q_ss 3.37 above it: Level 2
+    (40.0, 10.0, 1.0),  # heavily overdamped with a slow zero: the peak (0.34 s) in the first sample step
 ]
 # Gibson's satisfactory box (AGARD-CP-333, as docs/handling_qualities.md states it):
 # 0 <= DB/q_ss <= 0.25 s and q_pk/q_ss <= 3; Level 1 inside, 2 outside
