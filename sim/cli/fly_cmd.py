@@ -12,19 +12,13 @@ device unplugged) with a finished log.
 from __future__ import annotations
 
 import argparse
-import os
-import sys
-from pathlib import Path
-from typing import TYPE_CHECKING
 
 import aircraft as catalogue
 from sim.cli import command_help
-from sim.cli.arguments import add_bind_argument, add_override_argument, input_device, live_mode
+from sim.cli.arguments import add_override_argument, input_device
 from sim.cli.common import UsageError, usage_checked, writable_dir
+from sim.cli.flying import add_live_argument, check_bind, fly_and_report
 from sim.engine.interrupts import interrupts_as_keyboard_interrupt
-
-if TYPE_CHECKING:
-    from sim.engine.spec import RunSpec
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -58,24 +52,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=handle)
 
 
-def add_live_argument(p: argparse.ArgumentParser) -> None:
-    """``--live spawn|connect[:URL]|serve[:PORT]|none`` (:func:`sim.cli.arguments.live_mode`) and ``--bind``.
-
-    Parameters
-    ----------
-    p : argparse.ArgumentParser
-    """
-    p.add_argument(
-        "--live",
-        default="none",
-        type=live_mode,
-        metavar="MODE",
-        help="stream the run to Rerun: spawn (a local viewer), connect[:URL] (a running viewer), "
-        "serve[:PORT] (gRPC + web viewer), none (default)",
-    )
-    add_bind_argument(p, "--live spawn or serve")
-
-
 def input_overrides(args: argparse.Namespace) -> list[str]:
     """The ``pilot.*`` overrides of a person's run from the device options."""
     from sim.engine.spec import HUMAN_KIND
@@ -95,43 +71,6 @@ def input_overrides(args: argparse.Namespace) -> list[str]:
 
 def _toml_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
-
-
-def check_bind(args: argparse.Namespace) -> None:
-    """Refuse ``--bind`` unless ``--live`` starts something that listens (spawn, serve).
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The command line (``live``, ``bind``).
-
-    Raises
-    ------
-    UsageError
-        ``--bind`` with ``--live connect`` or ``none``.
-    """
-    if args.bind is not None and args.live.partition(":")[0] not in ("spawn", "serve"):
-        raise UsageError(f"--bind applies to --live spawn and --live serve[:PORT], got --live {args.live}")
-
-
-def open_live(args: argparse.Namespace):
-    """The Rerun stream of ``args.live`` (a ``LiveStream``); a one-line note on stderr where it goes.
-
-    Raises
-    ------
-    UsageError
-        ``--bind`` without a mode that listens, or the stream could not be opened.
-    """
-    check_bind(args)
-    bind = args.bind
-    os.environ.setdefault("RUST_LOG", "off")  # rerun's own log lines (read when rerun is imported)
-    from sim.realtime.live import describe, open_stream
-    from sim.review.viewer_address import DEFAULT_BIND
-
-    live = usage_checked(open_stream, args.live, bind=bind or DEFAULT_BIND)
-    if live.stream is not None:
-        print(describe(args.live, live), file=sys.stderr)
-    return live
 
 
 def handle(args: argparse.Namespace) -> int:
@@ -156,44 +95,3 @@ def handle(args: argparse.Namespace) -> int:
         )
         out = writable_dir(args.out)
         return fly_and_report(args, spec, out, out, realtime=not args.no_realtime)
-
-
-def fly_and_report(
-    args: argparse.Namespace, spec: RunSpec, log_dir: Path | None, out: Path, realtime: bool
-) -> int:
-    """Fly ``spec`` paced (``realtime``) and streamed to ``args.live``; report it as ``pitl run`` does.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The command line (``live`` and what :func:`sim.cli.run_cmd.report_run` reads).
-    spec : RunSpec
-        The run.
-    log_dir : Path or None
-        Where its log goes (None: not logged).
-    out : Path
-        The output folder (JSBSim writes into ``out/jsbsim``).
-    realtime : bool
-        Pace the run to the wall clock.
-    """
-    from sim.cli.run_cmd import report_run
-    from sim.engine.run import InterruptedAfterRun
-    from sim.realtime.live import close_live
-    from sim.realtime.session import fly
-
-    live = open_live(args)
-    try:
-        result = usage_checked(
-            fly,
-            spec,
-            log_dir,
-            realtime=realtime,
-            stream=live.stream,
-            viewer=live.viewer,
-            output_dir=out / "jsbsim",
-        )
-    except InterruptedAfterRun as late:  # the run and its log were complete already
-        result = late.result
-    finally:
-        close_live(live)  # bounded: a viewer that went away does not hold pitl
-    return report_run(args, spec, result)

@@ -18,20 +18,17 @@ from __future__ import annotations
 
 import argparse
 import sys
-import traceback
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import aircraft as catalogue
-from pilots.errors import PitlError
 from sim.cli import command_help
 from sim.cli.arguments import DELAY_RANGE, add_override_argument, delay, delay_list, delay_s
 from sim.cli.common import UsageError, format_table, print_json, tty_progress, usage_checked, writable_dir
-from sim.cli.fly_cmd import add_live_argument, check_bind, fly_and_report
+from sim.cli.flying import add_live_argument, check_bind, exit_code, fly_and_report, report_run, show_error
 from sim.engine.interrupts import interrupts_as_keyboard_interrupt
 
 if TYPE_CHECKING:  # the engine is imported by the handler, not for the parser
-    from sim.engine.run import RunResult
     from sim.engine.spec import RunSpec
 
 
@@ -85,9 +82,6 @@ def _spec(args: argparse.Namespace) -> RunSpec:
     )
 
 
-EXIT_FAILED, EXIT_INTERRUPTED = 1, 130
-
-
 def handle(args: argparse.Namespace) -> int:
     # SIGTERM too: a signal is exit 130, until the (last) run's log is finished
     from sim.engine.run import InterruptedAfterRun, run
@@ -114,40 +108,6 @@ def handle(args: argparse.Namespace) -> int:
         return report_run(args, spec, result)
 
 
-def _exit_code(results: list[RunResult]) -> int:
-    from sim.engine.run import INTERRUPTED
-
-    if any(r.status == INTERRUPTED[0] for r in results):
-        return EXIT_INTERRUPTED
-    return 0 if all(r.ok for r in results) else EXIT_FAILED
-
-
-def _show_error(result: RunResult) -> None:
-    """The traceback of the exception that ended a run (not for pitl's own one-line errors)."""
-    if result.error is not None and not isinstance(result.error, PitlError):
-        traceback.print_exception(result.error, file=sys.stderr)
-
-
-def report_run(args: argparse.Namespace, spec: RunSpec, result: RunResult) -> int:
-    _show_error(result)
-    data = {
-        "status": result.status,
-        "reason": result.reason,
-        "engine": result.engine,
-        "metrics": result.metrics,
-        "spec": spec.to_dict(),
-        "log": str(result.log_path) if result.log_path else None,
-    }
-    if args.json:
-        print_json(data)
-    else:
-        print(f"{spec.name}: {result.status} ({result.reason})")
-        print(format_table(["metric", "value"], _flatten(result.metrics)))
-        if result.log_path:
-            print(f"log: {result.log_path}")
-    return _exit_code([result])
-
-
 def _compare(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
     from sim.engine.metrics import deviation
     from sim.studies.compare import compare, load_human, parse_variants, plot_comparison, split_humans
@@ -161,7 +121,7 @@ def _compare(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
         compare, spec, variants, out / "jsbsim", None if args.no_log else out, progress=progress
     )
     for res in results:
-        _show_error(res)
+        show_error(res)
     labels = [v.label for v in variants]
     human_labels = [f"human:{h.name}" for h in humans]
     png = out / f"{spec.name}_compare.png"
@@ -220,14 +180,4 @@ def _compare(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:
         print(f"{spec.name}: deviation from the exact-delay run ({baseline.status})")
         print(format_table(["delay", "status", "max|Δθ| deg", "rms Δθ deg", "max|Δδe|"], rows))
         print(f"plot: {png}")
-    return _exit_code(results)
-
-
-def _flatten(metrics: dict, prefix: str = "") -> list[list]:
-    rows = []
-    for key, value in metrics.items():
-        if isinstance(value, dict):
-            rows += _flatten(value, f"{prefix}{key}.")
-        else:
-            rows.append([f"{prefix}{key}", "-" if value is None else value])
-    return rows
+    return exit_code(results)

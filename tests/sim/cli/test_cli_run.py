@@ -216,3 +216,28 @@ def test_a_pilot_class_that_fails_mid_run_exits_1_with_the_reason(
         assert out.stderr == ""
     log = load_run(tmp_path / "out" / "pitch_step_c172p_exact.mcap")
     assert log.status == "error" and reason.split(" at t")[0] in log.reason
+
+
+@pytest.mark.parametrize("module, other", [("run_cmd", "fly_cmd"), ("fly_cmd", "run_cmd")])
+def test_run_and_fly_commands_do_not_import_each_other(module, other):
+    """What they share lives in sim.cli.flying: no import of the other, at the top or in a function."""
+    import ast
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import sim.cli
+
+    source = Path(sim.cli.__file__).with_name(f"{module}.py").read_text()
+    imported = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            imported |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            imported.add(node.module or "")
+            imported |= {f"{node.module}.{a.name}" for a in node.names}
+    assert "sim.cli.flying" in imported  # the walk sees the imports
+    assert not {f"sim.cli.{other}", f".{other}"} & imported, sorted(imported)
+    code = f"import sys, sim.cli.{module}; print('sim.cli.{other}' in sys.modules)"
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0 and res.stdout.strip() == "False", res
