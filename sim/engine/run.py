@@ -60,6 +60,7 @@ from sim.engine.plan import (
 from sim.engine.remnant import resolved_remnant_rms
 from sim.engine.setup import run_task, trimmed_aircraft
 from sim.engine.spec import RunSpec
+from sim.engine.wind import KT_TO_FPS, set_wind
 
 ENGINES = ("compiled", "python")
 """The executors a run can report in :attr:`RunResult.engine`."""
@@ -281,6 +282,7 @@ def _run(
     task = run_task(spec)
     ac = trimmed_aircraft(spec, output_dir, task)  # loaded and trimmed: the same for every run of its key
     _set_turbulence(ac, cfg.get("turbulence", {}), cfg["seed"])  # from here on, this run's own parts
+    set_wind(ac, cfg.get("wind"))
     trimmed = Trim(
         theta=ac.get(READS["theta"]),
         speed=ac.get(READS["airspeed"]),
@@ -430,7 +432,6 @@ def _without_locals(exc: BaseException) -> BaseException:
 
 TURBULENCE_MODELS = {"milspec": 3, "tustin": 4}
 """Scenario turbulence type -> JSBSim ``atmosphere/turb-type``."""
-KT_TO_FPS = 1.6878098571011957
 
 
 def _set_turbulence(ac: JSBSimAircraft, turbulence: dict[str, Any], seed: int) -> None:
