@@ -235,18 +235,28 @@ class PadeApproximant:
     def accurate_band(self, tolerance: float = 1e-9) -> float:
         """Largest ω such that the error stays below ``tolerance`` on [0, ω] (rad/s).
 
+        The phase error Δφ(ω) = φ_n(ω) + ωτ never decreases (the group delay of P_n never
+        exceeds τ), so the error 2|sin(Δφ/2)| rises until Δφ = π and the band ends before
+        that: an ω counts as inside only where the error is below ``tolerance`` *and*
+        Δφ < π (past π the error falls again, and a doubled or bisected ω could land in a
+        dip beyond the band).
+
         Parameters
         ----------
         tolerance : float
-            Largest accepted error |exp(−jωτ) − P_n(jω)| (> 0).
+            Largest accepted error |exp(−jωτ) − P_n(jω)| (> 0; below 2, its largest value).
         """
         tolerance = check_positive(tolerance, "tolerance")
+
+        def inside(w: float) -> bool:
+            return bool(self.error(w) < tolerance and self.phase(w) + w * self.tau < np.pi)
+
         lo, hi = 0.0, 1.0 / self.tau
-        while self.error(hi) < tolerance:
+        while inside(hi):
             lo, hi = hi, 2 * hi
         for _ in range(200):
             mid = 0.5 * (lo + hi)
-            if self.error(mid) < tolerance:
+            if inside(mid):
                 lo = mid
             else:
                 hi = mid

@@ -163,3 +163,21 @@ def test_smallest_passing_order_brute_force():
     smallest_passing_order(lambda n: seen.append(n) or n >= 5, 100)
     assert seen == [1, 2, 4, 8, 6, 5]
     assert bisect_passing_order(lambda n: n >= 1, 0, 1) == 1
+
+
+@pytest.mark.parametrize("delta", [0.5, 0.02, 1e-4])
+def test_crossover_frequency_of_a_plant_with_a_zero_at_the_origin(delta):
+    # |s/(s+1)^2| = ω/(1+ω²) = δ/2: the last down-crossing is the larger root of a quadratic
+    expected = (1 + math.sqrt(1 - delta**2)) / delta
+    got = crossover_frequency(StablePlant([1.0, 0.0], [1.0, 2.0, 1.0]), delta)
+    assert got == pytest.approx(expected, rel=1e-10)
+
+
+@pytest.mark.parametrize("delta", [0.02, 2e-3])
+def test_crossover_frequency_beyond_a_fast_zero(delta):
+    # G0 = (s + 100)/((s + 1)(s + 2)): |G0|² = (ω² + 1e4)/((ω² + 1)(ω² + 4)) = (δ/2)² is a
+    # quadratic in u = ω²; the zero is far above the poles, so ω_x lies far above them too
+    q = (delta / 2) ** 2
+    u = np.roots([q, 5 * q - 1, 4 * q - 1e4]).real.max()
+    got = crossover_frequency(StablePlant([1.0, 100.0], [1.0, 3.0, 2.0]), delta)
+    assert got == pytest.approx(math.sqrt(u), rel=1e-10)

@@ -184,3 +184,15 @@ def test_error_and_frequency_response_take_any_real_frequency():
     assert float(p.error(Fraction(1, 2))) == pytest.approx(exact, rel=1e-9)
     ref = (1 - x * 1j / 2 - x**2 / 12) / (1 + x * 1j / 2 - x**2 / 12)
     assert complex(p.frequency_response(Fraction(1, 2))) == pytest.approx(ref, rel=1e-14)
+
+
+@pytest.mark.parametrize("tol", [1.5, 1.9, 1.99])
+def test_accurate_band_ends_at_the_first_crossing_for_a_large_tolerance(tol):
+    # order 1, tau = 1: the error 2|sin(Δφ/2)|, Δφ = x - 2 arctan(x/2), first reaches tol at
+    # Δφ = 2 asin(tol/2); past Δφ = π it falls again (the doubling once jumped into a dip:
+    # accurate_band(1.9) was 1023.5, where the error had long reached 2)
+    first = brentq(lambda x: x - 2 * math.atan(x / 2) - 2 * math.asin(tol / 2), 0.1, 20.0, xtol=1e-14)
+    band = PadeApproximant(1.0, 1).accurate_band(tol)
+    assert band == pytest.approx(first, rel=1e-9)
+    w = np.linspace(0.0, band, 20001)
+    assert np.max(PadeApproximant(1.0, 1).error(w)) < tol
