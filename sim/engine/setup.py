@@ -70,6 +70,9 @@ def fresh_trimmed_aircraft(
 ) -> JSBSimAircraft:
     """A new FDM of ``spec``'s aircraft, loaded, at its initial condition and trimmed.
 
+    Whatever this reads of the spec must be in its :class:`SetupKey`: runs of equal keys
+    are given one trimmed aircraft (:func:`hold`, :mod:`sim.sweep.reuse`).
+
     Parameters
     ----------
     spec : RunSpec
