@@ -3,7 +3,7 @@
 The tests iterate over the tables (no boundary number is typed here, so they follow the
 tables): at each edge of each row the value on the edge and just inside it (within the
 documented ``BOUNDARY_SLACK``) is at that row's Level or better, and a value just outside
-(1e-6 relative, beyond the slack) is worse. The expected Level everywhere is the table's
+(1.5 times the slack, and 1e-6 relative) is worse. The expected Level everywhere is the table's
 own rule, written out in :func:`first_row`: the first row whose box holds the point.
 ``test_the_checked_numbers_are_the_cited_ones`` pins the numbers that two independent
 third-party implementations agree on (the module's docstring names them).
@@ -66,6 +66,7 @@ def edge_cases(rows, worst):
                     ("inside", edge - outward * STEP * max(1.0, abs(edge))),
                     ("within slack", edge + outward * 0.5 * slack(edge)),
                     ("slack's end", edge + outward * slack(edge)),  # the tie of the widened edge
+                    ("past the slack", edge + outward * 1.5 * slack(edge)),  # outside, just
                     ("outside", edge + outward * STEP * max(1.0, abs(edge))),
                 ):
                     point = interior(box)
@@ -80,7 +81,7 @@ def check(function, rows, worst):
     for point, level, expected, side in cases:
         got = function(*point)
         assert got == expected, (point, side, got, expected)
-        if side == "outside":
+        if side in ("outside", "past the slack"):
             assert got > level, (point, got, level)
         else:
             assert got <= level, (point, side, got, level)
