@@ -3,7 +3,9 @@
 Entities (one recording id, so every run shares the views):
 
 * ``/run/<name>/<group>/<signal>``: scalars on the ``sim_time`` duration timeline,
-  groups from :data:`GROUPS` (pilot states under ``pilot_state``);
+  groups from :data:`GROUPS` (pilot states under ``pilot_state``); a channel's own signals
+  (``NAME_command``, ``NAME_error``, ...: :func:`logged_channels`) under
+  ``channels/NAME`` and its states under ``channels/NAME/state``;
 * ``/run/<name>/trajectory`` (line strip) and ``/run/<name>/pose`` (Transform3D over
   time, with a box for the aircraft) in the run's local frame (m; x along the runway or
   initial heading, y left, z up); ``/world/runway_<i>`` and ``/world/beam_<i>`` for
@@ -12,8 +14,12 @@ Entities (one recording id, so every run shares the views):
 
 The blueprint's first tab has one view per key signal (θ with the command, elevator,
 tracking error, pilot output; glide-slope deviation and airspeed for approaches) with
-every run overlaid in its own colour; the second tab has one view per signal group. The
-whole time range is visible; a 3D view and the specs sit beside them.
+every run overlaid in its own colour; the second tab has one view per signal group. A run
+with a channel of its own besides pitch (``roll_step``: ``[task.channels.roll]``) gets one
+more tab per channel, the pitch channel's included: command and measured signal, error,
+pilot output and effector change, delay states. Pitch-only and glide-path logs (and logs
+written before channels) have no such tab. The whole time range is visible; a 3D view and
+the specs sit beside them.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ import re
 import uuid
 import warnings
 from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -120,6 +127,215 @@ def group_of(signal: str) -> str | None:
         if signal in names:
             return group
     return "other"
+
+
+CHANNELS_GROUP = "channels"
+"""Entity folder of the channels' own signals: ``channels/NAME`` and ``channels/NAME/state``."""
+STATE_SUFFIX = "/state"
+
+
+@dataclass(frozen=True)
+class LoggedChannel:
+    """One loop of a run's pilot as its log shows it: the columns that hold its signals.
+
+    Recovered from the columns alone (:func:`logged_channels`); the measured signal is the
+    one the ``spec.json`` attachment names, if the log has its column.
+    """
+
+    name: str
+    command: str
+    measured: str | None
+    error: str
+    pilot_output: str
+    target: str | None
+    """The effector change (``NAME_<effector>_change``; ``elevator_cmd`` for pitch) or the
+    output to another channel's command (``NAME_output``)."""
+    remnant: str | None
+    states: tuple[str, ...]
+
+    @property
+    def target_label(self) -> str:
+        """What :attr:`target` holds, in words: ``aileron change``, ``elevator command``, ``output``."""
+        if self.target is None or self.target == f"{self.name}_output":
+            return "output"
+        if self.target == "elevator_cmd":
+            return "elevator command"
+        return self.target.removeprefix(f"{self.name}_").replace("_", " ")
+
+    @property
+    def signals(self) -> tuple[str, ...]:
+        """Every column of the channel (the measured signal excepted: it is the aircraft's)."""
+        own = (self.command, self.error, self.pilot_output, self.target, self.remnant)
+        return (*(c for c in own if c is not None), *self.states)
+
+
+def _states(columns: Sequence[str], prefix: str) -> tuple[str, ...]:
+    pattern = re.compile(re.escape(prefix) + r"_state_(\d+)")
+    found = [(int(m.group(1)), c) for c in columns if (m := pattern.fullmatch(c))]
+    return tuple(c for _, c in sorted(found))
+
+
+def logged_channels(log: RunLog) -> list[LoggedChannel]:
+    """The pitch channel and then the channels of ``log`` that log signals of their own.
+
+    A channel ``NAME`` logs ``NAME_command``, ``NAME_error``, ``NAME_pilot_output``, its
+    effector change ``NAME_<effector>_change`` (or ``NAME_output`` when it drives another
+    channel's command), ``NAME_remnant`` with a remnant and ``NAME_state_<i>``
+    (:meth:`sim.engine.plan.Channel.raw_columns`). The pitch channel keeps the columns logs
+    always had (:func:`pitch_channel`) and is listed only beside such a channel: a
+    pitch-only or glide-path log, or one written before channels, has none (an empty list),
+    and is reviewed as before.
+
+    Parameters
+    ----------
+    log : RunLog
+        A run's log.
+    """
+    own = own_channels(log)
+    pitch = pitch_channel(log) if own else None
+    return [pitch, *own] if pitch is not None else own
+
+
+def own_channels(log: RunLog) -> list[LoggedChannel]:
+    """The channels of ``log`` with columns named by the channel, in column order (see :func:`logged_channels`).
+
+    Parameters
+    ----------
+    log : RunLog
+        A run's log.
+    """
+    from sim.engine.plan import EFFECTOR_NAMES
+
+    columns = list(log.signals)
+    present = set(columns)
+    spec_channels = (log.spec.get("task") or {}).get("channels") or {}
+    own = []
+    for column in columns:
+        name = column.removesuffix("_pilot_output")
+        if name == column or not name or not {f"{name}_command", f"{name}_error"} <= present:
+            continue
+        targets = [f"{name}_{e}_change" for e in EFFECTOR_NAMES] + [f"{name}_output"]
+        measured = (spec_channels.get(name) or {}).get("measured")
+        own.append(
+            LoggedChannel(
+                name,
+                f"{name}_command",
+                measured if measured in present else None,
+                f"{name}_error",
+                column,
+                next((t for t in targets if t in present), None),
+                f"{name}_remnant" if f"{name}_remnant" in present else None,
+                _states(columns, name),
+            )
+        )
+    return own
+
+
+def pitch_channel(log: RunLog) -> LoggedChannel | None:
+    """The pitch channel of ``log`` in the columns logs always had; None without ``pilot_output``.
+
+    ``command``, ``tracked`` (θ), ``error``, ``pilot_output``, ``elevator_cmd`` (trim +
+    change), ``remnant`` and ``pilot_state_<i>``.
+
+    Parameters
+    ----------
+    log : RunLog
+        A run's log.
+    """
+    from sim.engine.plan import PITCH_CHANNEL
+
+    present = set(log.signals)
+    if not {"command", "error", "pilot_output"} <= present:
+        return None
+    return LoggedChannel(
+        PITCH_CHANNEL,
+        "command",
+        "tracked" if "tracked" in present else None,
+        "error",
+        "pilot_output",
+        "elevator_cmd" if "elevator_cmd" in present else None,
+        "remnant" if "remnant" in present else None,
+        _states(list(log.signals), "pilot"),
+    )
+
+
+def channel_group_of(log: RunLog) -> dict[str, str]:
+    """Signal -> group for the signals of the log's own channels (not the pitch channel's).
+
+    ``channels/NAME`` for a channel's signals and ``channels/NAME/state`` for its states;
+    every other signal keeps :func:`group_of`'s group.
+
+    Parameters
+    ----------
+    log : RunLog
+        A run's log.
+    """
+    out = {}
+    for ch in own_channels(log):
+        base = f"{CHANNELS_GROUP}/{ch.name}"
+        out.update({s: base for s in ch.signals})
+        out.update({s: base + STATE_SUFFIX for s in ch.states})
+    return out
+
+
+def is_state_group(group: str) -> bool:
+    """Whether a group holds a pilot's internal states (``pilot_state``, ``channels/NAME/state``).
+
+    Parameters
+    ----------
+    group : str
+        A group of :func:`signal_groups`.
+    """
+    return group == "pilot_state" or (group.startswith(CHANNELS_GROUP + "/") and group.endswith(STATE_SUFFIX))
+
+
+def group_order(present: Iterable[str]) -> list[str]:
+    """The groups with a view, in view order: :data:`GROUPS`, pilot states, channels, other.
+
+    Parameters
+    ----------
+    present : iterable of str
+        Groups of the runs (:func:`signal_groups`), channels in the order first seen.
+    """
+    present = list(dict.fromkeys(present))
+    channels = [g for g in present if g.startswith(CHANNELS_GROUP + "/")]
+    return [g for g in [*GROUPS, "pilot_state", *channels, "other"] if g in present and g not in NO_VIEW]
+
+
+def group_query(path: str, group: str, groups: Iterable[str]) -> list[str]:
+    """The query expressions of one run's group ``path``: its entities, a sub-group's excluded.
+
+    ``channels/NAME/**`` would take ``channels/NAME/state/**`` in too: that has its own view.
+
+    Parameters
+    ----------
+    path : str
+        The group's entity path in one run (``/run/<name>/<group>``).
+    group : str
+        The group.
+    groups : iterable of str
+        Every group of the recording.
+    """
+    inner = [g for g in groups if g.startswith(group + "/")]
+    if not inner:
+        return [f"{path}/**"]
+    return [f"+ {path}/**", *(f"- {path}{g.removeprefix(group)}/**" for g in inner)]
+
+
+def group_title(group: str) -> str:
+    """A group's view title: ``air data``, ``pilot state``, ``roll channel``, ``roll channel states``.
+
+    Parameters
+    ----------
+    group : str
+        A group of :func:`signal_groups`.
+    """
+    if group.startswith(CHANNELS_GROUP + "/"):
+        name = group.removeprefix(CHANNELS_GROUP + "/")
+        if name.endswith(STATE_SUFFIX):
+            return f"{name.removesuffix(STATE_SUFFIX)} channel states"
+        return f"{name} channel"
+    return group.replace("_", " ")
 
 
 # -- selection ------------------------------------------------------------------------
@@ -421,7 +637,10 @@ def _log_identification(rec, log: RunLog, name: str, colour) -> None:
 
 
 def signal_groups(log: RunLog) -> dict[str, list[str]]:
-    """Group -> the log's signals in it (:func:`group_of`), those with a finite sample only.
+    """Group -> the log's signals in it, those with a finite sample only.
+
+    A signal of one of the log's own channels goes to ``channels/NAME`` or
+    ``channels/NAME/state`` (:func:`channel_group_of`), every other to :func:`group_of`'s.
 
     Parameters
     ----------
@@ -429,8 +648,9 @@ def signal_groups(log: RunLog) -> dict[str, list[str]]:
         A run's log.
     """
     groups: dict[str, list[str]] = {}
+    channel_groups = channel_group_of(log)
     for signal, values in log.signals.items():
-        group = group_of(signal)
+        group = channel_groups.get(signal) or group_of(signal)
         if group is not None and values.size and np.isfinite(values).any():
             groups.setdefault(group, []).append(signal)
     return groups
@@ -592,14 +812,14 @@ def make_blueprint(logs: Sequence[RunLog], names: Sequence[str]):
     for log in logs:
         for group in signal_groups(log):
             present[group] = None
-    order = [g for g in [*GROUPS, "pilot_state", "other"] if g in present and g not in NO_VIEW]
+    order = group_order(present)
     everything = rrb.TimeRange(start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite())
     legend = rrb.PlotLegend(corner=rrb.Corner2D.RightBottom, visible=True)
     views = [
         rrb.TimeSeriesView(
             origin="/run",
-            name=g.replace("_", " "),
-            contents=[f"/run/{n}/{g}/**" for n in names],
+            name=group_title(g),
+            contents=[q for n in names for q in group_query(f"/run/{n}/{g}", g, present)],
             axis_x=rrb.TimeAxis(view_range=everything),
             plot_legend=legend,
         )
@@ -637,7 +857,11 @@ def make_blueprint(logs: Sequence[RunLog], names: Sequence[str]):
             for n in identified
         ],
     )
-    plots = rrb.Tabs(rrb.Grid(*key_views, name="runs compared"), rrb.Grid(*views, name="all signals"))
+    plots = rrb.Tabs(
+        rrb.Grid(*key_views, name="runs compared"),
+        rrb.Grid(*views, name="all signals"),
+        *channel_panels(logs, names),
+    )
     layout = rrb.Horizontal(plots, rrb.Vertical(spatial, specs, row_shares=[3, 2]), column_shares=[3, 2])
     return rrb.Blueprint(
         layout,
@@ -646,3 +870,88 @@ def make_blueprint(logs: Sequence[RunLog], names: Sequence[str]):
         rrb.BlueprintPanel(state="collapsed"),
         collapse_panels=False,
     )
+
+
+def entity_paths(log: RunLog, name: str) -> dict[str, str]:
+    """Signal -> its entity path in the recording (``/run/<name>/<group>/<signal>``).
+
+    Only the signals :func:`_log_signals` logs (a group of :func:`signal_groups`).
+
+    Parameters
+    ----------
+    log : RunLog
+        A run's log.
+    name : str
+        Its entity name (:func:`run_names`).
+    """
+    return {s: f"/run/{name}/{g}/{s}" for g, signals in signal_groups(log).items() for s in signals}
+
+
+CHANNEL_VIEWS = (
+    ("command and measured ({unit})", ("command", "measured")),
+    ("error ({unit})", ("error",)),
+    ("pilot output and {target} (norm)", ("pilot_output", "target", "remnant")),
+    ("pilot and delay states", ("states",)),
+)
+"""The views of a channel's panel group: (title, the :class:`LoggedChannel` fields shown);
+``{unit}`` is the command's unit, ``{target}`` :attr:`LoggedChannel.target_label`."""
+
+
+def channel_panels(logs: Sequence[RunLog], names: Sequence[str]) -> list:
+    """One panel group (a grid named ``NAME channel``) per channel of the runs, in order first seen.
+
+    Each has the views of :data:`CHANNEL_VIEWS` (a view only where some run has its signals),
+    every run overlaid: the pitch channel's group holds every run's pitch loop. None when no
+    run has a channel of its own (:func:`own_channels`): pitch-only and glide-path reviews
+    look as they did before channels.
+
+    Parameters
+    ----------
+    logs : sequence of RunLog
+        The runs of the recording.
+    names : sequence of str
+        Their entity names (:func:`run_names`).
+    """
+    import rerun.blueprint as rrb
+
+    everything = rrb.TimeRange(start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite())
+    legend = rrb.PlotLegend(corner=rrb.Corner2D.RightBottom, visible=True)
+    contents: dict[str, list[list[str]]] = {}  # channel -> entities of each view
+    titles: dict[str, list[str]] = {}
+    owns = [own_channels(log) for log in logs]
+    if not any(owns):
+        return []
+    for log, name, own in zip(logs, names, owns, strict=True):
+        paths = entity_paths(log, name)
+        pitch = pitch_channel(log)
+        for ch in [pitch, *own] if pitch is not None else own:
+            if ch.name not in contents:
+                contents[ch.name] = [[] for _ in CHANNEL_VIEWS]
+                unit = log.units.get(ch.command) or "-"
+                titles[ch.name] = [
+                    f"{ch.name}: " + title.format(unit=unit, target=ch.target_label)
+                    for title, _ in CHANNEL_VIEWS
+                ]
+            for entities, (_, fields) in zip(contents[ch.name], CHANNEL_VIEWS, strict=True):
+                for field in fields:
+                    value = getattr(ch, field)
+                    entities += [
+                        paths[c] for c in (value if isinstance(value, tuple) else (value,)) if c in paths
+                    ]
+    return [
+        rrb.Grid(
+            *[
+                rrb.TimeSeriesView(
+                    origin="/run",
+                    name=title,
+                    contents=entities,
+                    axis_x=rrb.TimeAxis(view_range=everything),
+                    plot_legend=legend,
+                )
+                for title, entities in zip(titles[channel], views, strict=True)
+                if entities
+            ],
+            name=f"{channel} channel",
+        )
+        for channel, views in contents.items()
+    ]

@@ -29,6 +29,9 @@ from sim.review.recording import (
     NO_VIEW,
     PALETTE,
     TIMELINE,
+    group_order,
+    group_title,
+    is_state_group,
     log_spatial,
     shade,
     signal_groups,
@@ -262,7 +265,7 @@ def full_rate_groups(log: RunLog, with_states: bool = True) -> dict[str, list[st
     return {
         g: signals
         for g, signals in signal_groups(log).items()
-        if g not in NO_VIEW and (with_states or g != "pilot_state")
+        if g not in NO_VIEW and (with_states or not is_state_group(g))
     }
 
 
@@ -326,8 +329,6 @@ def sweep_blueprint(points: Mapping[tuple, str], full: Sequence[str], groups: Se
     """
     import rerun.blueprint as rrb
 
-    from sim.review.recording import GROUPS
-
     legend = rrb.PlotLegend(corner=rrb.Corner2D.RightBottom, visible=True)
     names = list(points.values())
     overview = rrb.Grid(
@@ -358,10 +359,10 @@ def sweep_blueprint(points: Mapping[tuple, str], full: Sequence[str], groups: Se
     )  # fmt: skip
     tabs = [overview, every]
     if full:
-        order = [g for g in [*GROUPS, "pilot_state", "other"] if g in groups and g not in NO_VIEW]
+        order = group_order(groups)
         views = [
             rrb.TimeSeriesView(
-                origin="/run", name=g.replace("_", " "), contents=[f"/run/{n}/{g}" for n in full],
+                origin="/run", name=group_title(g), contents=[f"/run/{n}/{g}" for n in full],
                 plot_legend=legend,
             )
             for g in order
