@@ -87,6 +87,20 @@ TOP_SCHEMA = {
         "severity": Field((int,), 3),
         "wind_20ft_kts": number(15.0),
     },
+    # optional: a steady wind (``[wind]``, WIND_SCHEMA), set after trim; absent from the
+    # canonical config (and the run id) unless given
+    "wind": Field((dict,), None),
+}
+WIND_SCHEMA = {
+    # meteorological convention: the direction the wind blows FROM (deg true), its speed in kt
+    "speed_kts": number(0.0),
+    "from_deg": number(0.0),
+}
+LOCALIZER_SCHEMA = {
+    # the localizer antenna beyond the runway's stop end, and the course width at the
+    # threshold (sim.engine.ils; docs/ils.md)
+    "antenna_beyond_ft": number(1000.0),
+    "course_width_ft": number(700.0),
 }
 GLIDE_PATH_SCHEMA = {
     "type": string(),
@@ -113,14 +127,22 @@ GLIDE_PATH_SCHEMA = {
     },
     "autothrottle": {"enabled": Field((bool,), True), "kp": number(0.05), "ki": number(0.01)},
     "wings_leveller": Field((bool,), True),
+    # optional: absent from the canonical config (and the run id) unless given
+    "localizer": Field((dict,), None),  # LOCALIZER_SCHEMA: the runway's localizer (logged, measurable)
+    "channels": MapOf(Field((dict,)), None),
 }
 CHANNEL_SCHEMA = {
     # one more loop of the pilot (``[task.channels.NAME]``): error = command - measured, the
     # pilot's output (sign applied, clipped about trim) drives the effector; the names a
-    # channel may measure and drive are the engine's (sim.engine.plan.MEASURED, EFFECTOR_NAMES)
+    # channel may measure and drive are the engine's (sim.engine.plan.MEASURED, EFFECTOR_NAMES).
+    # Without an effector it is an outer loop: its output (bias + sign y + sign ki * integral of
+    # the error) is the command of the channel that names it as its ``source``.
     "measured": string(),
-    "effector": string(),
-    "command": Field((dict,)),  # a command table (as task.command), in the measured signal's unit
+    "effector": string(None),
+    "command": Field((dict,), None),  # a command table (as task.command), in the measured signal's unit
+    "source": string(None),  # instead of a command: an earlier channel without effector
+    "bias": number(None),  # an outer loop's output bias (e.g. the runway heading)
+    "ki": number(None),  # an outer loop's integral gain
     "command_offset": number(0.0),  # added to the command table
     "sign": number(1.0),  # pilot output -> effector change
     "kind": string(),
@@ -134,6 +156,16 @@ PITCH_SCHEMA = {
     "wings_leveller": Field((bool,), True),  # off while a channel drives the ailerons
     # optional: absent from the canonical config (and the run id) unless given
     "channels": MapOf(Field((dict,)), None),
+    "localizer": Field((dict,), None),  # PITCH_LOCALIZER_SCHEMA: a runway's beams measured on the way
+}
+PITCH_LOCALIZER_SCHEMA = {
+    **LOCALIZER_SCHEMA,
+    "runway": GLIDE_PATH_SCHEMA["runway"],
+    "glide_slope_deg": number(3.0),
+    "aim_point_ft": number(1000.0),
+    "start_distance_nmi": number(10.0),  # before the aim point
+    "start_cross_ft": number(0.0),  # right (+) of the centreline
+    "intercept_deg": number(0.0),  # the start heading minus the runway's
 }
 TASK_TYPES = ("pitch", "glide_path")
 
@@ -364,6 +396,21 @@ RANGES: Mapping[str, Range] = {
     "task.outer_pilot.delay.order": Range(1, MAX_PADE_ORDER, integer=True),
     "task.autothrottle.kp": GAIN,
     "task.autothrottle.ki": GAIN,
+    "wind.speed_kts": Range(0, 100, "kt"),
+    "wind.from_deg": Range(0, 360, "deg"),
+    "task.localizer.antenna_beyond_ft": Range(0, 1e4, "ft"),
+    "task.localizer.course_width_ft": Range(0, 5000, "ft", lo_open=True),
+    "task.localizer.runway.lat_deg": Range(-90, 90, "deg"),
+    "task.localizer.runway.lon_deg": Range(-180, 180, "deg"),
+    "task.localizer.runway.elevation_ft": Range(-1500, 15000, "ft"),
+    "task.localizer.runway.heading_deg": Range(0, 360, "deg"),
+    "task.localizer.runway.length_ft": LENGTH_FT,
+    "task.localizer.runway.width_ft": Range(0, 1000, "ft", lo_open=True),
+    "task.localizer.glide_slope_deg": Range(0, 10, "deg", lo_open=True),
+    "task.localizer.aim_point_ft": HEIGHT_FT,
+    "task.localizer.start_distance_nmi": Range(0, 100, "nmi", lo_open=True),
+    "task.localizer.start_cross_ft": Range(-1e5, 1e5, "ft"),
+    "task.localizer.intercept_deg": Range(-90, 90, "deg"),
 }
 """Stated range of every numeric scenario key (the pilot parameters have theirs in
 :data:`pilots.models.PARAM_RANGES`); checked before anything is allocated or flown."""
@@ -376,6 +423,8 @@ suffixes), which most file systems limit to 255 bytes."""
 CHANNEL_RANGES: Mapping[str, Range] = {
     "command_offset": Range(-360, 360),
     "sign": Range(-10, 10),
+    "bias": Range(-360, 360),
+    "ki": GAIN,
     "pilot_divisor": RANGES["pilot_divisor"],
     "delay.tau": DELAY_RANGE,
     "delay.order": RANGES["pilot.delay.order"],
@@ -516,16 +565,38 @@ def validate_config(data: Mapping[str, Any], source: str) -> dict:
     if kind == "pitch":
         task = validate(task, PITCH_SCHEMA, source, "task.")
         task["command"] = _validated_command(task["command"], source, "task.command.")
-        for name, channel in (task.get("channels") or {}).items():
-            prefix = f"task.channels.{name}."
-            if not (isinstance(name, str) and name.isidentifier() and name.islower()):
-                raise ConfigError(f"{source}: channel name {name!r} must be a lower-case identifier")
-            channel = validate(channel, CHANNEL_SCHEMA, source, prefix)
-            channel["command"] = _validated_command(channel["command"], source, prefix + "command.")
-            task["channels"][name] = channel
     else:
         task = validate(task, GLIDE_PATH_SCHEMA, source, "task.")
+    if task.get("localizer") is not None:
+        schema = PITCH_LOCALIZER_SCHEMA if kind == "pitch" else LOCALIZER_SCHEMA
+        task["localizer"] = validate(task["localizer"], schema, source, "task.localizer.")
+    outer_loops: set[str] = set()
+    for name, channel in (task.get("channels") or {}).items():
+        prefix = f"task.channels.{name}."
+        if not (isinstance(name, str) and name.isidentifier() and name.islower()):
+            raise ConfigError(f"{source}: channel name {name!r} must be a lower-case identifier")
+        channel = validate(channel, CHANNEL_SCHEMA, source, prefix)
+        if (channel.get("command") is None) == (channel.get("source") is None):
+            raise ConfigError(f"{source}: {prefix.rstrip('.')!r} needs exactly one of 'command' and 'source'")
+        if channel.get("command") is not None:
+            channel["command"] = _validated_command(channel["command"], source, prefix + "command.")
+        else:
+            if channel["source"] not in outer_loops:
+                raise ConfigError(
+                    f"{source}: '{prefix}source' must name an earlier channel without effector, "
+                    f"got {channel['source']!r}"
+                )
+            outer_loops.discard(channel["source"])
+        if channel.get("effector") is None:
+            outer_loops.add(name)
+        task["channels"][name] = channel
+    if outer_loops:
+        raise ConfigError(
+            f"{source}: channel {sorted(outer_loops)[0]!r} has no effector and no channel names it as 'source'"
+        )
     config["task"] = task
+    if config.get("wind") is not None:
+        config["wind"] = validate(config["wind"], WIND_SCHEMA, source, "wind.")
     _check_ranges(config, source)
     _check_consistency(config, source)
     if config["name"]:

@@ -202,7 +202,7 @@ def chain_step_seconds(stages, long steps):
 
 
 cdef enum:
-    N_MEASURED = 14  # sim.engine.plan.MEASURED: the 12 reads before the pilot, then the beam's 2
+    N_MEASURED = 17  # sim.engine.plan.MEASURED: the 12 reads before the pilot, then the beams' 5
 
 
 cdef class CompiledRun:
@@ -236,8 +236,10 @@ cdef class CompiledRun:
     cdef double theta_trim, speed_trim, pilot_dt, speed_integral
     cdef double speed_ref, throttle_trim, at_kp, at_ki
     cdef double semi_major, e2, tan_gs, gs_deg, end_agl, dh, max_dev
-    cdef double o0, o1, o2, r00, r01, r02, r20, r21, r22
-    cdef double throttle, dev_ft, dev_deg
+    cdef double loc_antenna, loc_per_dot, gs_per_dot
+    cdef double o0, o1, o2, r00, r01, r02, r10, r11, r12, r20, r21, r22
+    cdef double throttle, dev_ft, dev_deg, loc_deg, loc_dots, gs_dots
+    cdef Py_ssize_t c_loc
     cdef Py_ssize_t c_command, c_pilot, c_change, c_theta, c_q, c_elev, c_alpha, c_speed, c_alt
     cdef Py_ssize_t c_agl, c_hdot, c_phi, c_psi, c_lat, c_lon, c_throttle, c_dev_ft, c_dev_deg
 
@@ -253,7 +255,8 @@ cdef class CompiledRun:
                          "lat", "lon", "elevator_pos")
         ]
         assert MEASURED == ("theta", "q", "alpha", "phi", "psi", "p", "airspeed", "altitude", "agl", "hdot",
-                            "lat", "lon", "gs_dev_ft", "gs_dev_deg")  # the order of vals in run()
+                            "lat", "lon", "gs_dev_ft", "gs_dev_deg", "loc_dev_deg", "loc_dots",
+                            "gs_dots")  # the order of vals in run()
         self.r_wow, self.set_aileron = wow, set_aileron
         self.throttles, self.step_fdm, self.check_fn = tuple(throttles), step_fdm, check_fn
         self.out = out
@@ -268,6 +271,7 @@ cdef class CompiledRun:
                          "throttle", "gs_dev_ft", "gs_dev_deg")
         ]
         self.c_remnant = plan.raw_index("remnant") if plan.remnant is not None else -1
+        self.c_loc = plan.raw_index("loc_dev_deg") if plan.has_localizer else -1  # then loc_dots, gs_dots
         # the channels, as arrays indexed by channel
         channels = plan.channels
         n = self.n_ch = len(channels)
@@ -333,18 +337,21 @@ cdef class CompiledRun:
             self.o0, self.o1, self.o2 = [float(v) for v in beam.origin]
             r = beam.rotation
             self.r00, self.r01, self.r02 = float(r[0, 0]), float(r[0, 1]), float(r[0, 2])
+            self.r10, self.r11, self.r12 = float(r[1, 0]), float(r[1, 1]), float(r[1, 2])
             self.r20, self.r21, self.r22 = float(r[2, 0]), float(r[2, 1]), float(r[2, 2])
+            self.loc_antenna, self.loc_per_dot = beam.loc_antenna_ft, beam.loc_deg_per_dot
+            self.gs_per_dot = beam.gs_deg_per_dot
             self.end_agl, self.dh = approach.end_agl_ft, approach.decision_height_ft
             self.max_dev = approach.max_dev_below_dh_ft
         self.speed_integral = 0.0
         self.pilot_out = self.last_sink = 0.0
-        self.dev_ft = self.dev_deg = NAN
+        self.dev_ft = self.dev_deg = self.loc_deg = self.loc_dots = self.gs_dots = NAN
         self.done = 0
         self.bad_channel = -1
         self.ended = None
 
     cdef void beam(self, double lat_deg, double lon_deg, double h):
-        """sim.engine.plan.BeamGeometry.deviation, operation for operation."""
+        """sim.engine.plan.BeamGeometry.measure, operation for operation."""
         cdef double lat = lat_deg * DEG2RAD, lon = lon_deg * DEG2RAD
         cdef double sin_lat = sin(lat), cos_lat = cos(lat)
         cdef double n = self.semi_major / sqrt(1.0 - self.e2 * pow(sin_lat, 2.0))
@@ -352,10 +359,14 @@ cdef class CompiledRun:
         cdef double dy = (n + h) * cos_lat * sin(lon) - self.o1
         cdef double dz = (n * (1.0 - self.e2) + h) * sin_lat - self.o2
         cdef double along = self.r00 * dx + self.r01 * dy + self.r02 * dz
+        cdef double cross = self.r10 * dx + self.r11 * dy + self.r12 * dz
         cdef double up = self.r20 * dx + self.r21 * dy + self.r22 * dz
         cdef double dist = -along
-        self.dev_ft = up - dist * self.tan_gs
         self.dev_deg = atan2(up, dist) * RAD2DEG - self.gs_deg
+        self.loc_deg = atan2(cross, self.loc_antenna - along) * RAD2DEG
+        self.dev_ft = up - dist * self.tan_gs
+        self.loc_dots = self.loc_deg / self.loc_per_dot
+        self.gs_dots = self.dev_deg / self.gs_per_dot
 
     def run(self, long k0, long k1):
         """Run steps ``k0 .. k1 - 1``; return a code (NEXT_CHUNK, CHECK_FAILED, ...)."""
@@ -393,7 +404,8 @@ cdef class CompiledRun:
             if not (bad or task_end):
                 vals[0] = theta; vals[1] = q; vals[2] = alpha; vals[3] = phi; vals[4] = psi; vals[5] = p
                 vals[6] = airspeed; vals[7] = alt; vals[8] = agl; vals[9] = hdot; vals[10] = lat
-                vals[11] = lon; vals[12] = self.dev_ft; vals[13] = self.dev_deg
+                vals[11] = lon; vals[12] = self.dev_ft; vals[13] = self.dev_deg; vals[14] = self.loc_deg
+                vals[15] = self.loc_dots; vals[16] = self.gs_dots
                 for c in range(self.n_ch):  # sim.engine.loop.fly_python's channel loop, operation for operation
                     div = self.ch_div[c]
                     if div != 1 and k % div != 0:
@@ -440,6 +452,9 @@ cdef class CompiledRun:
             out[k, self.c_dev_ft] = self.dev_ft; out[k, self.c_dev_deg] = self.dev_deg
             if self.c_remnant >= 0:
                 out[k, self.c_remnant] = self.ch_remv[pc]
+            if self.c_loc >= 0:
+                out[k, self.c_loc] = self.loc_deg; out[k, self.c_loc + 1] = self.loc_dots
+                out[k, self.c_loc + 2] = self.gs_dots
             for c in range(self.n_ch):
                 i = self.ch_own[c]
                 if i >= 0:

@@ -1,6 +1,6 @@
 """The executors of a :class:`sim.engine.plan.RunPlan`: Python (reference) and compiled.
 
-Per step (the plan's schedule): observe (13 cached property reads) -> beam -> checks ->
+Per step (the plan's schedule): observe (13 cached property reads) -> beams -> checks ->
 each channel in order (error, chain, remnant, sign and clip, or a command for the next
 channel) -> autothrottle -> raw row -> effector writes -> wings leveller -> JSBSim step.
 Both executors store raw rows (the plan's raw columns, then the channels' states when the
@@ -396,7 +396,8 @@ def fly_python(run_state: RunState) -> tuple[str, str] | None:
     isfinite = math.isfinite
     approach, at = plan.approach, plan.autothrottle
     if approach is not None:
-        deviation = approach.beam.deviation
+        measure = approach.beam.measure
+    with_localizer = plan.has_localizer
     autothrottle = at is not None and at.enabled
     pilot_dt = plan.pilot_dt
     speed_integral = 0.0
@@ -404,7 +405,7 @@ def fly_python(run_state: RunState) -> tuple[str, str] | None:
     speed_lo, speed_hi = lim.speed_lo, lim.speed_hi
     bank_limit, aileron_limit = lev.bank_limit_deg, lev.aileron_limit
     throttle, last_sink = trim.throttle, 0.0
-    dev_ft = dev_deg = math.nan
+    dev_ft = dev_deg = loc_deg = loc_dots = gs_dots = math.nan
     append, n_raw = raw.append, len(plan.raw_columns)
     with_remnant = pitch.remnants is not None
 
@@ -433,7 +434,7 @@ def fly_python(run_state: RunState) -> tuple[str, str] | None:
         lon = r_lon()
         ended = None
         if approach is not None:
-            dev_ft, dev_deg = deviation(lat, lon, alt)
+            dev_ft, dev_deg, loc_deg, loc_dots, gs_dots = measure(lat, lon, alt)
         # fast in-envelope test; check() names the reason
         if check_div == 1 or k % check_div == 0:
             on_ground = r_wow() > 0.0
@@ -468,7 +469,10 @@ def fly_python(run_state: RunState) -> tuple[str, str] | None:
             ended = approach.end(agl, dev_ft)
         if ended is None:
             # the measured signals, in sim.engine.plan.MEASURED order
-            values = (theta, q, alpha, phi, psi, p, airspeed, alt, agl, hdot, lat, lon, dev_ft, dev_deg)
+            values = (
+                theta, q, alpha, phi, psi, p, airspeed, alt, agl, hdot, lat, lon,
+                dev_ft, dev_deg, loc_deg, loc_dots, gs_dots,
+            )  # fmt: skip
             for c in runs:
                 if c.div != 1 and k % c.div != 0:
                     continue
@@ -518,6 +522,8 @@ def fly_python(run_state: RunState) -> tuple[str, str] | None:
         )
         if with_remnant:
             row = (*row, pitch.remnant)
+        if with_localizer:
+            row = (*row, loc_deg, loc_dots, gs_dots)
         for c in own:
             row += c.own_row()
         append(row)

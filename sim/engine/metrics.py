@@ -31,7 +31,8 @@ class RunMetrics(TypedDict, total=False):
 
     Every run with rows has the tracking and elevator figures and ``pio``; a pitch step
     adds its step response (:func:`step_metrics`), a glide path its beam deviations
-    (:func:`glide_metrics`). A paced run adds ``realtime`` (its pacer's figures), a run
+    (:func:`glide_metrics`), a run with a localizer its ILS figures in dots (:func:`ils_metrics`).
+    A paced run adds ``realtime`` (its pacer's figures), a run
     shown live ``live_view`` (the view's). A run without rows has none.
     """
 
@@ -50,6 +51,13 @@ class RunMetrics(TypedDict, total=False):
     glide_dev_max_abs_ft_1000_200: float | None
     airspeed_error_rms_kt: float | None
     airspeed_error_max_kt: float | None
+    localizer_dots_at_dh: float | None
+    glideslope_dots_at_dh: float | None
+    localizer_dots_max_abs_below_1000ft: float | None
+    glideslope_dots_max_abs_below_1000ft: float | None
+    bank_deg_at_dh: float | None
+    crab_deg_at_dh: float | None
+    localizer_dots_final: float | None
     realtime: dict[str, Any]
     live_view: dict[str, Any]
     channels: dict[str, dict[str, Any]]
@@ -80,6 +88,9 @@ def compute_metrics(signals: Mapping[str, np.ndarray], spec: RunSpec, theta_trim
         )
     if task["type"] == "glide_path":
         out.update(glide_metrics(signals, spec))
+    if task.get("localizer") is not None and "loc_dots" in signals:
+        dh = task["decision_height_ft"] if task["type"] == "glide_path" else None
+        out.update(ils_metrics(signals, dh))
     if task.get("channels"):
         out["channels"] = {
             name: channel_metrics(signals, name, cfg) for name, cfg in task["channels"].items()
@@ -91,7 +102,8 @@ def channel_metrics(
     signals: Mapping[str, np.ndarray], name: str, channel: Mapping[str, Any]
 ) -> dict[str, Any]:
     """A channel's tracking figures, as the pitch loop's: its error's RMS and largest size, its
-    effector change's RMS, and for a step command the step response of its measured signal.
+    effector change's RMS (an outer loop: its output's about its bias, ``output_rms``), and for a
+    step command the step response of its measured signal.
 
     Parameters
     ----------
@@ -103,14 +115,17 @@ def channel_metrics(
         Its ``[task.channels.NAME]`` table.
     """
     err = signals[f"{name}_error"]
-    change = signals[f"{name}_{channel['effector']}_change"]
+    effector = channel.get("effector")
     out: dict[str, Any] = {
         "rms_error": _rms(err),
         "max_abs_error": float(np.max(np.abs(err))) if err.size else None,
-        "effector_rms": _rms(change),
     }
-    command = channel["command"]
-    if command["type"] == "step":
+    if effector is not None:
+        out["effector_rms"] = _rms(signals[f"{name}_{effector}_change"])
+    else:  # an outer loop: its output (another channel's command) about its bias
+        out["output_rms"] = _rms(signals[f"{name}_output"] - float(channel.get("bias") or 0.0))
+    command = channel.get("command")
+    if command is not None and command["type"] == "step":
         measured = signals[channel["measured"]] - float(channel["command_offset"])
         out.update(step_metrics(signals["time"], measured, command["amplitude_deg"], command["start_s"]))
     return out
@@ -195,6 +210,59 @@ def glide_metrics(signals: Mapping[str, np.ndarray], spec: RunSpec) -> dict[str,
         "glide_dev_max_abs_ft_1000_200": float(np.max(np.abs(dev_ft[window]))) if window.any() else None,
         "airspeed_error_rms_kt": _rms(speed_err),
         "airspeed_error_max_kt": float(np.max(np.abs(speed_err))),
+    }
+
+
+ILS_WINDOW_FT = 1000.0
+"""The largest deviations in dots are taken below this height above the runway."""
+
+
+def ils_metrics(signals: Mapping[str, np.ndarray], decision_height_ft: float | None) -> dict[str, Any]:
+    """A run's ILS figures: both beams' dots, the bank and the crab at the decision height,
+    the largest deviations in dots below :data:`ILS_WINDOW_FT`, the localizer's last dots.
+
+    The decision height is the first row at or below ``decision_height_ft`` AGL (None where the
+    run never gets there or has none). The crab angle is the heading minus the ground track
+    (positive: nose right of the track, as into a wind from the right), the track taken from the
+    positions of the rows either side in their local east-north plane.
+
+    Parameters
+    ----------
+    signals : mapping of str to numpy.ndarray
+        The run's logged signals (``loc_dots``, ``gs_dots``, ``agl``, ``phi``, ``psi``, ``lat``, ``lon``).
+    decision_height_ft : float or None
+        The task's decision height (ft above the runway), None for a task without one.
+    """
+    from scenarios.geodesy import enu_rotation, geodetic_to_ecef
+
+    agl, loc, gs = signals["agl"], signals["loc_dots"], signals["gs_dots"]
+    below = agl <= ILS_WINDOW_FT
+    out: dict[str, Any] = {
+        "localizer_dots_max_abs_below_1000ft": float(np.max(np.abs(loc[below]))) if below.any() else None,
+        "glideslope_dots_max_abs_below_1000ft": float(np.max(np.abs(gs[below]))) if below.any() else None,
+        "localizer_dots_final": float(loc[-1]) if loc.size else None,
+    }
+    at = np.nonzero(agl <= decision_height_ft)[0] if decision_height_ft is not None else np.zeros(0, int)
+    if not at.size:
+        return out | dict.fromkeys(
+            ("localizer_dots_at_dh", "glideslope_dots_at_dh", "bank_deg_at_dh", "crab_deg_at_dh")
+        )
+    i = int(at[0])
+    crab = None
+    a, b = max(i - 1, 0), min(i + 1, agl.size - 1)
+    if b > a:
+        lat, lon = signals["lat"], signals["lon"]
+        step = enu_rotation(float(lat[i]), float(lon[i])) @ (
+            geodetic_to_ecef(float(lat[b]), float(lon[b]), 0.0)
+            - geodetic_to_ecef(float(lat[a]), float(lon[a]), 0.0)
+        )
+        track = math.degrees(math.atan2(float(step[0]), float(step[1])))
+        crab = (float(signals["psi"][i]) - track + 180.0) % 360.0 - 180.0
+    return out | {
+        "localizer_dots_at_dh": float(loc[i]),
+        "glideslope_dots_at_dh": float(gs[i]),
+        "bank_deg_at_dh": float(signals["phi"][i]),
+        "crab_deg_at_dh": crab,
     }
 
 

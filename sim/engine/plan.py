@@ -50,6 +50,7 @@ from pilots import LinearBlock, PilotSpec
 from pilots.delays import ExactDelay, RingDelay
 from pilots.remnant import remnant_sequence
 from scenarios import geodesy
+from sim.engine import ils
 
 RAD2DEG = 180.0 / math.pi
 
@@ -221,7 +222,15 @@ def chain_state_size(chain: Chain) -> int:
 # -- the command source -----------------------------------------------------------------------
 @dataclass(frozen=True)
 class BeamGeometry:
-    """The glide-slope beam in the local frame at the aim point (ECEF origin and rotation)."""
+    """The ILS beams in the runway's local frame at the aim point (ECEF origin and rotation).
+
+    The glide path rises at ``glide_slope_deg`` through the origin (the aim point); the
+    localizer course is the runway's centreline, its antenna ``loc_antenna_ft`` along the
+    runway from the origin (beyond the stop end: NaN without a localizer). Deviations are
+    positive right of the course (looking along the runway heading) and above the path;
+    their dots are the deviation angles over ``loc_deg_per_dot`` and ``gs_deg_per_dot``
+    (:mod:`sim.engine.ils`).
+    """
 
     origin: np.ndarray
     rotation: np.ndarray
@@ -229,12 +238,29 @@ class BeamGeometry:
     glide_slope_deg: float
     semi_major_ft: float = geodesy.A
     e2: float = geodesy.E2
+    loc_antenna_ft: float = math.nan
+    loc_deg_per_dot: float = math.nan
+    gs_deg_per_dot: float = math.nan
+
+    @property
+    def has_localizer(self) -> bool:
+        """The beam has a localizer (its deviations are logged and measurable)."""
+        return not math.isnan(self.loc_antenna_ft)
 
     def deviation(self, lat_deg: float, lon_deg: float, h_ft: float) -> tuple[float, float]:
-        """(ft above the beam, deg above the beam) of a geodetic position.
+        """(ft above the glide path, deg above it) of a geodetic position (:meth:`measure`'s first two)."""
+        dev_ft, dev_deg, _, _, _ = self.measure(lat_deg, lon_deg, h_ft)
+        return dev_ft, dev_deg
+
+    def measure(
+        self, lat_deg: float, lon_deg: float, h_ft: float
+    ) -> tuple[float, float, float, float, float]:
+        """(ft above the path, deg above it, deg right of the course, localizer dots, glide-path dots).
 
         Scalar arithmetic in a fixed order: the compiled executor repeats it operation
-        for operation, so both give the same bits.
+        for operation, so both give the same bits. The localizer's angle is measured in the
+        tangent plane (``atan2(cross, antenna - along)``), the glide path's in the vertical
+        plane of the runway (``atan2(up, -along)``).
         """
         lat, lon = math.radians(lat_deg), math.radians(lon_deg)
         sin_lat, cos_lat = math.sin(lat), math.cos(lat)
@@ -244,9 +270,18 @@ class BeamGeometry:
         dy = (n + h_ft) * cos_lat * math.sin(lon) - float(o[1])
         dz = (n * (1.0 - self.e2) + h_ft) * sin_lat - float(o[2])
         along = float(r[0, 0]) * dx + float(r[0, 1]) * dy + float(r[0, 2]) * dz
+        cross = float(r[1, 0]) * dx + float(r[1, 1]) * dy + float(r[1, 2]) * dz
         up = float(r[2, 0]) * dx + float(r[2, 1]) * dy + float(r[2, 2]) * dz
         dist = -along
-        return up - dist * self.tan_gs, math.degrees(math.atan2(up, dist)) - self.glide_slope_deg
+        dev_deg = math.degrees(math.atan2(up, dist)) - self.glide_slope_deg
+        loc_deg = math.degrees(math.atan2(cross, self.loc_antenna_ft - along))
+        return (
+            up - dist * self.tan_gs,
+            dev_deg,
+            loc_deg,
+            loc_deg / self.loc_deg_per_dot,
+            dev_deg / self.gs_deg_per_dot,
+        )
 
 
 @dataclass(frozen=True)
@@ -286,8 +321,16 @@ class Approach:
 
 
 # -- channels ---------------------------------------------------------------------------------
-BEAM_SIGNALS: tuple[str, ...] = ("gs_dev_ft", "gs_dev_deg")
-"""Measured signals an approach computes each step (after :data:`READS`)."""
+BEAM_SIGNALS: tuple[str, ...] = ("gs_dev_ft", "gs_dev_deg", "loc_dev_deg", "loc_dots", "gs_dots")
+"""Measured signals the beam stage computes each step (after :data:`READS`;
+:meth:`BeamGeometry.measure`'s order)."""
+LOCALIZER_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("loc_dev_deg", "deg"),
+    ("loc_dots", "dot"),
+    ("gs_dots", "dot"),
+)
+"""The beam's raw (and logged) columns beside ``gs_dev_ft`` and ``gs_dev_deg``: present only when
+the run has a localizer (after the remnant, before the channels' own columns)."""
 MEASURED: tuple[str, ...] = (*(name for name in READS if name != "elevator_pos"), *BEAM_SIGNALS)
 """What a channel can measure: a read property (by its :data:`READS` name) or a beam deviation."""
 RUDDER_CMD = "fcs/rudder-cmd-norm"
@@ -500,12 +543,16 @@ class RunPlan:
     def raw_columns(self) -> tuple[str, ...]:
         """The columns of a raw row before the states: RAW_COLUMNS (+ ``remnant``) + the channels'."""
         base = RAW_COLUMNS if self.remnant is None else (*RAW_COLUMNS, REMNANT_COLUMN[0])
+        if self.has_localizer:
+            base = (*base, *(name for name, _ in LOCALIZER_COLUMNS))
         return base + tuple(c for ch in self.channels for c in ch.raw_columns())
 
     @property
     def signal_columns(self) -> tuple[tuple[str, str], ...]:
         """The logged columns before the states: LOGGED_COLUMNS (+ ``remnant``) + the channels'."""
         base = LOGGED_COLUMNS if self.remnant is None else (*LOGGED_COLUMNS, REMNANT_COLUMN)
+        if self.has_localizer:
+            base = (*base, *LOCALIZER_COLUMNS)
         own = tuple(
             pair for ch in self.channels for pair in zip(ch.raw_columns(), channel_units(ch), strict=True)
         )
@@ -514,7 +561,12 @@ class RunPlan:
     @property
     def has_glide_path(self) -> bool:
         """The run is an approach (its pitch command is the glide-path channel's output)."""
-        return self.approach is not None
+        return any(ch.name == GLIDE_PATH_CHANNEL for ch in self.channels)
+
+    @property
+    def has_localizer(self) -> bool:
+        """The run's beam stage has a localizer (its :data:`LOCALIZER_COLUMNS` are logged)."""
+        return self.approach is not None and self.approach.beam.has_localizer
 
     @property
     def columns(self) -> list[tuple[str, str]]:
@@ -623,6 +675,20 @@ def plan(
         sequence = task.command_sequence()
         assert sequence is not None
         pitch_command = np.ascontiguousarray(sequence, dtype=float)
+        loc_cfg = cfg["task"].get("localizer")
+        if loc_cfg is not None:  # a beam stage without the approach's end conditions
+            approach = Approach(
+                beam_geometry(
+                    task.frame,
+                    loc_cfg["runway"],
+                    loc_cfg["glide_slope_deg"],
+                    loc_cfg["aim_point_ft"],
+                    loc_cfg,
+                ),  # type: ignore[attr-defined]
+                end_agl_ft=-math.inf,
+                decision_height_ft=-math.inf,
+                max_dev_below_dh_ft=math.inf,
+            )
     pilot_spec = spec.pilot_spec()
     chain = None if pilot_spec is None else chain_of(pilot_spec.build(pilot_dt))
     user = None
@@ -729,20 +795,29 @@ def _extra_channel(
     else:
         spec = PilotSpec(kind, cfg["params"], delay_from_config(cfg["delay"]))
         chain = chain_of(spec.build(dt * div))
-    command = np.ascontiguousarray(command_values(cfg["command"], np.arange(steps + 1) * dt), dtype=float)
-    command += float(cfg["command_offset"])
+    command = None
+    if cfg.get("command") is not None:
+        command = np.ascontiguousarray(command_values(cfg["command"], np.arange(steps + 1) * dt), dtype=float)
+        command += float(cfg["command_offset"])
+    effector = cfg.get("effector")
+    more = (
+        {}
+        if effector is not None
+        else {"bias": float(cfg.get("bias") or 0.0), "ki": float(cfg.get("ki") or 0.0)}
+    )
     return _channel(
         name,
         str(cfg["measured"]),
         command,
-        None,
+        cfg.get("source"),
         chain,
         user,
         kind,
         float(cfg["sign"]),
         div,
         dt * div,
-        effectors[cfg["effector"]],
+        None if effector is None else effectors[effector],
+        **more,
     )
 
 
@@ -791,11 +866,12 @@ def _glide_path(
     assert outer is not None  # a built-in kind (checked by RunSpec)
     at = task_cfg["autothrottle"]
     approach = Approach(
-        BeamGeometry(
-            np.ascontiguousarray(frame.origin, dtype=float),
-            np.ascontiguousarray(frame.rotation, dtype=float),
-            math.tan(math.radians(task_cfg["glide_slope_deg"])),
-            float(task_cfg["glide_slope_deg"]),
+        beam_geometry(
+            frame,
+            task_cfg["runway"],
+            task_cfg["glide_slope_deg"],
+            task_cfg["aim_point_ft"],
+            task_cfg.get("localizer"),
         ),
         end_agl_ft=float(task_cfg["end_agl_ft"]),
         decision_height_ft=float(task_cfg["decision_height_ft"]),
@@ -825,3 +901,30 @@ def _glide_path(
         log=LOG_NONE,
     )
     return approach, autothrottle, channel
+
+
+def beam_geometry(
+    frame: geodesy.LocalFrame,
+    runway: Mapping[str, Any],
+    glide_slope_deg: float,
+    aim_point_ft: float,
+    localizer: Mapping[str, Any] | None,
+) -> BeamGeometry:
+    """The beams of a runway: the glide path through the aim point (``frame``'s origin) and,
+    given a ``localizer`` table, the localizer's antenna ``antenna_beyond_ft`` past the stop
+    end and its course ``course_width_ft`` wide at the threshold (:mod:`sim.engine.ils`)."""
+    extra: dict[str, float] = {}
+    if localizer is not None:
+        to_antenna = float(runway["length_ft"]) + float(localizer["antenna_beyond_ft"])
+        extra = {
+            "loc_antenna_ft": to_antenna - float(aim_point_ft),
+            "loc_deg_per_dot": ils.localizer_deg_per_dot(float(localizer["course_width_ft"]), to_antenna),
+        }
+    return BeamGeometry(
+        np.ascontiguousarray(frame.origin, dtype=float),
+        np.ascontiguousarray(frame.rotation, dtype=float),
+        math.tan(math.radians(glide_slope_deg)),
+        float(glide_slope_deg),
+        gs_deg_per_dot=ils.glide_slope_deg_per_dot(float(glide_slope_deg)),
+        **extra,
+    )

@@ -41,21 +41,28 @@ def _with_human_input(config: Mapping[str, Any]) -> Mapping[str, Any]:
     return {**config, "pilot": {**pilot, "input": {}}}
 
 
-def _check_channel(name: str, channel: Mapping[str, Any], source: str) -> None:
-    """A ``[task.channels.NAME]`` table names a free channel, a measured signal, an effector
-    no other channel drives, and a pilot within its ranges (or a user class)."""
+def _check_channel(name: str, channel: Mapping[str, Any], source: str, task: Mapping[str, Any]) -> None:
+    """A ``[task.channels.NAME]`` table names a free channel, a measured signal (a beam's only
+    where the task has it), an effector no other channel drives (or none: an outer loop), and a
+    pilot within its ranges (or a user class)."""
     from sim.engine.plan import EFFECTOR_NAMES, GLIDE_PATH_CHANNEL, MEASURED, PITCH_CHANNEL, READS
 
     where = f"{source}: 'task.channels.{name}"
     if name in (PITCH_CHANNEL, GLIDE_PATH_CHANNEL):
         raise ConfigError(f"{where}': the name {name!r} is the [pilot] loop's; choose another")
-    measurable = [m for m in MEASURED if m in READS]  # a pitch task has no beam
+    localizer = task.get("localizer") is not None
+    glide = task["type"] == "glide_path"
+    measurable = [
+        m
+        for m in MEASURED
+        if m in READS or localizer or (glide and m in ("gs_dev_ft", "gs_dev_deg", "gs_dots"))
+    ]
     if channel["measured"] not in measurable:
         raise ConfigError(
             f"{where}.measured' must be one of {', '.join(measurable)}, got {channel['measured']!r}"
         )
     drivable = [e for e in EFFECTOR_NAMES if e != "elevator"]  # the [pilot] loop drives the elevator
-    if channel["effector"] not in drivable:
+    if channel.get("effector") is not None and channel["effector"] not in drivable:
         raise ConfigError(
             f"{where}.effector' must be one of {', '.join(drivable)}, got {channel['effector']!r}"
         )
@@ -194,7 +201,9 @@ class RunSpec:
         _checked_pilot("pilot", source, spec.pilot_spec)  # kind and parameters in their ranges
         driven: dict[str, str] = {}
         for name, channel in (canonical["task"].get("channels") or {}).items():
-            _check_channel(name, channel, source)
+            _check_channel(name, channel, source, canonical["task"])
+            if channel.get("effector") is None:
+                continue
             other = driven.setdefault(channel["effector"], name)
             if other != name:
                 raise ConfigError(

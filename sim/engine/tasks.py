@@ -43,8 +43,23 @@ class Observation:
     lon: float = 0.0
 
 
+def aim_point_frame(runway: Mapping[str, Any], aim_point_ft: float) -> LocalFrame:
+    """The runway's local frame at its aim point, ``aim_point_ft`` past the threshold."""
+    threshold = LocalFrame(
+        runway["lat_deg"], runway["lon_deg"], runway["elevation_ft"], runway["heading_deg"]
+    )
+    lat, lon, h = ecef_to_geodetic(threshold.to_ecef([aim_point_ft, 0.0, 0.0]))
+    return LocalFrame(lat, lon, h, runway["heading_deg"])
+
+
 class PitchTask:
-    """Track ``theta_trim + command(t)``; ends at the scenario duration."""
+    """Track ``theta_trim + command(t)``; ends at the scenario duration.
+
+    With a ``localizer`` table the run starts near its runway (``start_distance_nmi`` before
+    the aim point, ``start_cross_ft`` right of the centreline, heading the runway's plus
+    ``intercept_deg``, at the trim point's height above the runway) and the plan measures the
+    beams there (:attr:`frame`).
+    """
 
     has_glide_path = False
 
@@ -55,10 +70,19 @@ class PitchTask:
         self.delta = command_values(task["command"], self.times)
         self.heading = DEFAULT_POSITION[3]
         self.theta_trim = 0.0
+        self.localizer = task.get("localizer")
+        if self.localizer is not None:
+            rw = self.localizer["runway"]
+            self.frame = aim_point_frame(rw, self.localizer["aim_point_ft"])
+            self.heading = (rw["heading_deg"] + self.localizer["intercept_deg"]) % 360.0
 
     def initial_condition(self) -> InitialCondition:
         """Where the run starts (trimmed there)."""
         lat, lon, terrain, heading = DEFAULT_POSITION
+        if self.localizer is not None:
+            d = self.localizer["start_distance_nmi"] * FT_PER_NMI
+            lat, lon, _ = ecef_to_geodetic(self.frame.to_ecef([-d, self.localizer["start_cross_ft"], 0.0]))
+            terrain, heading = self.localizer["runway"]["elevation_ft"], self.heading
         return InitialCondition(
             lat,
             lon,
@@ -90,11 +114,7 @@ class GlidePathTask:
         self.trim = trim
         rw = task["runway"]
         self.heading = rw["heading_deg"]
-        # aim point on the runway, aim_point_ft past the threshold
-        threshold = LocalFrame(rw["lat_deg"], rw["lon_deg"], rw["elevation_ft"], rw["heading_deg"])
-        aim = threshold.to_ecef([task["aim_point_ft"], 0.0, 0.0])
-        lat, lon, h = ecef_to_geodetic(aim)
-        self.frame = LocalFrame(lat, lon, h, rw["heading_deg"])
+        self.frame = aim_point_frame(rw, task["aim_point_ft"])
         self.tan_gs = math.tan(math.radians(task["glide_slope_deg"]))
         outer = task["outer_pilot"]
         self.outer_spec = PilotSpec(outer["kind"], outer["params"], delay_from_config(outer["delay"]))

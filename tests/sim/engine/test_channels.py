@@ -48,11 +48,21 @@ def test_every_shipped_scenario_is_bit_identical_on_both_executors(both_executor
     spec = RunSpec.from_scenario(name, duration=6.0)
     compiled, _ = exact(both_executors, spec, tmp_path)
     assert compiled.status == "completed", compiled.reason
-    columns = [c for c in compiled.signals if not c.startswith(("pilot_state_", "roll_state_"))]
-    extra = list(spec.config["task"].get("channels") or {})
+    extra = spec.config["task"].get("channels") or {}
+    columns = [
+        c for c in compiled.signals if not c.startswith(tuple(f"{ch}_state_" for ch in ("pilot", *extra)))
+    ]
     assert columns[: len(OLD_COLUMNS)] == OLD_COLUMNS
-    assert columns[len(OLD_COLUMNS) :] == [
-        f"{ch}_{what}" for ch in extra for what in ("command", "error", "pilot_output", "aileron_change")
+    beams = ["loc_dev_deg", "loc_dots", "gs_dots"] if spec.config["task"].get("localizer") else []
+    assert columns[len(OLD_COLUMNS) :] == beams + [
+        f"{ch}_{what}"
+        for ch, cfg in extra.items()
+        for what in (
+            "command",
+            "error",
+            "pilot_output",
+            f"{cfg['effector']}_change" if cfg.get("effector") else "output",
+        )
     ]
     # the pitch channel's output is its gain times its error, delayed (the scenarios' delays are whole samples)
     pilot = spec.config["pilot"]
