@@ -183,7 +183,13 @@ def test_error_and_frequency_response_take_any_real_frequency():
     exact = abs(np.exp(-1j * x) - (1 - x * 1j / 2 - x**2 / 12) / (1 + x * 1j / 2 - x**2 / 12))
     assert float(p.error(Fraction(1, 2))) == pytest.approx(exact, rel=1e-9)
     ref = (1 - x * 1j / 2 - x**2 / 12) / (1 + x * 1j / 2 - x**2 / 12)
-    assert complex(p.frequency_response(Fraction(1, 2))) == pytest.approx(ref, rel=1e-14)
+    response = p.frequency_response(Fraction(1, 2))
+    assert response.dtype == np.complex128 and complex(response) == pytest.approx(ref, rel=1e-14)
+    # arrays of any real numbers give float arrays of the same shape (not object arrays)
+    omega = [[Fraction(1, 2), 1], [2, Fraction(3, 2)]]
+    assert p.frequency_response(omega).dtype == np.complex128 and p.frequency_response(omega).shape == (2, 2)
+    assert p.error(omega).dtype == np.float64 and p.error(omega).shape == (2, 2)
+    assert error_bound(omega, 0.5, 2).dtype == np.float64
 
 
 @pytest.mark.parametrize("tol", [1.5, 1.9, 1.99])
