@@ -246,3 +246,24 @@ def test_coefficients_outside_the_workable_range_are_refused():
         delayed_response([[1.0], [1e-320, 1.0]])  # a subnormal coefficient
     g = delayed_response([[0.0, 2.0], [1.0, 0.0]])  # a list pair; a leading zero is trimmed
     assert g.frequency_response(1.0) == pytest.approx(-2j, rel=1e-12)
+
+
+def test_only_a_pair_is_coefficients():
+    """A 3-tuple is no plant (as_plant's refusal), not (num, den, strictly_proper)."""
+    from pilots.errors import ConfigTypeError
+
+    with pytest.raises(
+        ConfigTypeError, match=r"^plant must be a python-control system or a \(num, den\) pair"
+    ):
+        delayed_response(([1.0], [1.0, 1.0], True))
+
+
+def test_the_reflected_plant_keeps_its_realisation():
+    """Reflecting a slow divergence changes the poles only: the state-space realisation
+    (A, B, C, D) is the plant's as given (its A has the +a eigenvalue)."""
+    a = 0.5 * A_SLOW
+    den = np.polymul([1.0, 3.0, 9.0], [1.0, -a])
+    g = delayed_response(([9.0], den))
+    A, B, C, D = g.plant.matrices
+    assert A.shape == (3, 3) and B.shape == (3, 1) and C.shape == (1, 3) and D.shape == (1, 1)
+    assert np.min(np.abs(np.linalg.eigvals(A) - a)) < 1e-9
