@@ -679,12 +679,12 @@ def plan(
         if loc_cfg is not None:  # a beam stage without the approach's end conditions
             approach = Approach(
                 beam_geometry(
-                    task.frame,
+                    task.frame,  # type: ignore[attr-defined]
                     loc_cfg["runway"],
                     loc_cfg["glide_slope_deg"],
                     loc_cfg["aim_point_ft"],
                     loc_cfg,
-                ),  # type: ignore[attr-defined]
+                ),
                 end_agl_ft=-math.inf,
                 decision_height_ft=-math.inf,
                 max_dev_below_dh_ft=math.inf,
