@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
+import subprocess
+import time
 import tomllib
 import uuid
 from pathlib import Path
@@ -209,3 +212,113 @@ def test_pitch_only_and_glide_path_reviews_have_no_channel_group(pitch_step_logs
     names = [c["name"] for c in _containers(root)]
     assert not [n for n in names if n and "channel" in n]
     assert [n for n in names if n] == ["runs compared", "all signals"]
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+DRAW_LIMIT_S = 180.0
+"""Longest wait for the web viewer to draw the panel group (~20-60 s with software GL)."""
+ENOUGH_PIXELS = 300
+"""Pixels of a series' colour in its view that mean its line is drawn (a legend swatch has < 100)."""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(
+    CHROMIUM is None, reason="no chromium browser on this machine (apt-get install -y chromium)"
+)
+def test_the_web_viewer_draws_the_roll_channels_group(roll_log, tmp_path, rerun_cli, free_port, listening):
+    """The roll channel's panel group, as built for the review, drawn by Rerun's web viewer.
+
+    Headless Chromium (WebGL through SwiftShader) is polled with screenshots until each view of
+    the 2 x 2 grid shows its series' colours (sim.review.recording.shade: the run's colour,
+    lighter for later signals of a group): command (top left), error (top right), pilot output
+    (bottom left), the first delay state (bottom right).
+    """
+    import rerun as rr
+    import rerun.blueprint as rrb
+    from playwright.sync_api import sync_playwright
+
+    from sim.review.recording import (
+        APP_ID,
+        PALETTE,
+        TIMELINE,
+        channel_panels,
+        log_runs,
+        recording_id,
+        saved_to,
+        shade,
+    )
+    from tests.conftest import PROCESS_WAIT_S
+    from tests.sim.realtime.test_screenshot import colour_pixels
+
+    logs = [roll_log]
+    _, roll = channel_panels(logs, run_names(logs))  # pitch's group, then roll's
+    blueprint = rrb.Blueprint(
+        roll,
+        rrb.TimePanel(timeline=TIMELINE, play_state="paused", state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.BlueprintPanel(state="collapsed"),
+    )
+    rec = rr.RecordingStream(APP_ID, recording_id=recording_id(logs))
+    out = tmp_path / "roll_channel.rrd"
+    with saved_to(rec, out, blueprint):
+        log_runs(rec, logs)
+    colour = PALETTE[0]
+    wanted = {  # view quadrant (row, column) -> {signal: colour}; four signals in channels/roll
+        (0, 0): {"roll_command": tuple(shade(colour, 0, 4))},
+        (0, 1): {"roll_error": tuple(shade(colour, 1, 4))},
+        (1, 0): {
+            "roll_pilot_output": tuple(shade(colour, 2, 4))
+        },  # the aileron change lies on it (sign 1, no clip)
+        (1, 1): {"roll_state_0": tuple(shade(colour, 0, len(_states(roll_log, "roll"))))},
+    }
+    grpc, web = free_port(), free_port()
+    server = subprocess.Popen(
+        [rerun_cli, str(out), "--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(web), "--port", str(grpc)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    png = tmp_path / "roll_channel.png"
+    try:
+        listening(grpc, server)
+        listening(web, server)
+        with sync_playwright() as p:
+            browser = p.chromium.launch(
+                executable_path=CHROMIUM,
+                args=[
+                    "--no-sandbox",
+                    "--use-gl=angle",
+                    "--use-angle=swiftshader",
+                    "--enable-unsafe-swiftshader",
+                ],
+            )
+            page = browser.new_page(viewport={"width": 1600, "height": 900})
+            page.goto(
+                f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy&renderer=webgl"
+            )
+            deadline = time.monotonic() + DRAW_LIMIT_S
+            while True:
+                page.screenshot(path=str(png))
+                drawn = _quadrant_pixels(png, wanted, colour_pixels)
+                if min(drawn.values()) > ENOUGH_PIXELS or time.monotonic() > deadline:
+                    break
+                page.wait_for_timeout(1000)  # the next frame; the browser keeps drawing meanwhile
+            browser.close()
+    finally:
+        server.terminate()
+        server.wait(timeout=PROCESS_WAIT_S)
+    assert min(drawn.values()) > ENOUGH_PIXELS, f"after {DRAW_LIMIT_S:g} s: {drawn} pixels"
+
+
+def _quadrant_pixels(png, wanted, colour_pixels):
+    """{signal: pixels of its colour in its view's quadrant of the screenshot}."""
+    from PIL import Image
+
+    image = Image.open(png).convert("RGB")
+    w, h = image.size
+    out = {}
+    for (row, col), signals in wanted.items():
+        part = png.with_name(f"q{row}{col}.png")
+        image.crop((col * w // 2, row * h // 2, (col + 1) * w // 2, (row + 1) * h // 2)).save(part)
+        for signal, rgb in signals.items():
+            out[signal] = colour_pixels(part, rgb, tol=12)
+    return out
