@@ -10,7 +10,7 @@ layout to degrees per dot. Sources (docs/ils.md):
   is at 0.155 DDM, and the difference in depth of modulation grows linearly with the angle
   inside it (ICAO Annex 10, Vol. I, 3.1.3.7);
 - glide path: 0.0875 DDM at 0.12 theta below (and above) the path (ICAO Annex 10, Vol. I,
-  3.1.5.6; 14 CFR 171.267);
+  3.1.5.6);
 - a display with two dots a side: 1 dot = 0.0775 DDM on the localizer (half the sector's
   0.155), 0.0875 DDM on the glide path.
 
