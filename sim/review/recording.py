@@ -53,7 +53,8 @@ GROUPS: dict[str, tuple[str, ...]] = {
     "air_data": ("airspeed", "hdot"),
     "height": ("altitude", "agl"),
     "engine": ("throttle",),
-    "glide": ("gs_dev_ft", "gs_dev_deg"),
+    "glide": ("gs_dev_ft", "gs_dev_deg", "gs_dots"),
+    "localizer": ("loc_dev_deg", "loc_dots"),
     "position": ("lat", "lon"),
 }
 """Signal groups, in view order; ``pilot_state_<i>`` go to ``pilot_state``, others to ``other``."""

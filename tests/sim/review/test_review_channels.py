@@ -322,3 +322,28 @@ def _quadrant_pixels(png, wanted, colour_pixels):
         for signal, rgb in signals.items():
             out[signal] = colour_pixels(part, rgb, tol=12)
     return out
+
+
+def test_a_multi_loop_localizer_log_has_a_group_per_loop(tmp_path):
+    """course → heading → bank → aileron (command channels log ``NAME_output``), pitch beside them."""
+    table = tomllib.loads((SCENARIO.parent / "localizer.toml").read_text())["task"]["channels"]
+    log = load_run(run_logged(RunSpec.from_scenario("localizer", duration=1.0), tmp_path).log_path)
+    assert log.status == "completed", log.reason
+    channels = logged_channels(log)
+    assert [c.name for c in channels] == ["pitch", *table]
+    for ch in channels[1:]:
+        cfg = table[ch.name]
+        assert ch.measured == cfg["measured"]
+        assert ch.target == (
+            f"{ch.name}_{cfg['effector']}_change" if "effector" in cfg else f"{ch.name}_output"
+        )
+        s = log.signals
+        np.testing.assert_allclose(s[ch.error], s[ch.command] - s[ch.measured], rtol=0, atol=1e-9)
+    assert "other" not in signal_groups(log)  # the beams have groups of their own
+    build_recording([log], tmp_path / "loc.rrd")
+    chunks, root = _read(tmp_path / "loc.rrd")
+    tabs = [c for c in _containers(root) if c["name"] and c["name"].endswith(" channel")]
+    assert [t["name"] for t in tabs] == [f"{c.name} channel" for c in channels]
+    for tab in tabs:
+        assert len(tab["children"]) == 4
+        assert all(e in chunks for view in tab["children"] for e in view["query"]), tab["name"]
