@@ -7,16 +7,20 @@ its remnant, its rate and its target: an :class:`Effector` (elevator, aileron, r
 throttle) or, with no effector, the command of the channel that names it as ``source``.
 A pitch run is one channel (``pitch``: theta -> elevator); a glide-path run is two
 (``glide_path``: beam deviation -> the pitch channel's command, then ``pitch``); a
-``[task.channels.NAME]`` table adds one (``roll_step``: bank -> aileron). Beside them
-stand the plan's non-pilot stages: the :class:`Approach` (beam geometry, end conditions),
+``[task.channels.NAME]`` table adds one (``roll_step``: bank -> aileron), or an outer loop
+without effector whose output is the command of the channel naming it as ``source``
+(``heading_change``: heading -> bank -> aileron; ``localizer``: localizer dots -> heading ->
+bank -> aileron). Beside them stand the plan's non-pilot stages: the :class:`Approach` (the
+beams' geometry, :class:`BeamGeometry`, for a glide path or a task's localizer; end conditions),
 the :class:`Autothrottle` and the wings :class:`Leveller` (off while a channel drives the
 ailerons).
 
-A run step is: read the aircraft (:data:`READS`), compute the beam deviation (approach),
+A run step is: read the aircraft (:data:`READS`), compute the beam deviations (approach),
 check the limits (every ``check_divisor`` steps) and the approach's end, step each channel
 in order (every ``divisor`` steps; it holds its output in between), drive the autothrottle
 (every ``pilot_divisor`` steps), store one raw row (:data:`RAW_COLUMNS`, then ``remnant``
-when the pitch channel has one, then each ``own``-logged channel's columns, then the
+when the pitch channel has one, then :data:`LOCALIZER_COLUMNS` when the beams have a
+localizer, then each ``own``-logged channel's columns, then the
 channels' states), write every effector (its offset + change), run the wings leveller
 (every ``leveller_divisor`` steps) and advance JSBSim. The rows are handed to the log
 every ``flush_every`` steps.
