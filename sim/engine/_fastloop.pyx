@@ -225,7 +225,7 @@ cdef class CompiledRun:
     cdef const double[:, ::1] tables
     cdef const double[:, ::1] remnants
     cdef long n_ch, n_writes, pitch
-    cdef long[::1] ch_div, ch_meas, ch_src, ch_table, ch_rem, ch_eff, ch_own, st_col, st_n, write_ch
+    cdef long[::1] ch_div, ch_meas, ch_src, ch_table, ch_rem, ch_eff, ch_own, st_col, st_n, write_ch, ch_wrap
     cdef double[::1] ch_sign, ch_dt, ch_bias, ch_ki, ch_lo, ch_hi, ch_off
     cdef double[::1] ch_cmd, ch_err, ch_out, ch_remv, ch_change, ch_int
     cdef Py_ssize_t c_remnant
@@ -300,6 +300,7 @@ cdef class CompiledRun:
         self.ch_meas = as_long([MEASURED.index(ch.measured) for ch in channels])
         self.ch_src = as_long([-1 if ch.source is None else names.index(ch.source) for ch in channels])
         self.ch_eff = as_long([ch.effector is not None for ch in channels])
+        self.ch_wrap = as_long([ch.wrap for ch in channels])
         self.ch_sign = as_double([ch.sign for ch in channels])
         self.ch_dt = as_double([ch.dt for ch in channels])
         self.ch_bias = as_double([ch.bias for ch in channels])
@@ -416,6 +417,11 @@ cdef class CompiledRun:
                         cmd = self.ch_out[self.ch_src[c]]
                     self.ch_cmd[c] = cmd
                     e = cmd - vals[self.ch_meas[c]]
+                    if self.ch_wrap[c]:  # Python's floored (e + 180) % 360 - 180
+                        e = fmod(e + 180.0, 360.0)
+                        if e < 0.0:
+                            e = e + 360.0
+                        e = e - 180.0
                     self.ch_err[c] = e
                     y = (<Chain>self.chains[c]).step(e)
                     if not isfinite(y):

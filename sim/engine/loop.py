@@ -360,7 +360,7 @@ class _ChannelRun:
         self.writers = () if eff is None else tuple(ac.writer(name) for name in eff.properties)
         self.offset = 0.0 if eff is None else eff.offset
         self.lo, self.hi = (0.0, 0.0) if eff is None else (eff.change_lo, eff.change_hi)
-        self.bias, self.ki = channel.bias, channel.ki
+        self.bias, self.ki, self.wrap = channel.bias, channel.ki, channel.wrap
         self.own = bool(channel.raw_columns())
         self.logs_state = bool(channel.state_columns())
         self.command = self.error = self.out = self.remnant = self.change = self.integral = 0.0
@@ -477,7 +477,10 @@ def fly_python(run_state: RunState) -> tuple[str, str] | None:
                 if c.div != 1 and k % c.div != 0:
                     continue
                 c.command = command = c.commands[k] if c.commands is not None else runs[c.source].out
-                c.error = error = command - values[c.measured]
+                error = command - values[c.measured]
+                if c.wrap:  # a heading: the short way round
+                    error = (error + 180.0) % 360.0 - 180.0
+                c.error = error
                 out = c.step(error)
                 if type(out) is not float or not isfinite(out):
                     out = pilot_output(out, c.kind)

@@ -337,6 +337,8 @@ LOCALIZER_COLUMNS: tuple[tuple[str, str], ...] = (
 the run has a localizer (after the remnant, before the channels' own columns)."""
 MEASURED: tuple[str, ...] = (*(name for name in READS if name != "elevator_pos"), *BEAM_SIGNALS)
 """What a channel can measure: a read property (by its :data:`READS` name) or a beam deviation."""
+WRAPPED: tuple[str, ...] = ("psi",)
+"""Measured signals read as 0-360 deg: a channel's error on them is wrapped (:attr:`Channel.wrap`)."""
 RUDDER_CMD = "fcs/rudder-cmd-norm"
 EFFECTOR_PROPERTIES: dict[str, str] = {"elevator": ELEVATOR_CMD, "aileron": AILERON_CMD, "rudder": RUDDER_CMD}
 """What a channel can drive (besides another channel's command, and ``throttle``: every engine's)."""
@@ -398,6 +400,9 @@ class Channel:
     ki: float = 0.0
     remnant: np.ndarray | None = None
     log: str = LOG_OWN
+    wrap: bool = False
+    """The error is an angle wrapped into [-180, 180) deg (``(e + 180) % 360 - 180``, Python's
+    floored modulo): a channel on the heading, :data:`WRAPPED`."""
 
     def raw_columns(self) -> tuple[str, ...]:
         """Its own raw (and logged) columns: command, error, pilot output, effector change."""
@@ -777,6 +782,7 @@ def _channel(
         user.reset()
         state = user.state if isinstance(user, UserPilotWithState) else None
         n_states = 0 if state is None else int(np.asarray(state).size)
+    more.setdefault("wrap", measured in WRAPPED)
     return Channel(
         name, measured, command, source, chain, user, kind, sign, divisor, dt, effector, n_states, **more
     )

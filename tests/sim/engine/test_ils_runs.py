@@ -122,3 +122,16 @@ def test_turbulence_goes_on_top_of_the_wind(tmp_path):
     assert (
         "wind" not in RunSpec.from_scenario("heading_change").config
     )  # absent unless given: run ids as before
+
+
+@pytest.mark.jsbsim
+def test_a_heading_loop_turns_the_short_way_across_north(both_executors, tmp_path):
+    # runway 010 from a 340 start: psi reads 340..360 then 0..10; the heading error is wrapped
+    spec = RunSpec.from_scenario(
+        "localizer", ["task.localizer.runway.heading_deg=10.0", "task.channels.course.bias=10.0"]
+    )
+    s = exact(both_executors, spec, tmp_path).signals
+    assert s["psi"][0] == pytest.approx(340.0, abs=0.05) and abs(s["psi"][-1] - 10.0) < 1.0
+    assert np.min(s["heading_error"]) > -180.0 and np.max(s["heading_error"]) < 180.0
+    assert np.max(np.abs(s["heading_error"])) < 35.0  # never the long way round
+    assert abs(s["loc_dots"][-1]) < 0.05
