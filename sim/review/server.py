@@ -27,6 +27,7 @@ from typing import NamedTuple
 from urllib.parse import quote
 
 from pilots.errors import ConfigError
+from sim.parent_watch import signal_on_parent_death
 from sim.review.viewer_address import DEFAULT_BIND, client_host, grpc_url, url_host
 
 SETTLE_S = 1.0
@@ -35,7 +36,6 @@ START_TIMEOUT_S = 20.0
 """Seconds a started Rerun process has to listen on every port."""
 POLL_S = 0.05
 """Interval of the checks while waiting."""
-_PR_SET_PDEATHSIG = 1
 
 
 def viewer_executable() -> Path:
@@ -73,15 +73,7 @@ def is_listening(host: str, port: int, timeout: float = 0.2) -> bool:
 
 def _end_with_parent() -> Callable[[], None] | None:
     """A ``preexec_fn`` that has Linux stop the child (SIGTERM) when pitl dies; None elsewhere."""
-    if not sys.platform.startswith("linux"):
-        return None
-    try:
-        import ctypes
-
-        prctl = ctypes.CDLL(None, use_errno=True).prctl  # looked up before the fork
-    except (OSError, AttributeError):
-        return None
-    return lambda: prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    return signal_on_parent_death(signal.SIGTERM)
 
 
 def start_rerun(

@@ -20,7 +20,8 @@ from multiprocessing.context import ForkContext, ForkServerContext, SpawnContext
 from typing import TYPE_CHECKING, Any, Protocol
 
 from pilots.errors import SweepError
-from sim.sweep.reuse import SetupReuse, available, exit_with_parent
+from sim.parent_watch import die_with_parent
+from sim.sweep.reuse import SetupReuse, available
 from sim.sweep.worker import Row, SweepTask, died_row, execute, execute_batch
 
 if TYPE_CHECKING:
@@ -54,33 +55,15 @@ LOCAL_HOST = "127.0.0.1"
 """Where ``--dask-local``'s scheduler, workers and HTTP servers listen."""
 SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
 """Address schemes ``--scheduler`` accepts (``SCHEME://HOST:PORT``)."""
-PARENT_POLL_S = 0.5
 BATCHES_PER_WORKER = 2
 """Batches a local worker holds at once: the one it flies and the next."""
-
-
-def _die_with_parent(parent_pid: int) -> None:
-    """End this worker as soon as the sweep process that started it is gone.
-
-    On Linux the kernel sends SIGKILL when the parent dies
-    (:func:`sim.sweep.reuse.exit_with_parent`); a daemon thread polling ``os.getppid()``
-    covers other systems and the moment before the request took effect.
-    """
-    exit_with_parent(parent_pid)
-
-    def watch() -> None:
-        while os.getppid() == parent_pid:
-            time.sleep(PARENT_POLL_S)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="pitl-parent-watch", daemon=True).start()
 
 
 def _worker_main(conn: Connection, parent_pid: int | None = None, reuse_setups: bool = False) -> None:
     # Ctrl-C reaches the whole process group: only the parent handles it (and stops us)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if parent_pid is not None:
-        _die_with_parent(parent_pid)
+        die_with_parent(parent_pid)
     reuse = SetupReuse() if reuse_setups and available() else None
     try:
         _serve_batches(conn, execute if reuse is None else reuse.execute)

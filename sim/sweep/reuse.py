@@ -33,7 +33,6 @@ import gc
 import os
 import pickle
 import shutil
-import signal
 import struct
 import sys
 import tempfile
@@ -42,39 +41,17 @@ import warnings
 from collections import OrderedDict
 from typing import Any
 
+from sim.parent_watch import exit_with_parent
 from sim.sweep.worker import Row, SweepTask, died_row, execute
 
 MAX_SETUPS = 4
 """Trimmed aircraft a worker keeps (one per distinct set-up)."""
-_PR_SET_PDEATHSIG = 1
 _HEADER = struct.Struct("<Q")
 
 
 def available() -> bool:
     """Whether runs can be forked from a held set-up here (Linux)."""
     return sys.platform.startswith("linux") and hasattr(os, "fork")
-
-
-def exit_with_parent(parent_pid: int) -> None:
-    """Have the kernel end this process (SIGKILL) when ``parent_pid``, its parent, ends.
-
-    Linux only (``PR_SET_PDEATHSIG``; elsewhere nothing is asked). If the parent is already
-    gone, this process ends at once.
-
-    Parameters
-    ----------
-    parent_pid : int
-        The parent's process id, read by the parent before it started this process.
-    """
-    if sys.platform.startswith("linux"):
-        try:
-            import ctypes
-
-            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-        except (OSError, AttributeError):
-            pass
-    if os.getppid() != parent_pid:
-        os._exit(1)
 
 
 def _send(fd: int, obj: Any) -> None:
@@ -247,4 +224,4 @@ class SetupReuse:
         shutil.rmtree(self._folder, ignore_errors=True)
 
 
-__all__ = ["MAX_SETUPS", "SetupReuse", "available", "exit_with_parent"]
+__all__ = ["MAX_SETUPS", "SetupReuse", "available"]

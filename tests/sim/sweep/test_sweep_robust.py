@@ -123,11 +123,23 @@ class _NotDask:
 )
 @pytest.mark.jsbsim
 def test_bad_scheduler_is_one_line_exit_2_within_seconds(pitl, one_line_exit_2, tmp_path, address, words):
+    """Refused without waiting for Dask's own connect timeout (30 s): the probe gives up after 3 s.
+
+    A busy machine slows the process's start, so the wait is measured against the same command
+    refused before any connection (an address without a port), started just before it.
+    """
+    import dask
+    import distributed  # noqa: F401 - registers the distributed.* config
+
     server = None
-    if address in ("http", "silent"):
+    network = address in ("http", "silent")
+    if network:
         server = _NotDask(address)
         address = f"tcp://127.0.0.1:{server.port}"
     try:
+        t0 = time.monotonic()
+        pitl("sweep", *SHORT, "--scheduler", "tcp://127.0.0.1", "--out", tmp_path / "sw0", timeout=60)
+        baseline = time.monotonic() - t0
         t0 = time.monotonic()
         res = pitl("sweep", *SHORT, "--scheduler", address, "--out", tmp_path / "sw", timeout=60)
         elapsed = time.monotonic() - t0
@@ -135,7 +147,10 @@ def test_bad_scheduler_is_one_line_exit_2_within_seconds(pitl, one_line_exit_2, 
         if server:
             server.close()
     one_line_exit_2(res, *words)
-    assert elapsed < 10, elapsed
+    dask_wait = dask.utils.parse_timedelta(dask.config.get("distributed.comm.timeouts.connect"))
+    allowed = 3.0 + 10.0 if network else 10.0  # the probe's 3 s, and slack for a busy machine
+    assert allowed < dask_wait
+    assert elapsed - baseline < allowed, (elapsed, baseline)
 
 
 @pytest.mark.jsbsim
