@@ -267,3 +267,19 @@ def test_the_reflected_plant_keeps_its_realisation():
     A, B, C, D = g.plant.matrices
     assert A.shape == (3, 3) and B.shape == (3, 1) and C.shape == (1, 3) and D.shape == (1, 1)
     assert np.min(np.abs(np.linalg.eigvals(A) - a)) < 1e-9
+
+
+def test_the_origin_and_the_axis_at_their_ties():
+    """|p| ≤ 1e-12 · max(1, max |p|) is the origin, at the tie included (1e-12 with |p| ≤ 1;
+    1.5e-12 is a slow divergence); Re p ≥ -1e-9 |p| is unstable, at the tie included
+    (-1e-9 ± 1j, |p| = 1 exactly in floating point), and the margin scales with |p|
+    (-5e-9 ± 10j is within 1e-9 · 10)."""
+    assert check_stable(plant([1e-12, -1.0])).size == 0
+    np.testing.assert_array_equal(check_stable(plant([1.5e-12, -1.0])), [1.5e-12])
+    tie = complex(-1e-9, 1.0)
+    assert abs(tie) == 1.0
+    with pytest.raises(ConfigError):
+        check_stable(plant([tie, tie.conjugate()]))
+    with pytest.raises(ConfigError):
+        check_stable(plant([complex(-5e-9, 10.0), complex(-5e-9, -10.0)]))
+    assert check_stable(plant([complex(-1.1e-8, 10.0), complex(-1.1e-8, -10.0)])).size == 0
