@@ -209,19 +209,23 @@ def own_channels(log: RunLog) -> list[LoggedChannel]:
 
     columns = list(log.signals)
     present = set(columns)
-    spec_channels = (log.spec.get("task") or {}).get("channels") or {}
+    task = log.spec.get("task") if isinstance(log.spec, Mapping) else None
+    spec_channels = task.get("channels") if isinstance(task, Mapping) else None
+    if not isinstance(spec_channels, Mapping):
+        spec_channels = {}
     own = []
     for column in columns:
         name = column.removesuffix("_pilot_output")
         if name == column or not name or not {f"{name}_command", f"{name}_error"} <= present:
             continue
         targets = [f"{name}_{e}_change" for e in EFFECTOR_NAMES] + [f"{name}_output"]
-        measured = (spec_channels.get(name) or {}).get("measured")
+        table = spec_channels.get(name)
+        measured = table.get("measured") if isinstance(table, Mapping) else None
         own.append(
             LoggedChannel(
                 name,
                 f"{name}_command",
-                measured if measured in present else None,
+                measured if isinstance(measured, str) and measured in present else None,
                 f"{name}_error",
                 column,
                 next((t for t in targets if t in present), None),

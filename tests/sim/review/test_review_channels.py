@@ -347,3 +347,18 @@ def test_a_multi_loop_localizer_log_has_a_group_per_loop(tmp_path):
     for tab in tabs:
         assert len(tab["children"]) == 4
         assert all(e in chunks for view in tab["children"] for e in view["query"]), tab["name"]
+
+
+@pytest.mark.parametrize("spec", [{}, {"task": []}, {"task": {"channels": {"roll": {"measured": 3}}}}])
+def test_the_channels_come_from_the_columns_whatever_the_spec_says(roll_log, spec):
+    """Without a usable ``spec.json`` the channels are still found; only the measured signal is unknown."""
+    import dataclasses
+
+    pitch, roll = logged_channels(dataclasses.replace(roll_log, spec=spec))
+    assert (pitch.name, roll.name, roll.measured, roll.target) == (
+        "pitch",
+        "roll",
+        None,
+        "roll_aileron_change",
+    )
+    assert pitch.measured == "tracked"  # the pitch channel's columns say it
