@@ -283,3 +283,13 @@ def test_the_origin_and_the_axis_at_their_ties():
     with pytest.raises(ConfigError):
         check_stable(plant([complex(-5e-9, 10.0), complex(-5e-9, -10.0)]))
     assert check_stable(plant([complex(-1.1e-8, 10.0), complex(-1.1e-8, -10.0)])).size == 0
+
+
+@pytest.mark.parametrize("integrators", [1, 2, 3, 4])
+def test_the_sign_of_a_multiple_integrator(integrators):
+    """K/s^m with K > 0 is nose-up for every m (its phase from -90 m deg), with K < 0 flipped."""
+    den = [1.0] + [0.0] * integrators
+    up, down = delayed_response(([2.0], den)), delayed_response(([-2.0], den))
+    assert not up.flipped and down.flipped
+    assert up.phase(0.5) == pytest.approx(-integrators * math.pi / 2, abs=1e-12)
+    assert down.phase(0.5) == pytest.approx(-integrators * math.pi / 2, abs=1e-12)
