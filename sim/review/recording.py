@@ -141,6 +141,26 @@ class LoggedChannel:
 
     Recovered from the columns alone (:func:`logged_channels`); the measured signal is the
     one the ``spec.json`` attachment names, if the log has its column.
+
+    Parameters
+    ----------
+    name : str
+        The channel's name (``pitch`` for the ``[pilot]`` loop).
+    command : str
+        Its command column (``NAME_command``; ``command`` for pitch).
+    measured : str or None
+        The column of the signal it measures (``tracked`` for pitch); None if not logged.
+    error : str
+        Its error column, command − measured.
+    pilot_output : str
+        Its pilot's output column.
+    target : str or None
+        The effector change (``NAME_<effector>_change``; ``elevator_cmd``, trim + change, for
+        pitch) or the output to another channel's command (``NAME_output``).
+    remnant : str or None
+        Its remnant column, if it has a remnant.
+    states : tuple of str
+        Its pilot and delay state columns, in index order.
     """
 
     name: str
@@ -149,8 +169,6 @@ class LoggedChannel:
     error: str
     pilot_output: str
     target: str | None
-    """The effector change (``NAME_<effector>_change``; ``elevator_cmd`` for pitch) or the
-    output to another channel's command (``NAME_output``)."""
     remnant: str | None
     states: tuple[str, ...]
 
