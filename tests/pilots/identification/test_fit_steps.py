@@ -224,3 +224,44 @@ def test_a_model_names_its_numeric_parameters_when_refusing_one_and_its_spec_has
     assert str(caught.value) == "--model must be a pilot kind name, got 3"
     spec = PilotModel.parse("P-1O-TD").spec({"Kp": 0.5, "T1": 0.3, "tau": 0.2})
     assert spec.delay.kind == "none" and dict(spec.params) == {"Kp": 0.5, "T1": 0.3}
+
+
+def test_with_every_candidate_equally_good_the_first_start_is_the_middle():
+    # no weight: every candidate costs 0, so they stay in draw order, and the gain is 1 (nothing
+    # to solve for); the first is the middle of the ranges
+    model = PilotModel.parse("P-1O-TD")
+    df = described(model.response(W, {"Kp": 0.7, "T1": 2.5, "tau": 0.55}))
+    starts = _starts(model, df, np.zeros(W.size), 3, 5)
+    np.testing.assert_allclose(starts[0], [1.0, middle("T1"), middle("tau")], rtol=1e-12)
+    assert not np.allclose(starts[1], starts[0])
+
+
+def test_every_candidate_start_is_ranked_by_its_weighted_square_error():
+    model = PilotModel.parse("P-1O-TD")
+    df = described(model.response(W, {"Kp": 0.7, "T1": 2.5, "tau": 0.55}))
+    weights = np.linspace(0.5, 2.0, W.size)
+    every = _starts(model, df, weights, SCREENED, 3)
+    costs = [
+        float(np.sum(weights**2 * np.abs(model.response(W, model.values(x)) - df.values) ** 2)) for x in every
+    ]
+    assert costs == sorted(costs)
+
+
+def test_the_standard_error_of_a_gain_alone_is_its_closed_form():
+    # H = Kp e^{-jωτ} with τ fixed: the weighted residuals are linear in Kp, J = [w cos ωτ; -w sin ωτ],
+    # JᵀJ = Σ w², so se(Kp) = sqrt(s²/Σ w²) with s² = max(2·cost/(2K - 1), 1/2); the variance
+    # given is a fifth of the noise's, so the residual variance is the larger
+    model = PilotModel.parse("P-TD", fixed={"tau": 0.2})
+    assert model.free == ("Kp",)
+    rng = np.random.default_rng(9)
+    h = (
+        0.5
+        * np.exp(-1j * W * 0.2)
+        * (1 + 0.05 * (rng.standard_normal(W.size) + 1j * rng.standard_normal(W.size)))
+    )
+    variance = (0.01 * np.abs(h)) ** 2
+    result = fit(described(h, variance), model)
+    w2 = 1 / (variance + (1e-3 * np.abs(h)) ** 2)
+    s2 = max(2 * result.cost / (2 * W.size - 1), 0.5)
+    assert s2 > 0.5
+    assert result.stderr["Kp"] == pytest.approx(np.sqrt(s2 / np.sum(w2)), rel=1e-9)
