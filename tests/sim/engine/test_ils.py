@@ -170,3 +170,39 @@ def test_no_localizer_no_localizer_values():
     out = geometry.measure(37.5, -122.2, 2000.0)
     assert math.isnan(out[2]) and math.isnan(out[3]) and math.isfinite(out[4])
     assert geometry.deviation(37.5, -122.2, 2000.0) == out[:2]
+
+
+def test_the_ils_metrics_read_the_decision_height_row_and_the_track():
+    from scenarios.geodesy import ecef_to_geodetic
+    from sim.engine.metrics import ils_metrics
+
+    # a straight track north-east (045 at the DH row: the frame's origin), descending through
+    # 1000 ft and the DH
+    frame = LocalFrame(37.6, -122.4, 0.0, 45.0)
+    n = 101
+    along = (np.arange(n) - 91) * 10.0  # row 91 is at 199 ft
+    lat, lon = np.transpose([ecef_to_geodetic(frame.to_ecef([a, 0.0, 0.0]))[:2] for a in along])
+    agl = np.linspace(1200.0, 100.0, n)  # 11 ft a row: the DH row is the first at or below 200
+    loc = np.linspace(2.0, -0.5, n)
+    gs = np.sin(np.arange(n))
+    signals = {"agl": agl, "loc_dots": loc, "gs_dots": gs, "lat": lat, "lon": lon, "phi": np.arange(n) * 0.1}
+    signals["psi"] = np.full(n, 45.0 + 7.0)  # nose 7 deg right of the track
+    m = ils_metrics(signals, 200.0)
+    i = int(np.argmax(agl <= 200.0))
+    assert agl[i] <= 200.0 < agl[i - 1] and i == 91
+    assert (m["localizer_dots_at_dh"], m["glideslope_dots_at_dh"], m["bank_deg_at_dh"]) == (
+        loc[i],
+        gs[i],
+        0.1 * i,
+    )
+    assert m["crab_deg_at_dh"] == pytest.approx(7.0, abs=1e-7)
+    below = agl <= 1000.0
+    assert m["localizer_dots_max_abs_below_1000ft"] == np.max(np.abs(loc[below]))
+    assert m["glideslope_dots_max_abs_below_1000ft"] == np.max(np.abs(gs[below]))
+    assert m["localizer_dots_final"] == loc[-1]
+    signals["psi"] = np.full(n, 45.0 - 5.0 + 360.0)  # 400 deg is 40: 5 deg left, wrapped
+    assert ils_metrics(signals, 200.0)["crab_deg_at_dh"] == pytest.approx(-5.0, abs=1e-7)
+    none = ils_metrics({**signals, "agl": agl + 2000.0}, 200.0)
+    assert none["localizer_dots_at_dh"] is None and none["crab_deg_at_dh"] is None
+    assert none["localizer_dots_max_abs_below_1000ft"] is None
+    assert ils_metrics(signals, None)["bank_deg_at_dh"] is None
