@@ -297,7 +297,7 @@ def test_the_web_viewer_draws_the_roll_channels_group(roll_log, tmp_path, rerun_
             )
             deadline = time.monotonic() + DRAW_LIMIT_S
             while True:
-                page.screenshot(path=str(png))
+                page.screenshot(path=str(png), timeout=DRAW_LIMIT_S * 1000)  # a busy machine draws slowly
                 drawn = _quadrant_pixels(png, wanted, colour_pixels)
                 if min(drawn.values()) > ENOUGH_PIXELS or time.monotonic() > deadline:
                     break
