@@ -285,9 +285,10 @@ def test_the_origin_and_the_axis_at_their_ties():
     assert check_stable(plant([complex(-1.1e-8, 10.0), complex(-1.1e-8, -10.0)])).size == 0
 
 
-@pytest.mark.parametrize("integrators", [1, 2, 3, 4])
+@pytest.mark.parametrize("integrators", [1, 2, 3, 4, 7])
 def test_the_sign_of_a_multiple_integrator(integrators):
-    """K/s^m with K > 0 is nose-up for every m (its phase from -90 m deg), with K < 0 flipped."""
+    """K/s^m with K > 0 is nose-up for every m (its phase -90 m deg, on that branch: m = 7 is
+    -630 deg, not -270), with K < 0 flipped."""
     den = [1.0] + [0.0] * integrators
     up, down = delayed_response(([2.0], den)), delayed_response(([-2.0], den))
     assert not up.flipped and down.flipped
