@@ -294,3 +294,11 @@ def test_the_sign_of_a_multiple_integrator(integrators):
     assert not up.flipped and down.flipped
     assert up.phase(0.5) == pytest.approx(-integrators * math.pi / 2, abs=1e-12)
     assert down.phase(0.5) == pytest.approx(-integrators * math.pi / 2, abs=1e-12)
+
+
+def test_a_zero_at_the_origin_is_no_right_half_plane_zero():
+    """s/((s + 1)(s + 2)) (a washout): nose-up, its phase from +90 deg; negated, flipped."""
+    den = [1.0, 3.0, 2.0]
+    g = delayed_response(([1.0, 0.0], den))
+    assert not g.flipped and delayed_response(([-1.0, 0.0], den)).flipped
+    assert g.phase(1e-4) == pytest.approx(math.pi / 2 - 1.5e-4, rel=1e-6)
