@@ -7,6 +7,9 @@ in the test, not the module's own numbers.
 from __future__ import annotations
 
 import math
+import re
+import warnings
+from fractions import Fraction
 
 import control
 import numpy as np
@@ -18,6 +21,7 @@ from pilots.order_bound import (
     bisect_passing_order,
     crossover_frequency,
     log_bound_error,
+    log_error_bound,
     smallest_passing_order,
 )
 from pilots.plant import StablePlant
@@ -181,3 +185,83 @@ def test_crossover_frequency_beyond_a_fast_zero(delta):
     u = np.roots([q, 5 * q - 1, 4 * q - 1e4]).real.max()
     got = crossover_frequency(StablePlant([1.0, 100.0], [1.0, 3.0, 2.0]), delta)
     assert got == pytest.approx(math.sqrt(u), rel=1e-10)
+
+
+# -- the phase argument's skip (module docstring of pilots.order), at its edges ----------------
+def test_signed_is_never_skipped_by_the_phase_argument():
+    # signed maxima pass a large negative error, so no order is ruled out (mme skips 1..30 here)
+    result = minimum_order(*PAPER, 10.0, 0.002, "signed", max_order=2)
+    assert result.orders == (1, 2) and result.note is None
+
+
+@pytest.mark.parametrize("criterion, factor", [("mme", 2.0), ("abs", math.sqrt(2.0))])
+def test_the_skip_note_gives_the_band_and_the_proven_error(criterion, factor):
+    # τ = 10, W = 10: Ω_n = (n+1)π/τ <= W for n <= 30; |G0| falls, so its minimum on [0, Ω_30]
+    # is |G0(Ω_30)| = 10/sqrt(1 + (0.4 Ω_30)²); the proven error is factor × that
+    omega = 31 * math.pi / 10.0
+    bound = factor * 10 / math.hypot(1, 0.4 * omega)
+    result = minimum_order(*PAPER, 10.0, 0.002, criterion, max_order=31)
+    assert result.orders == (31,)
+    assert result.note == (
+        f"orders 1..30 fail: P_n lags the delay by π below ω = (n+1)π/tau <= {omega:.6g} rad/s, "
+        f"where the error is >= {bound:.6g} > delta"
+    )
+
+
+def test_orders_ruled_out_at_the_band_edge_tie():
+    # τ = π, W = 31: Ω_30 = 31π/π = 31 = W exactly, and "Ω_n <= W" rules order 30 out too
+    assert 31 * math.pi / math.pi == 31.0
+    result = minimum_order(*PAPER, math.pi, 0.002, "mme", w_max=31.0, max_order=31)
+    assert result.orders[0] == 31 and result.note.startswith("orders 1..30 fail")
+
+
+def test_the_skip_keeps_its_slack_of_1e_9():
+    # δ = 2|G0(Ω_30)| (τ = 10, W = 10): order 30's proven error equals δ, within the 1e-9 slack,
+    # so it is evaluated, not skipped; at 3/4 of it, order 30 provably fails
+    omega = 31 * math.pi / 10.0
+    tie = 2 * 10 / math.hypot(1, 0.4 * omega)
+    at_tie = minimum_order(*PAPER, 10.0, tie, "mme", max_order=30)
+    assert at_tie.orders[0] == 30 and at_tie.note.startswith("orders 1..29 fail")
+    below = minimum_order(*PAPER, 10.0, 0.75 * tie, "mme", max_order=31)
+    assert below.orders[0] == 31 and below.note.startswith("orders 1..30 fail")
+
+
+def test_only_order_1_ruled_out():
+    # τ = 0.7, W = 10: Ω_1 = 2π/0.7 = 8.98 <= 10 < Ω_2 = 13.5, and 2|G0(Ω_1)| = 5.4 > δ
+    result = minimum_order(*PAPER, 0.7, 0.002, "mme", max_order=2)
+    assert result.orders == (2,) and result.note.startswith("orders 1..1 fail")
+
+
+def test_every_order_ruled_out_evaluates_none():
+    result = minimum_order(*PAPER, 10.0, 0.002, "mme", max_order=20)
+    assert result.order is None and result.orders == () and result.note.startswith("orders 1..20 fail")
+
+
+def test_the_fine_grids_ripple_limit_at_its_tie():
+    # 40 points per ripple period 2π/τ on at most 2**18 + 1 points: τ·W up to 2π·2**18/40 rad
+    span = 2 * math.pi * 2**18 / 40
+    with pytest.raises(
+        ConfigError,
+        match=rf"^tau × w_max = {span * (1 + 1e-6):.6g} rad is more than .*\({span:.6g} rad: 40 points per ripple period 2π/tau, at most 262145 points\)",
+    ):
+        minimum_order(*PAPER, 10.0, 0.002, "signed", w_max=span * (1 + 1e-6) / 10.0, max_order=1)
+    result = minimum_order(*PAPER, 10.0, 1e6, "signed", w_max=span / 10.0 * (1 - 1e-12), max_order=1)
+    assert result.order == 1  # just inside: accepted (δ = 1e6: order 1 meets it)
+
+
+@pytest.mark.parametrize("order", [0, -3, True, 2.5, "3", None])
+def test_the_bound_order_check_refuses_by_name(order):
+    with pytest.raises(ConfigError, match=rf"^order must be an integer >= 1, got {re.escape(repr(order))}$"):
+        log_error_bound(1.0, TAU, order)
+
+
+def test_log_error_bound_names_tau_takes_any_real_frequency_and_does_not_warn():
+    with pytest.raises(ConfigError, match=r"^tau must be a number in \[0.0001, 10\] s, got 0.0$"):
+        log_error_bound(1.0, 0.0, 3)
+    exact = math.log(2) + 7 * math.log(math.e * 0.5 * TAU / 12)
+    assert float(log_error_bound(Fraction(1, 2), TAU, 3)) == pytest.approx(exact, rel=1e-14)
+    assert log_error_bound([Fraction(1, 2), 2], TAU, 3).dtype == np.float64
+    assert float(log_error_bound(np.int64(10**6), TAU, 3)) == pytest.approx(math.log(2), rel=1e-15)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert float(log_error_bound(0.0, TAU, 3)) == -math.inf
