@@ -99,3 +99,41 @@ def test_no_lead_lag_reaches_the_bandwidth():
     assert r["note"] == (
         "no lead-lag pilot with delay 0.35 s reaches 2.5 rad/s with a stable closed loop and droop >= -3 dB"
     )
+
+
+def pade(n, tau, s):
+    """The [n/n] Padé form of e^{-sτ}: Σ c_k (-sτ)^k / Σ c_k (sτ)^k, c_k = (2n - k)! n!/(k!(n - k)!)."""
+    c = [
+        math.factorial(2 * n - k) * math.factorial(n) / (math.factorial(k) * math.factorial(n - k))
+        for k in range(n + 1)
+    ]
+    return sum(ck * (-s * tau) ** k for k, ck in enumerate(c)) / sum(
+        ck * (s * tau) ** k for k, ck in enumerate(c)
+    )
+
+
+@pytest.mark.parametrize("order", [1, 3])
+def test_with_pade_delays_the_pilot_meets_its_definition(order):
+    """With Padé-n standing in for the delays, the pilot's delay is Padé-n too: K_p, the
+    droop and the resonance of the loop with both [n/n] forms written out."""
+    tau, w_bw = 0.08, 3.5
+    r = neal_smith(delayed_response((NUM, DEN), tau, order))
+    phi = math.radians(r["pilot_compensation_deg"])
+    q = math.sqrt((1 + math.sin(phi)) / (1 - math.sin(phi)))
+    t1, t2 = q / w_bw, 1 / (q * w_bw)
+
+    def open_loop(w):
+        s = 1j * np.asarray(w, dtype=float)
+        plant = np.polyval(NUM, s) / np.polyval(DEN, s) * pade(order, tau, s)
+        return plant * pade(order, 0.3, s) * (t1 * s + 1) / (t2 * s + 1)
+
+    g = complex(open_loop(w_bw))
+    kp = -g.real / abs(g) ** 2
+    assert r["Kp"] == pytest.approx(kp, rel=1e-9)
+
+    def db(w):
+        L = kp * open_loop(w)
+        return 20 * np.log10(np.abs(L / (1 + L)))
+
+    assert r["resonance_db"] == pytest.approx(extreme(db, 0.1, 10 * w_bw, 1), abs=1e-7)
+    assert r["droop_db"] == pytest.approx(extreme(db, 0.1, w_bw, -1), abs=1e-7)
