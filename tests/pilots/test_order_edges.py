@@ -265,3 +265,16 @@ def test_log_error_bound_names_tau_takes_any_real_frequency_and_does_not_warn():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert float(log_error_bound(0.0, TAU, 3)) == -math.inf
+
+
+def test_crossover_frequency_below_the_grid():
+    # |1/(s+1)| = 1/sqrt(1+ω²) = δ/2 at ω = sqrt((2/δ)² − 1): for δ/2 = 1 − ε the crossing
+    # sqrt(2ε − ε²)/(1 − ε) ≈ 4.5e-7 rad/s is below the log grid's start (1e-6 × the pole);
+    # the grid's point at ω = 0 brackets it (computed |G0| carries ~1e-16 of rounding: 1e-3 here)
+    eps = 1e-13
+    delta = 2 * (1 - eps)
+    e = 1 - delta / 2  # the ε that δ holds exactly
+    expected = math.sqrt(2 * e - e * e) / (1 - e)
+    assert expected < 1e-6
+    got = crossover_frequency(StablePlant([1.0], [1.0, 1.0]), delta)
+    assert got == pytest.approx(expected, rel=1e-2)
