@@ -240,3 +240,13 @@ def test_a_signal_of_energy_1e_300_is_constant_and_one_just_above_it_alternates(
     with pytest.raises(ConfigError, match=r"^no forcing lines: the forcing signal is constant$"):
         signal_period(x)
     assert signal_period(x * (1 + 1e-6)) == 2
+
+
+def test_a_step_longer_by_exactly_a_thousandth_is_uniform_enough():
+    # steps of 125 s, one of them 125.125 s: 1e-3 of a step, exactly (0.125 is a binary fraction)
+    t = 125.0 * np.arange(8)
+    t[4:] += 0.125
+    assert Record(t, t, t).dt == 125.0
+    t[4:] += 2.0**-20
+    with pytest.raises(ConfigError, match="equal steps"):
+        Record(t, t, t)
