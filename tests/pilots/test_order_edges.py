@@ -278,3 +278,15 @@ def test_crossover_frequency_below_the_grid():
     assert expected < 1e-6
     got = crossover_frequency(StablePlant([1.0], [1.0, 1.0]), delta)
     assert got == pytest.approx(expected, rel=1e-2)
+
+
+def test_crossover_frequency_below_the_grid_of_complex_poles():
+    # the same below the grid for 1/(s² + 1.6 s + 1) (poles -0.8 ± 0.6j: no pole puts ω = 0 in
+    # the grid): |G0|⁻² = 1 + 0.56 ω² + ω⁴ = (2/δ)², a quadratic in u = ω² (no cancellation)
+    delta = 2 * (1 - 1e-13)
+    e = 1 - delta / 2
+    c = (2 * e - e * e) / (1 - e) ** 2  # (2/δ)² − 1
+    expected = math.sqrt(2 * c / (0.56 + math.sqrt(0.56**2 + 4 * c)))
+    assert expected < 1e-6
+    got = crossover_frequency(StablePlant([1.0], [1.0, 1.6, 1.0]), delta)
+    assert got == pytest.approx(expected, rel=1e-2)
