@@ -75,3 +75,17 @@ def test_bad_input_raises_scipys_error(num, den, message):
         tf2ss(num, den)
     with pytest.raises(ValueError, match=message):
         scipy.signal.tf2ss(num, den)
+
+
+@pytest.mark.parametrize("lead, dropped", [(1e-14, True), (-1e-14, True), (np.nextafter(1e-14, 1.0), False)])
+def test_the_leading_numerator_threshold_at_its_tie(lead, dropped):
+    # "magnitude <= 1e-14 after normalising": 1e-14 itself is dropped (as scipy's allclose does)
+    num, den = [2 * lead, 1.0, 2.0], [2.0, 3.0, 2.0]  # num[0]/den[0] == lead exactly
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ours = tf2ss(num, den)
+        theirs = scipy.signal.tf2ss(num, den)
+    ours_warned = [w for w in caught if issubclass(w.category, BadCoefficients)]
+    assert bool(ours_warned) is dropped
+    assert all(a.tobytes() == b.tobytes() for a, b in zip(ours, theirs, strict=True))
+    assert ours[3].tolist() == [[0.0 if dropped else lead]]  # dropped: no feedthrough
