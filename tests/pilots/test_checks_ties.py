@@ -108,3 +108,12 @@ def test_real_numbers_and_what_is_not_one():
     )
     assert describe_huge(10**400) == "an integer of about 401 digits"
     assert describe_huge(-(2**1024)) == "an integer of about 309 digits"  # 2**1024 has 309 digits
+
+
+def test_a_property_error_shows_its_message_without_quotes():
+    from pilots.errors import PitlError, PropertyError
+
+    err = PropertyError("the model has no property 'a/b'")
+    assert str(err) == "the model has no property 'a/b'"  # a KeyError would show repr()
+    assert str(PropertyError()) == ""
+    assert isinstance(err, KeyError) and isinstance(err, PitlError)
