@@ -91,8 +91,8 @@ def test_command_help_builds_only_its_parser(tmp_path, command):
     modules = modules_of(tmp_path, command, "--help")
     assert loaded(modules, NO_ENGINE) == []
     others = {module.lstrip(".") for name, (module, _) in COMMANDS.items() if name != command}
-    # run --help shares fly's --live flags (run_cmd imports fly_cmd)
-    assert sorted(m for m in modules if m.removeprefix("sim.cli.") in others - {"fly_cmd"}) == []
+    # run and fly share their --live flags through sim.cli.flying, not through each other
+    assert sorted(m for m in modules if m.removeprefix("sim.cli.") in others) == []
 
 
 @pytest.mark.jsbsim

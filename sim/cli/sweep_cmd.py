@@ -4,10 +4,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import importlib
 import os
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -184,34 +182,25 @@ def _settings(
     }
 
 
-def _import_in_background(module: str) -> threading.Thread:
-    """Import ``module`` on a daemon thread (the parent mostly waits on its workers meanwhile).
-
-    A failure is left for the import in the foreground to raise again; join the thread before.
-    """
-
-    def load() -> None:
-        with contextlib.suppress(Exception):
-            importlib.import_module(module)
-
-    thread = threading.Thread(target=load, name=f"pitl-import-{module}", daemon=True)
-    thread.start()
-    return thread
-
-
 def handle(args: argparse.Namespace) -> int:
+    from sim.side_process import figure_process
+
     with contextlib.ExitStack() as stack:
+        # two figure processes, forked before any worker or thread starts: they import matplotlib
+        # while the runs fly, then draw the heatmap and the deviation plot side by side
+        figures = (stack.enter_context(figure_process()), stack.enter_context(figure_process()))
         early = None
         if not (
             args.scheduler or args.dask_local is not None
         ):  # local workers start while the grid is checked
             early = _pool(args)
             stack.callback(early.close)
-        return _sweep(args, stack, early)
+        return _sweep(args, stack, early, figures)
 
 
-def _sweep(args: argparse.Namespace, stack: contextlib.ExitStack, pool) -> int:
-    """The sweep of ``handle``; ``pool`` already started (local workers) or None (made here)."""
+def _sweep(args: argparse.Namespace, stack: contextlib.ExitStack, pool, figures) -> int:
+    """The sweep of ``handle``; ``pool`` already started (local workers) or None (made here);
+    ``figures``: the two side processes that draw the plots."""
     _apply_sweep_file(args)
     orders, taus = args.orders, args.taus
     grid = usage_checked(parse_grid, args.grid)
@@ -223,7 +212,6 @@ def _sweep(args: argparse.Namespace, stack: contextlib.ExitStack, pool) -> int:
     )
     out = writable_dir(args.out)
     settings = _settings(args, orders, taus, grid)
-    plotting = _import_in_background("sim.figures")  # matplotlib loads while the runs fly
     with contextlib.ExitStack() as locked:
         usage_checked(locked.enter_context, locked_folder(out))  # refused at once if in use
         finished = usage_checked(check_folder, out, points, resume=args.resume, settings=settings)
@@ -251,10 +239,11 @@ def _sweep(args: argparse.Namespace, stack: contextlib.ExitStack, pool) -> int:
         from sim.studies.sweep_prediction import SweepPredictor
 
         predict = SweepPredictor(out / "runs")
+    drawn = [figures[0].submit(plot_heatmap, rows, out / "heatmap.png")]
+    drawn.append(figures[1].submit(plot_deviation, rows, out / "deviation.png"))
     write_min_order(rows, out / "min_order.csv", tolerances, predict)
-    plotting.join()
-    plot_heatmap(rows, out / "heatmap.png")
-    plot_deviation(rows, out / "deviation.png")
+    for job in drawn:
+        job.result()
     failed = [r for r in rows if r["status"] != "completed"]
     print(f"sweep: {len(rows)} runs ({len(failed)} not completed) -> {out / 'summary.csv'}")
     for r in failed[:10]:
