@@ -56,6 +56,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="also sweep a scenario key, e.g. pilot.params.Kp=0.04,0.08 or "
         "=0.02:0.1:0.02 (start:stop:step, stop included; repeatable)",
     )
+    p.add_argument(
+        "--channel",
+        metavar="NAME",
+        help="the channel whose delay takes --orders and --taus (pitch, glide_path or a "
+        "[task.channels.NAME] table's name; default: the [pilot] loop, pitch); the others keep "
+        "the scenario's delays",
+    )
     add_override_argument(p, help="fixed scenario override, e.g. pilot.params.Kp=0.05 (repeatable)")
     p.add_argument("--duration", type=float, help="run length in s")
     add_list_argument(
@@ -143,6 +150,8 @@ def _apply_sweep_file(args: argparse.Namespace) -> None:
                 setattr(args, name, settings[name])
         if args.duration is None and "duration" in settings:
             args.duration = settings["duration"]
+        if args.channel is None and "channel" in settings:
+            args.channel = settings["channel"]
         if args.tolerances is None and "tolerances" in settings:
             args.tolerances = _file_tolerances(sweep_file, settings["tolerances"])
         args.set = settings.get("set", []) + args.set
@@ -172,7 +181,7 @@ def _settings(
 ) -> dict:
     """What identifies this sweep in ``sweep.json`` (a scenario file by its absolute path)."""
     scenario = Path(args.scenario)
-    return {
+    settings = {
         "scenario": str(scenario.resolve()) if scenario.is_file() else args.scenario,
         "orders": orders,
         "taus": taus,
@@ -180,6 +189,9 @@ def _settings(
         "set": list(args.set),
         "duration": args.duration,
     }
+    if args.channel is not None:  # a sweep without --channel records what it always did
+        settings["channel"] = args.channel
+    return settings
 
 
 def handle(args: argparse.Namespace) -> int:
@@ -208,7 +220,14 @@ def _sweep(args: argparse.Namespace, stack: contextlib.ExitStack, pool, figures)
     if args.duration is not None and not args.duration > 0:
         raise UsageError(f"--duration must be > 0 s, got {args.duration:g}")
     points = usage_checked(
-        build_points, args.scenario, orders, taus, grid, overrides=args.set, duration=args.duration
+        build_points,
+        args.scenario,
+        orders,
+        taus,
+        grid,
+        overrides=args.set,
+        duration=args.duration,
+        channel=args.channel,
     )
     out = writable_dir(args.out)
     settings = _settings(args, orders, taus, grid)

@@ -4,6 +4,7 @@ Example::
 
     [sweep]
     scenario = "pitch_step"          # shipped name, or a path relative to this file
+    channel = "pitch"                # the channel swept (--channel); optional
     orders = "1-8"                   # or [1, 2, 4]
     taus = "0.1:0.4:0.1"             # or [0.2, 0.3]
     duration_s = 10.0
@@ -39,6 +40,7 @@ T = TypeVar("T")
 _NUMBERS_OR_TEXT = Field((str, list), None)
 SWEEP_SCHEMA = {
     "scenario": string(None),
+    "channel": string(None),
     "orders": _NUMBERS_OR_TEXT,
     "taus": _NUMBERS_OR_TEXT,
     "duration_s": number(None),
@@ -105,7 +107,7 @@ def load_sweep_file(path: str | Path) -> dict[str, Any] | None:
     Returns
     -------
     dict or None
-        ``scenario``, ``orders`` (list of int), ``taus`` (list of float), ``grid``
+        ``scenario``, ``channel``, ``orders`` (list of int), ``taus`` (list of float), ``grid``
         (``key=v1,v2`` strings), ``set``, ``duration``, ``tolerances`` (comma string);
         absent keys omitted.
 
@@ -127,6 +129,8 @@ def load_sweep_file(path: str | Path) -> dict[str, Any] | None:
         raise ConfigError(f"{source}: 'sweep' must be a table ([sweep]), got {shown(data['sweep'])}")
     table = validate(data, SCHEMA, source)["sweep"]
     out: dict[str, Any] = {}
+    if "channel" in table:
+        out["channel"] = table["channel"]
     if "scenario" in table:
         local = path.parent / table["scenario"]
         out["scenario"] = str(local) if local.is_file() else table["scenario"]

@@ -17,6 +17,11 @@ from pilots import MAX_PADE_ORDER, DelaySpec
 from pilots.errors import ConfigError
 from sim.engine.spec import RunSpec
 
+PITCH = "pitch"
+"""The channel a sweep without ``--channel`` sweeps: the ``[pilot]`` loop (``pilot.delay``)."""
+GLIDE_PATH = "glide_path"
+"""A glide-path task's outer loop (``task.outer_pilot.delay``)."""
+
 MAX_POINTS = 100_000
 """Most runs one sweep may have; every range and the grid's product is counted against it
 before anything is expanded."""
@@ -243,6 +248,9 @@ class SweepPoint:
     tau: float
     grid: Mapping[str, str] = field(default_factory=dict)
     baseline_id: str | None = None
+    channel: str | None = None
+    """The channel whose delay is swept (``--channel``); None: the pitch channel, and the
+    summary has no ``channel`` column (the sweep is today's)."""
 
     @functools.cached_property
     def run_id(self) -> str:
@@ -264,6 +272,7 @@ def build_points(
     overrides: Sequence[str] = (),
     duration: float | None = None,
     method: str | None = None,
+    channel: str | None = None,
 ) -> list[SweepPoint]:
     """Expand the grid: per (grid values, τ) one exact baseline, then one run per order.
 
@@ -284,13 +293,16 @@ def build_points(
     method : str, optional
         The delays' discretisation method, baselines' and Padé runs' alike (default: the
         scenario's).
+    channel : str, optional
+        The channel whose delay takes the orders and τ (:func:`channel_names`); the others
+        keep their scenario's delays. None: the pitch channel (``pilot.delay``).
 
     Raises
     ------
     ValueError
         Bad scenario/override values (from :meth:`RunSpec.from_scenario`).
     ConfigError
-        More than ``MAX_POINTS`` runs (counted before anything is expanded), or two grid
+        An unknown ``channel`` (the message names the scenario's channels), more than ``MAX_POINTS`` runs (counted before anything is expanded), or two grid
         points that are the same run (``--grid k=0,0.0``: one run would be flown twice, by
         two workers writing one log).
     """
@@ -305,11 +317,16 @@ def build_points(
         values = dict(zip(keys, combo, strict=True))
         extra = list(overrides) + [f"{k}={v}" for k, v in values.items()]
         base = RunSpec.from_scenario(scenario, extra, duration=duration)
-        dmethod = method or base.delay.method
         config = base.to_dict()
+        path = delay_path(config, channel)
+        dmethod = method or _table(config, path)["delay"]["method"]
         for tau in taus:
             baseline = SweepPoint(
-                _with_delay(config, DelaySpec("exact", tau, None, dmethod)), None, tau, values
+                _with_delay(config, DelaySpec("exact", tau, None, dmethod), path),
+                None,
+                tau,
+                values,
+                channel=channel,
             )
             first = baselines.setdefault(baseline.run_id, baseline)
             if first is not baseline:
@@ -318,8 +335,8 @@ def build_points(
                 )
             points.append(baseline)
             for order in orders:
-                spec = _with_delay(config, DelaySpec("pade", tau, order, dmethod))
-                points.append(SweepPoint(spec, order, tau, values, baseline.run_id))
+                spec = _with_delay(config, DelaySpec("pade", tau, order, dmethod), path)
+                points.append(SweepPoint(spec, order, tau, values, baseline.run_id, channel))
     return points
 
 
@@ -329,9 +346,65 @@ def _point_text(point: SweepPoint) -> str:
     return f"{values} --taus {point.tau:g}".strip()
 
 
-def _with_delay(config: Mapping[str, Any], delay: DelaySpec) -> RunSpec:
-    """``RunSpec(config).with_delay(delay)`` without its deep copy: the specs of one sweep
-    share every table but ``pilot`` and ``pilot.delay`` (nothing changes a spec's config)."""
-    pilot = config["pilot"]
+def channel_names(config: Mapping[str, Any]) -> list[str]:
+    """The channels of a run whose delay a sweep can take: ``glide_path`` (a glide-path task's
+    outer loop), ``pitch`` (the ``[pilot]`` loop), then each ``[task.channels.NAME]``.
+
+    Parameters
+    ----------
+    config : Mapping
+        A RunSpec's configuration.
+    """
+    task = config["task"]
+    names = [GLIDE_PATH] if task["type"] == "glide_path" else []
+    return [*names, PITCH, *(task.get("channels") or {})]
+
+
+def delay_path(config: Mapping[str, Any], channel: str | None) -> tuple[str, ...]:
+    """The keys of the table holding ``channel``'s ``delay`` table in ``config``.
+
+    Parameters
+    ----------
+    config : Mapping
+        A RunSpec's configuration.
+    channel : str or None
+        A name of :func:`channel_names`; None is ``pitch``.
+
+    Returns
+    -------
+    tuple of str
+        ``("pilot",)``, ``("task", "outer_pilot")`` or ``("task", "channels", NAME)``.
+
+    Raises
+    ------
+    ConfigError
+        ``channel`` is none of the run's channels (the message names them).
+    """
+    if channel is None or channel == PITCH:
+        return ("pilot",)
+    names = channel_names(config)
+    if channel not in names:
+        raise ConfigError(
+            f"--channel: {config['name']!r} has no channel {channel!r}; its channels are {', '.join(names)}"
+        )
+    return ("task", "outer_pilot") if channel == GLIDE_PATH else ("task", "channels", channel)
+
+
+def _table(config: Mapping[str, Any], path: Sequence[str]) -> Mapping[str, Any]:
+    for key in path:
+        config = config[key]
+    return config
+
+
+def _with_delay(config: Mapping[str, Any], delay: DelaySpec, path: Sequence[str] = ("pilot",)) -> RunSpec:
+    """``RunSpec(config).with_delay(delay)`` without its deep copy, on the delay table under
+    ``path`` (:func:`delay_path`): the specs of one sweep share every table but those on the
+    path and the delay (nothing changes a spec's config)."""
     fields = {"kind": delay.kind, "order": delay.order, "tau": delay.tau, "method": delay.method}
-    return RunSpec({**config, "pilot": {**pilot, "delay": {**pilot["delay"], **fields}}})
+
+    def put(table: Mapping[str, Any], keys: Sequence[str]) -> dict[str, Any]:
+        if not keys:
+            return {**table, "delay": {**table["delay"], **fields}}
+        return {**table, keys[0]: put(table[keys[0]], keys[1:])}
+
+    return RunSpec(put(config, path))

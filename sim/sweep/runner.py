@@ -81,6 +81,8 @@ def _row(point: SweepPoint, result: dict) -> dict:
         "baseline_id": point.baseline_id or "",
         **point.grid,
     }
+    if point.channel is not None:
+        row["channel"] = point.channel
     row.update({k: v for k, v in result.items() if k != "run_id"})
     if isinstance(row.get("elapsed_s"), float):
         row["elapsed_s"] = f"{row['elapsed_s']:.4f}"
@@ -311,8 +313,7 @@ def check_folder(
         raise SweepError(f"--out {out}: {path.name} exists; add --resume or use another --out")
     _check_manifest(out, wanted, resume)
     old_header, old_rows = read_rows(path)
-    grid_keys = list(points[0].grid) if points else []
-    if old_header is not None and old_header != columns(grid_keys):
+    if old_header is not None and old_header != _header(points):
         raise SweepError(f"--resume: {path} was written by a sweep with other grid keys; use another --out")
     known = {p.run_id for p in points}
     strangers = [r["run_id"] for r in old_rows if r["run_id"] not in known]
@@ -322,6 +323,12 @@ def check_folder(
             f"(e.g. {strangers[0]}); use another --out"
         )
     return old_rows
+
+
+def _header(points: Sequence[SweepPoint]) -> list[str]:
+    """``summary.csv``'s columns for ``points``: a ``channel`` column when ``--channel`` was given."""
+    first = points[0] if points else None
+    return columns(list(first.grid) if first else [], channel=first is not None and first.channel is not None)
 
 
 TARGET_BATCH_S = 1.0
@@ -375,16 +382,17 @@ def store_log(runs_dir: Path, run_id: str, data: bytes) -> Path:
     return path
 
 
-def _stored_baseline(runs_dir: Path, row: Mapping[str, str]) -> tuple[dict | None, str]:
+def _stored_baseline(runs_dir: Path, row: Mapping[str, str], point: SweepPoint) -> tuple[dict | None, str]:
     """Signals of a baseline finished before a resume, read back from its log, or why not."""
     from sim.logs.run_log import load_run
-    from sim.sweep.worker import baseline_signals
+    from sim.sweep.worker import baseline_signals, deviation_columns
 
     path = runs_dir / f"{row['run_id']}.mcap"
     if not path.exists():
         return None, f"baseline {row['run_id']} {row['status']} ({row['reason']}), no log"
     try:
-        return baseline_signals(load_run(path).signals), ""
+        columns = deviation_columns(point.spec.config, point.channel)
+        return baseline_signals(load_run(path).signals, columns), ""
     except Exception as exc:  # a damaged log is a note on its Padé runs, not a stop
         return None, f"baseline log {path.name} unreadable ({type(exc).__name__})"
 
@@ -433,13 +441,16 @@ def _run_locked(
     progress_every_s: float,
     settings: Mapping[str, Any] | None,
 ) -> list[dict]:
-    from sim.sweep.worker import make_task
+    from sim.sweep.worker import deviation_columns, make_task
 
     write_manifest(out, manifest(points, settings))
     runs_dir = out / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
     path = out / "summary.csv"
-    header = columns(list(points[0].grid) if points else [])
+    header = _header(points)
+    deviation_of = (
+        deviation_columns(points[0].spec.config, points[0].channel) if points else deviation_columns({}, None)
+    )
     by_id = {p.run_id: p for p in points}
     finished = {r["run_id"]: r for r in old_rows}
     todo = [p for p in points if p.run_id not in finished]
@@ -448,7 +459,7 @@ def _run_locked(
     baselines = _Baselines(todo)
     for p in points:
         if p.is_baseline and p.run_id in finished and baselines.wanted(p.run_id):
-            baselines.keep(p.run_id, *_stored_baseline(runs_dir, finished[p.run_id]))
+            baselines.keep(p.run_id, *_stored_baseline(runs_dir, finished[p.run_id], p))
     todo_ids = {p.run_id for p in todo}
     # baselines first: a Padé run is ready once its baseline's row is in
     ready = [p for p in todo if p.is_baseline or p.baseline_id not in todo_ids]
@@ -474,6 +485,7 @@ def _run_locked(
             is_baseline=p.is_baseline,
             baseline=signals,
             baseline_note=note,
+            deviation_of=deviation_of,
         )
 
     def report() -> None:

@@ -29,7 +29,11 @@ TAIL_COLUMNS = [
 ]
 
 
-def columns(grid_keys: Sequence[str]) -> list[str]:
+CHANNEL_COLUMN = "channel"
+"""The swept channel's name: a column of the sweeps given ``--channel`` (after ``tau``)."""
+
+
+def columns(grid_keys: Sequence[str], *, channel: bool = False) -> list[str]:
     """Header: run id and delay, the grid keys, then status, deviation, log and metrics.
 
     Parameters
@@ -37,8 +41,11 @@ def columns(grid_keys: Sequence[str]) -> list[str]:
     grid_keys : sequence of str
         The sweep's ``--grid`` keys, in order (placed between :data:`BASE_COLUMNS` and
         :data:`TAIL_COLUMNS`).
+    channel : bool, optional
+        Add :data:`CHANNEL_COLUMN` after :data:`BASE_COLUMNS` (a sweep given ``--channel``;
+        without it the header is the one sweeps had before channels).
     """
-    return BASE_COLUMNS + list(grid_keys) + TAIL_COLUMNS
+    return BASE_COLUMNS + ([CHANNEL_COLUMN] if channel else []) + list(grid_keys) + TAIL_COLUMNS
 
 
 class DuplicateRowWarning(PitlWarning):

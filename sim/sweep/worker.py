@@ -32,6 +32,8 @@ class SweepTask(TypedDict):
     """A Padé run's baseline signals (:data:`BASELINE_SIGNALS`), None if there are none."""
     baseline_note: str
     """Why a Padé run has no baseline signals ("" otherwise)."""
+    deviation_of: tuple[str, str]
+    """The logged columns the deviation compares (:func:`deviation_columns`)."""
 
 
 Row = dict[str, Any]
@@ -41,6 +43,36 @@ deviations; ``baseline_signals`` (a baseline) and ``log_bytes`` (no ``runs_dir``
 DEVIATION_KEYS = ("max_abs_dtheta_deg", "rms_dtheta_deg", "max_abs_delevator")
 BASELINE_SIGNALS = ("time", "theta", "elevator_cmd")
 """What :func:`sim.engine.metrics.deviation` reads of the baseline."""
+PITCH_COLUMNS = ("theta", "elevator_cmd")
+"""The pitch channel's measured signal and effector command: a sweep's deviation by default."""
+
+
+def deviation_columns(config: Mapping[str, Any], channel: str | None) -> tuple[str, str]:
+    """The logged columns whose deviation from the baseline a channel sweep reports.
+
+    The swept channel's measured signal and what it drives, in the roles of θ and δe in
+    :func:`sim.engine.metrics.deviation` (so that one formula serves every channel):
+    ``theta`` and ``elevator_cmd`` for ``pitch`` (or None); ``gs_dev_ft`` and ``command``
+    (the pitch command it outputs) for ``glide_path``; for a ``[task.channels.NAME]``
+    channel its ``measured`` signal (``phi`` for a roll channel) and its effector change
+    ``NAME_<effector>_change`` or, for an outer loop, its output ``NAME_output``.
+
+    Parameters
+    ----------
+    config : Mapping
+        The run's configuration (``RunSpec.to_dict()``).
+    channel : str or None
+        The swept channel (:func:`sim.sweep.grid.channel_names`).
+    """
+    from sim.sweep.grid import GLIDE_PATH, PITCH
+
+    if channel is None or channel == PITCH:
+        return PITCH_COLUMNS
+    if channel == GLIDE_PATH:
+        return ("gs_dev_ft", "command")
+    table = config["task"]["channels"][channel]
+    effector = table.get("effector")
+    return (table["measured"], f"{channel}_{effector}_change" if effector else f"{channel}_output")
 
 
 class Signals:
@@ -56,13 +88,17 @@ class Signals:
         self.signals = dict(signals)
 
 
-def baseline_signals(signals: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """The arrays of a baseline run that its Padé runs' deviations need.
+def baseline_signals(
+    signals: Mapping[str, np.ndarray], columns: tuple[str, str] = PITCH_COLUMNS
+) -> dict[str, np.ndarray]:
+    """The arrays of a run that a deviation reads, under :data:`BASELINE_SIGNALS`' names.
 
     Parameters
     ----------
     signals : Mapping of str to ndarray
-        A run's signals, holding at least :data:`BASELINE_SIGNALS`.
+        A run's signals, holding ``time`` and ``columns``.
+    columns : tuple of str, optional
+        The columns standing for ``theta`` and ``elevator_cmd`` (:func:`deviation_columns`).
 
     Returns
     -------
@@ -74,7 +110,8 @@ def baseline_signals(signals: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]
     KeyError
         One of them is missing.
     """
-    return {k: np.asarray(signals[k]) for k in BASELINE_SIGNALS}
+    names = dict(zip(BASELINE_SIGNALS, ("time", *columns), strict=True))
+    return {k: np.asarray(signals[names[k]]) for k in BASELINE_SIGNALS}
 
 
 def make_task(
@@ -85,6 +122,7 @@ def make_task(
     is_baseline: bool,
     baseline: dict[str, np.ndarray] | None = None,
     baseline_note: str = "",
+    deviation_of: tuple[str, str] = PITCH_COLUMNS,
 ) -> SweepTask:
     """A :class:`SweepTask` (every key given).
 
@@ -104,6 +142,8 @@ def make_task(
         computed.
     baseline_note : str, optional
         Why a Padé run has no baseline signals, added to its row's ``reason``.
+    deviation_of : tuple of str, optional
+        The columns compared (:func:`deviation_columns`; default the pitch channel's).
     """
     return {
         "config": config,
@@ -112,6 +152,7 @@ def make_task(
         "is_baseline": is_baseline,
         "baseline": baseline,
         "baseline_note": baseline_note,
+        "deviation_of": deviation_of,
     }
 
 
@@ -122,10 +163,11 @@ def _fly(task: SweepTask, folder: str, out: Row) -> None:
 
     result = run_logged(RunSpec(task["config"]), folder, name=task["run_id"])
     out.update(status=result.status, reason=result.reason, metrics=result.metrics, log=str(result.log_path))
+    columns = task.get("deviation_of", PITCH_COLUMNS)
     if task["is_baseline"]:
-        out["baseline_signals"] = baseline_signals(result.signals)
+        out["baseline_signals"] = baseline_signals(result.signals, columns)
     elif task["baseline"] is not None:
-        out.update(deviation(result, Signals(task["baseline"])))
+        out.update(deviation(Signals(baseline_signals(result.signals, columns)), Signals(task["baseline"])))
     else:
         note = f"no deviation: {task['baseline_note'] or 'no baseline'}"
         out["reason"] = f"{out['reason']}; {note}" if out["reason"] else note
