@@ -50,7 +50,8 @@ def until_drawn(page, png: Path, flight: subprocess.Popen) -> dict[str, int]:
         if flight.poll() is not None:
             stderr = flight.stderr.read().decode(errors="replace") if flight.stderr else ""
             pytest.fail(f"the flight ended before the plots were drawn (exit {flight.returncode}):\n{stderr}")
-        page.screenshot(path=str(png))
+        remaining_ms = max(1000.0, (deadline - time.monotonic()) * 1000)
+        page.screenshot(path=str(png), timeout=remaining_ms)  # a busy machine renders one slowly
         drawn = {"theta": colour_pixels(png, theta), "command": colour_pixels(png, command)}
         if min(drawn.values()) > ENOUGH_PIXELS or time.monotonic() > deadline:
             return drawn
