@@ -129,3 +129,64 @@ def test_a_study_draws_beside_its_main_process(tmp_path, argv):
     assert "sim.side_process" in modules
     assert loaded(modules, STUDY_MAIN) == []
     assert list(tmp_path.rglob("*.png"))  # the figures were drawn (in the side process)
+
+
+def _imported_names(path) -> set[str]:
+    """Every module an ``import`` or ``from ... import`` names in ``path`` (relative ones resolved
+    against its package), at the top level or inside a function."""
+    import ast
+    from pathlib import Path
+
+    path = Path(path)
+    package = ".".join(path.relative_to(Path(__file__).parents[1]).with_suffix("").parts[:-1])
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")
+                base = ".".join([*parts[: len(parts) - node.level + 1], *([base] if base else [])])
+            names.add(base)
+            names |= {f"{base}.{a.name}" for a in node.names}
+    return names
+
+
+def test_the_engine_imports_nothing_from_realtime():
+    """The seam: a person's stick is handed to the engine (run(..., user_pilot=...)), never imported
+    by it; no sim.realtime import in any sim/engine module, at the top or in a function."""
+    from pathlib import Path
+
+    import sim.engine
+
+    engine = Path(sim.engine.__file__).parent
+    files = sorted(engine.glob("*.py"))
+    assert {"run.py", "spec.py", "plan.py", "loop.py"} <= {f.name for f in files}
+    seen = {f.name: _imported_names(f) for f in files}
+    assert "sim.engine.plan" in seen["run.py"] and "sim.engine.spec.RunSpec" in seen["remnant.py"]
+    assert "sim.engine.spec" in _imported_names(
+        Path(sim.engine.__file__).parents[1] / "realtime" / "pilot.py"
+    )
+    realtime = {
+        name: sorted(m for m in mods if m == "sim.realtime" or m.startswith("sim.realtime."))
+        for name, mods in seen.items()
+    }
+    assert {name: mods for name, mods in realtime.items() if mods} == {}
+
+
+def test_importing_the_engine_and_building_a_human_spec_loads_no_realtime_module():
+    """At run time too: every sim.engine module, and a person's RunSpec (its device name checked),
+    in a fresh interpreter without one sim.realtime module loaded."""
+    code = (
+        "import pkgutil, importlib, sys, sim.engine\n"
+        "for m in pkgutil.iter_modules(sim.engine.__path__):\n"
+        "    importlib.import_module('sim.engine.' + m.name)\n"
+        "from sim.engine.spec import RunSpec\n"
+        "s = RunSpec.from_scenario('pitch_step', ['pilot.kind=\"human\"', 'pilot.input.device=\"keyboard\"'])\n"
+        "assert s.is_human_pilot\n"
+        "print(sorted(n for n in sys.modules if n.startswith('sim.realtime')))\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "[]"

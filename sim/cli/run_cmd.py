@@ -99,13 +99,23 @@ def handle(args: argparse.Namespace) -> int:
         if args.realtime or args.live != "none":
             return fly_and_report(args, spec, None if args.no_log else out, out, realtime=args.realtime)
         try:
-            if args.no_log:
+            if spec.is_human_pilot:  # a person's stick, handed to the engine (unpaced, as fast as it reads)
+                result = usage_checked(_fly_human, spec, None if args.no_log else out, out / "jsbsim")
+            elif args.no_log:
                 result = usage_checked(run, spec, out / "jsbsim")
             else:
                 result = usage_checked(run_logged, spec, out, output_dir=out / "jsbsim")
         except InterruptedAfterRun as late:  # the run and its log were complete already
             result = late.result
         return report_run(args, spec, result)
+
+
+def _fly_human(spec: RunSpec, log_dir: Path | None, output_dir: Path):
+    """A person's run as ``pitl run`` flies it: not paced, logged under :func:`log_name`'s name."""
+    from sim.logs.recorder import log_name
+    from sim.realtime.session import fly
+
+    return fly(spec, log_dir, realtime=False, name=log_name(spec), output_dir=output_dir)
 
 
 def _compare(args: argparse.Namespace, spec: RunSpec, out: Path) -> int:

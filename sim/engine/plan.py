@@ -55,6 +55,7 @@ from pilots.delays import ExactDelay, RingDelay
 from pilots.remnant import remnant_sequence
 from scenarios import geodesy
 from sim.engine import ils
+from sim.engine.remnant import resolved_remnant_rms  # flies nothing: reads the resolved number
 
 RAD2DEG = 180.0 / math.pi
 
@@ -652,8 +653,14 @@ def plan(
         How often (simulated s) the rows go to the recorder; shorter for a live view.
     remnant_rms : float, optional
         The remnant's RMS when the spec has ``[pilot.remnant]``; by default
-        :func:`sim.engine.remnant.resolved_remnant_rms` (a ``ratio`` flies the spec
-        without remnant first, once per process).
+        :func:`sim.engine.remnant.resolved_remnant_rms`, which flies nothing (a ``ratio`` is
+        resolved before the plan, by the run's entry point,
+        :func:`sim.engine.run.resolve_remnant_rms`).
+
+    Raises
+    ------
+    ConfigError
+        A remnant ``ratio`` not resolved yet, and no ``remnant_rms``.
     """
     cfg, dt = spec.config, spec.dt
     steps = round(cfg["duration_s"] / dt)
@@ -667,8 +674,6 @@ def plan(
     remnant = None
     if remnant_cfg is not None:
         if remnant_rms is None:
-            from sim.engine.remnant import resolved_remnant_rms  # it flies runs: imported when needed
-
             remnant_rms = resolved_remnant_rms(spec)  # type: ignore[arg-type]
         assert remnant_rms is not None
         remnant = remnant_sequence(

@@ -24,6 +24,13 @@ From the moment its log exists until it is finished, a run cannot be cut short:
   readable up to its last complete block.
 
 A KeyboardInterrupt before the log exists propagates (no log is written).
+
+The engine's edge: :func:`run` first prepares what the spec leaves to be resolved
+(:func:`resolve_remnant_rms`: a ``[pilot.remnant]`` ratio flies the spec without remnant once)
+and then flies exactly the spec it was given: the plan and the executors resolve nothing and
+fly nothing else. A pilot that is not a built-in kind nor a ``pkg.mod:Class`` (a person's stick,
+``pilot.kind = "human"``, :mod:`sim.realtime.pilot`) is built by the caller and handed in
+(``user_pilot``); the engine imports nothing from :mod:`sim.realtime`.
 """
 
 from __future__ import annotations
@@ -31,6 +38,7 @@ from __future__ import annotations
 import os
 import tempfile
 import traceback
+from collections.abc import Callable
 from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -57,7 +65,7 @@ from sim.engine.plan import (
     plan,
     throttle_property,
 )
-from sim.engine.remnant import resolved_remnant_rms
+from sim.engine.remnant import needs_reference, record_remnant_rms, resolved_remnant_rms, without_remnant
 from sim.engine.setup import run_task, trimmed_aircraft
 from sim.engine.spec import RunSpec
 from sim.engine.wind import KT_TO_FPS, set_wind
@@ -204,13 +212,56 @@ class InterruptedAfterRun(KeyboardInterrupt):
         self.result = result
 
 
+UserPilotBuilder = Callable[[], UserPilot]
+"""Builds the ``[pilot]`` channel's pilot object when the run flies (after the trim)."""
+
+
 def _user_pilot(spec: RunSpec) -> UserPilot:
     p = spec.config["pilot"]
-    if spec.is_human_pilot:  # a person's stick (opens the device: a ConfigError if it is not there)
-        from sim.realtime.pilot import stick_pilot
-
-        return stick_pilot(p["input"], spec.pilot_dt)
     return build_custom_pilot(p["kind"], p["params"], spec.pilot_dt)
+
+
+def _check_human(spec: RunSpec, user_pilot: UserPilotBuilder | None) -> None:
+    """A person's run needs their stick handed in: the engine opens no device."""
+    if spec.is_human_pilot and user_pilot is None:
+        raise ConfigError(
+            "pilot.kind 'human' flies a person's stick, which the caller hands in: "
+            "run(spec, user_pilot=...) (sim.realtime.session.fly, `pitl fly` and `pitl run` do)"
+        )
+
+
+def resolve_remnant_rms(spec: RunSpec, user_pilot: UserPilotBuilder | None = None) -> float | None:
+    """The remnant's RMS of ``spec``, resolved before its run: the one place a ratio is flown.
+
+    ``rms`` is read as given; a ``ratio`` flies the spec without remnant (unlogged, in a
+    temporary folder) once per process and records ``sqrt(ratio) * RMS(pilot_output)``
+    (:func:`sim.engine.remnant.record_remnant_rms`), which the plan and the log's metadata then
+    read (:func:`sim.engine.remnant.resolved_remnant_rms`). :func:`run` calls it first.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run.
+    user_pilot : callable, optional
+        The pilot builder handed to :func:`run` (the reference flies the same pilot).
+
+    Returns
+    -------
+    float or None
+        The RMS (pilot output units), None when the run has no remnant.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        A signal (Ctrl-C) during the reference flight, before the run's log exists.
+    """
+    if needs_reference(spec):
+        _check_human(spec, user_pilot)
+        reference = _flown(without_remnant(spec), None, None, "auto", None, FLUSH_EVERY_S, user_pilot)
+        if reference.status == "interrupted":
+            raise KeyboardInterrupt("interrupted while resolving the remnant ratio")
+        return record_remnant_rms(spec, reference.signals["pilot_output"])
+    return resolved_remnant_rms(spec)
 
 
 def run(
@@ -221,8 +272,9 @@ def run(
     *,
     pacer: Pacer | None = None,
     flush_every_s: float = FLUSH_EVERY_S,
+    user_pilot: UserPilotBuilder | None = None,
 ) -> RunResult:
-    """Fly ``spec`` once.
+    """Fly ``spec`` once: resolve its remnant (:func:`resolve_remnant_rms`), then fly it.
 
     Parameters
     ----------
@@ -245,6 +297,12 @@ def run(
         pacing figures go into the metrics as ``realtime``.
     flush_every_s : float
         How often (simulated s) the rows go to the recorder (shorter for a live view).
+    user_pilot : callable, optional
+        Builds the ``[pilot]`` channel's pilot object, called once the aircraft is trimmed;
+        needed for a person's stick (``pilot.kind = "human"``:
+        :func:`sim.realtime.pilot.stick_builder`), and by default
+        :func:`sim.engine.custom_pilot.build_custom_pilot` for a ``pkg.mod:Class`` kind. The
+        run calls the object's ``close()``, when it has one, at its end.
 
     Returns
     -------
@@ -252,7 +310,22 @@ def run(
         Status ``completed``, ``crashed``, ``diverged``, ``error`` or ``interrupted``, with
         its reason; an interrupted run returns (its log finished) rather than raising.
     """
-    resolved_remnant_rms(spec)  # a [pilot.remnant] ratio flies the spec without remnant first (cached)
+    _check_human(spec, user_pilot)
+    remnant_rms = resolve_remnant_rms(spec, user_pilot)  # a ratio flies the spec without remnant first
+    return _flown(spec, output_dir, recorder, engine, pacer, flush_every_s, user_pilot, remnant_rms)
+
+
+def _flown(
+    spec: RunSpec,
+    output_dir: str | os.PathLike[str] | None,
+    recorder: RunRecorder | None,
+    engine: str,
+    pacer: Pacer | None,
+    flush_every_s: float,
+    user_pilot: UserPilotBuilder | None,
+    remnant_rms: float | None = None,
+) -> RunResult:
+    """Fly exactly ``spec`` (its remnant, if any, resolved already to ``remnant_rms``)."""
     run_started()  # a signal kept since a previous run ended (sim.engine.interrupts) stops us here
     if engine not in ("auto", "python"):
         raise ConfigError(f"engine must be 'auto' or 'python', got {engine!r}")
@@ -262,7 +335,9 @@ def run(
             if output_dir is None:
                 output_dir = stack.enter_context(tempfile.TemporaryDirectory(prefix="pitl-"))
             stack.enter_context(one_blas_thread())  # spinning BLAS threads would take the other core
-            return _run(spec, output_dir, recorder, engine, done, pacer, flush_every_s)
+            return _run(
+                spec, output_dir, recorder, engine, done, pacer, flush_every_s, user_pilot, remnant_rms
+            )
     except KeyboardInterrupt as exc:  # after the log was finished: the run is complete
         if done and not isinstance(exc, InterruptedAfterRun):
             raise InterruptedAfterRun(done[0]) from None
@@ -277,6 +352,8 @@ def _run(
     done: list[RunResult],
     pacer: Pacer | None = None,
     flush_every_s: float = FLUSH_EVERY_S,
+    user_pilot: UserPilotBuilder | None = None,
+    remnant_rms: float | None = None,
 ) -> RunResult:
     cfg = spec.config
     task = run_task(spec)
@@ -292,7 +369,8 @@ def _run(
         rudder=ac.get(RUDDER_CMD),
     )
     task.start(trimmed.theta, trimmed.throttle, spec.pilot_dt)
-    the_plan = plan(spec, task, trimmed, ac.engine_count, lambda: _user_pilot(spec), flush_every_s)
+    build = user_pilot if user_pilot is not None else lambda: _user_pilot(spec)
+    the_plan = plan(spec, task, trimmed, ac.engine_count, build, flush_every_s, remnant_rms)
     try:
         return _fly(spec, the_plan, ac if pacer is None else pacer.wrap(ac), recorder, engine, done, pacer)
     finally:
@@ -455,5 +533,7 @@ __all__ = [
     "RunRecorder",
     "RunResult",
     "RunStopped",
+    "UserPilotBuilder",
+    "resolve_remnant_rms",
     "run",
 ]

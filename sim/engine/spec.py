@@ -194,7 +194,7 @@ class RunSpec:
             pilot["params"] = {**entry.pilot_params, **pilot["params"]}
         if pilot["kind"] == HUMAN_KIND:  # a person has their own delay: the model's does not apply
             pilot["delay"].update(kind="none", order=None)
-            from sim.realtime.devices import parse_device
+            from scenarios.devices import parse_device
 
             _checked_pilot("pilot.input.device", source, lambda: parse_device(pilot["input"]["device"]))
         spec = cls(canonical)

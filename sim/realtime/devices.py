@@ -35,11 +35,11 @@ from typing import Protocol
 import numpy as np
 
 from pilots.errors import ConfigError
+from scenarios.devices import DEVICE_KINDS as DEVICE_KINDS  # the names' grammar, re-exported here
+from scenarios.devices import parse_device as parse_device
 from scenarios.user_files import read_text
 from sim.engine.run import RunStopped
 
-DEVICE_KINDS = ("joystick", "gamepad", "keyboard", "replay")
-"""The device kinds of ``--input`` / ``pilot.input.device``."""
 KEY_STEP = 0.1
 """Stick travel per key press of the keyboard device."""
 AXIS_FULL_SCALE = 32767.0
@@ -68,33 +68,6 @@ class Device(Protocol):
 
     def close(self) -> None:
         """Release the device."""
-
-
-def parse_device(text: str) -> tuple[str, str]:
-    """``"joystick:1"`` -> ``("joystick", "1")``; ``"replay:run.csv"`` -> ``("replay", "run.csv")``.
-
-    Parameters
-    ----------
-    text : str
-        An ``--input`` value.
-
-    Raises
-    ------
-    ConfigError
-        An unknown kind, a malformed index or a replay without a file.
-    """
-    kind, _, arg = str(text).partition(":")
-    if kind not in DEVICE_KINDS:
-        raise ConfigError(
-            f"input device must be one of joystick[:N], gamepad[:N], keyboard, replay:FILE, got {text!r}"
-        )
-    if kind == "replay" and not arg:
-        raise ConfigError(f"input device replay needs a file: replay:FILE (a CSV time,stick), got {text!r}")
-    if kind in ("joystick", "gamepad") and arg and not arg.isdigit():
-        raise ConfigError(f"input device {kind}:N needs an index N >= 0, got {text!r}")
-    if kind == "keyboard" and arg:
-        raise ConfigError(f"input device keyboard takes no argument, got {text!r}")
-    return kind, arg
 
 
 def open_device(text: str, axis: int = 1) -> Device:

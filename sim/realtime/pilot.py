@@ -5,14 +5,18 @@
 the error it is given (the person sees it on the screen) and returns the device's stick
 after :class:`StickMapping`; the run applies the aircraft's elevator sign, the clip about trim
 and the saturation count as for any pilot. Its logged state is the raw stick.
+
+The engine does not build it (it imports nothing from :mod:`sim.realtime`): the caller hands
+it in, ``run(spec, user_pilot=stick_builder(spec))`` (:func:`sim.realtime.session.fly`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from sim.engine.spec import RunSpec
 from sim.realtime.devices import Device, open_device
 
 
@@ -123,4 +127,21 @@ def stick_pilot(input_cfg: Mapping[str, Any], dt: float) -> StickPilot:
     return StickPilot(device, StickMapping.from_config(input_cfg), dt)
 
 
-__all__ = ["StickMapping", "StickPilot", "stick_pilot"]
+def stick_builder(spec: RunSpec) -> Callable[[], StickPilot] | None:
+    """What builds a person's stick pilot for ``spec`` (the run's ``user_pilot``); None for a model.
+
+    The device is opened when the run calls it (once the aircraft is trimmed), and closed by
+    the run at its end.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run (``pilot.kind = "human"`` and its ``pilot.input``, or a model pilot's).
+    """
+    if not spec.is_human_pilot:
+        return None
+    input_cfg, dt = spec.config["pilot"]["input"], spec.pilot_dt
+    return lambda: stick_pilot(input_cfg, dt)
+
+
+__all__ = ["StickMapping", "StickPilot", "stick_builder", "stick_pilot"]

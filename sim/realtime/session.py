@@ -11,6 +11,7 @@ from sim.engine.spec import RunSpec
 from sim.logs.recorder import McapRecorder, log_name
 from sim.realtime.live import LIVE_FLUSH_S, LiveRecorder
 from sim.realtime.pacing import Pacer
+from sim.realtime.pilot import stick_builder
 from sim.realtime.recorder import PacedMcapRecorder
 
 
@@ -42,7 +43,8 @@ def fly(
     Parameters
     ----------
     spec : RunSpec
-        The run (a person's, ``pilot.kind = "human"``, or a model pilot's).
+        The run (a person's, ``pilot.kind = "human"``, whose stick this function hands to the
+        engine, :func:`sim.realtime.pilot.stick_builder`; or a model pilot's).
     log_dir : path, optional
         Folder of the log ``<name>.mcap`` (no log if None).
     realtime : bool
@@ -74,7 +76,9 @@ def fly(
         recorder = LiveRecorder(recorder, stream, stem, pacer, viewer=viewer)
     flush = LIVE_FLUSH_S if stream is not None else FLUSH_EVERY_S
     try:
-        result = run(spec, output_dir, recorder, pacer=pacer, flush_every_s=flush)
+        result = run(
+            spec, output_dir, recorder, pacer=pacer, flush_every_s=flush, user_pilot=stick_builder(spec)
+        )
     except InterruptedAfterRun as late:
         late.result.log_path = path
         raise
