@@ -190,3 +190,18 @@ def test_importing_the_engine_and_building_a_human_spec_loads_no_realtime_module
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "[]"
+
+
+def test_the_engine_does_not_call_its_own_run_to_resolve_a_remnant():
+    """The seam: a remnant ratio's reference flight is the entry point's (sim.engine.run's
+    resolve_remnant_rms); the plan, the executors and the remnant module never import run."""
+    from pathlib import Path
+
+    import sim.engine
+
+    engine = Path(sim.engine.__file__).parent
+    for name in ("remnant.py", "plan.py", "loop.py", "spec.py", "setup.py", "tasks.py"):
+        imported = _imported_names(engine / name)
+        assert any(m.startswith(("sim.", "pilots")) for m in imported), name  # the walk sees imports
+        assert not {m for m in imported if m == "sim.engine.run" or m.startswith("sim.engine.run.")}, name
+    assert "sim.engine.remnant.record_remnant_rms" in _imported_names(engine / "run.py")

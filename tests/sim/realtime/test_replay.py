@@ -23,7 +23,7 @@ from sim.engine.run import run
 from sim.engine.spec import RunSpec
 from sim.logs.run_log import load_run
 from sim.realtime.devices import ReplayDevice, apply_keys, parse_device
-from sim.realtime.pilot import StickMapping
+from sim.realtime.pilot import StickMapping, stick_builder
 from sim.realtime.recorder import REALTIME_TOPIC, read_lateness
 from sim.realtime.session import fly
 from tests.conftest import PROCESS_WAIT_S
@@ -124,7 +124,7 @@ def test_two_replays_are_bit_identical_paced_or_not(tmp_path: Path) -> None:
     spec = human_spec(write_replay(tmp_path), duration=1.0)
     paced = fly(spec, tmp_path / "a")
     fast = fly(spec, tmp_path / "b", realtime=False)
-    plain = run(spec)  # the ordinary engine, no pacer, no log
+    plain = run(spec, user_pilot=stick_builder(spec))  # the ordinary engine, the stick handed in
     assert "realtime" not in fast.metrics
     for name, values in paced.signals.items():
         np.testing.assert_array_equal(values, fast.signals[name], err_msg=name)
