@@ -156,3 +156,31 @@ def test_the_dual_axis_channels_are_forced_on_disjoint_lines(both_executors, tmp
     for response, command, lines in ((theta, pitch_command, PITCH_CYCLES), (phi, roll_command, ROLL_CYCLES)):
         gain = response[lines[:3]] / command[lines[:3]]  # tracked below the crossover
         assert np.all(np.abs(gain - 1.0) < 0.15), gain
+
+
+def test_each_dual_axis_channel_is_identified_from_the_one_run(pitl_main, tmp_path):
+    # the bounds of today's single-axis identification (tests/sim/studies/test_identify.py):
+    # gain within 2 %, delay within 5 ms; each channel at its own lines, the other's forcing off them
+    res = pitl_main("run", "dual_axis_sum_of_sines", "--json", "--out", str(tmp_path))
+    assert res.returncode == 0, res.stderr
+    log = str(tmp_path / "dual_axis_sum_of_sines_c172p_exact.mcap")
+    base = 2.0 * math.pi / BASE_PERIOD_S
+    fits = {}
+    for name, args, cycles in (
+        ("pitch", [], PITCH_CYCLES),
+        ("roll", ["--error", "roll_error", "--output", "roll_pilot_output"], ROLL_CYCLES),
+    ):
+        lines = ",".join(repr(k * base) for k in cycles)
+        res = pitl_main(
+            "identify", log, *args, "--frequencies", lines, "--json", "--no-plots", "--out", str(tmp_path)
+        )
+        assert res.returncode == 0, res.stderr
+        fits[name] = json.loads(res.stdout)
+        assert fits[name]["frequencies_rad_s"] == pytest.approx([k * base for k in cycles], rel=1e-12)
+    flown = RunSpec.from_scenario("dual_axis_sum_of_sines").config  # the gains the run flew
+    assert fits["pitch"]["params"]["Kp"] == pytest.approx(flown["pilot"]["params"]["Kp"], rel=0.02)
+    assert fits["roll"]["params"]["Kp"] == pytest.approx(
+        flown["task"]["channels"]["roll"]["params"]["Kp"], rel=0.02
+    )
+    for fit in fits.values():
+        assert fit["params"]["tau"] == pytest.approx(0.3, abs=0.005)
