@@ -5,7 +5,8 @@
   ``/overview/<point>/by_tau/order_<n>``: the same on the ``delay_tau`` timeline (s), one
   series per order; ``/overview/summary``: counts and ``min_order.csv`` as markdown.
 * ``/runs/<point>/tau_<τ>/<delay>/<signal>``: every run's key signals
-  (:data:`EVERY_RUN_SIGNALS`) on ``sim_time``, thinned to :data:`KEY_RATE_HZ`.
+  (:data:`EVERY_RUN_SIGNALS`, and in a ``--channel`` sweep the swept channel's measured
+  signal and what it drives, :func:`key_signals`) on ``sim_time``, thinned to :data:`KEY_RATE_HZ`.
 * ``/run/<name>/<group>``: full-rate signal groups of the chosen runs, one multi-component
   series per group (one time column per group, not per signal; values rounded to float32
   precision, which the .rrd compresses), their 3D poses and specs.
@@ -48,6 +49,37 @@ KEY_RATE_HZ = 10.0
 FULL_RATE_RUNS = 20
 """Up to this many runs, all get full-rate groups unless ``--select`` picks some."""
 DEVIATION = "max_abs_dtheta_deg"
+CHANNEL = "channel"
+"""``summary.csv``'s column naming the swept channel (:data:`sim.sweep.summary.CHANNEL_COLUMN`)."""
+
+
+def swept_channel(rows: Sequence[Mapping[str, str]]) -> str | None:
+    """The channel a ``--channel`` sweep swept (None: a sweep of the pitch loop without the column)."""
+    names = sorted({r[CHANNEL] for r in rows if r.get(CHANNEL)})
+    return ", ".join(names) or None
+
+
+def key_signals(row: Mapping[str, str], log: RunLog) -> tuple[str, ...]:
+    """What the every-run tab shows of one run: :data:`EVERY_RUN_SIGNALS`, then (a channel
+    sweep) the columns its deviation compares (:func:`sim.sweep.worker.deviation_columns`).
+
+    Parameters
+    ----------
+    row : mapping
+        The run's ``summary.csv`` row.
+    log : RunLog
+        The run's log (its spec names the channel's measured signal and effector).
+    """
+    from sim.sweep.worker import deviation_columns
+
+    channel = row.get(CHANNEL)
+    if not channel:
+        return EVERY_RUN_SIGNALS
+    try:
+        extra = deviation_columns(log.spec, channel)
+    except (KeyError, TypeError):  # a log whose spec has no such channel: the default signals
+        return EVERY_RUN_SIGNALS
+    return (*EVERY_RUN_SIGNALS, *(c for c in extra if c not in EVERY_RUN_SIGNALS))
 
 
 def _safe(text: str) -> str:
@@ -193,7 +225,14 @@ def summary_markdown(
     for r in rows:
         statuses[r.get("status", "")] = statuses.get(r.get("status", ""), 0) + 1
     counts = ", ".join(f"{n} {s}" for s, n in sorted(statuses.items()))
-    lines = [f"# Sweep: {len(rows)} runs", "", counts, "", "y: log10 max |Δθ| from the exact delay (deg)."]
+    channel = swept_channel(rows)
+    what = "y: log10 max |Δθ| from the exact delay (deg)."
+    if channel is not None:
+        what = (
+            f"Channel swept: **{channel}** (the other channels keep the scenario's delays). y: log10 max "
+            "|Δ| of the channel's measured signal from the exact delay, in its unit (docs/sweeps.md)."
+        )
+    lines = [f"# Sweep: {len(rows)} runs", "", counts, "", what]
     if grid_keys:
         lines += ["", "| point | " + " | ".join(grid_keys) + " |", "|---|" + "---|" * len(grid_keys)]
         lines += [f"| {name} | " + " | ".join(key) + " |" for key, name in points.items()]
@@ -240,7 +279,7 @@ def log_key_signals(rec, row: Mapping[str, str], log: RunLog, entity: str, colou
     take = thin(t, KEY_RATE_HZ)
     index = [rr.TimeColumn(TIMELINE, duration=t[take])]
     label = f"{row.get('delay', '')} τ={float(row['tau']):g}"
-    for signal in EVERY_RUN_SIGNALS:
+    for signal in key_signals(row, log):
         if signal not in log.signals:
             continue
         path = f"{entity}/{signal}"
@@ -315,7 +354,13 @@ def log_full_rate(rec, log: RunLog, name: str, colour, with_states: bool = True)
     return list(groups)
 
 
-def sweep_blueprint(points: Mapping[tuple, str], full: Sequence[str], groups: Sequence[str]):
+def sweep_blueprint(
+    points: Mapping[tuple, str],
+    full: Sequence[str],
+    groups: Sequence[str],
+    signals: Sequence[str] = EVERY_RUN_SIGNALS,
+    channel: str | None = None,
+):
     """Overview tab (opened first, on ``pade_order``), every-run tab, full-rate tab if any.
 
     Parameters
@@ -326,21 +371,27 @@ def sweep_blueprint(points: Mapping[tuple, str], full: Sequence[str], groups: Se
         Entity names of the full-rate runs (:func:`full_name`).
     groups : sequence of str
         The signal groups they have.
+    signals : sequence of str, optional
+        The every-run tab's signals (:func:`key_signals`), one view each.
+    channel : str, optional
+        The swept channel of a ``--channel`` sweep, named in the overview's view titles.
     """
     import rerun.blueprint as rrb
+
+    measured = "max|Δθ| (deg)" if channel is None else f"max|Δ measured| of channel {channel}"
 
     legend = rrb.PlotLegend(corner=rrb.Corner2D.RightBottom, visible=True)
     names = list(points.values())
     overview = rrb.Grid(
         rrb.TimeSeriesView(
             origin="/overview",
-            name="log10 max|Δθ| (deg) vs Padé order, per τ (timeline pade_order)",
+            name=f"log10 {measured} vs Padé order, per τ (timeline pade_order)",
             contents=[f"/overview/{p}/by_order/**" for p in names],
             plot_legend=legend,
         ),
         rrb.TimeSeriesView(
             origin="/overview",
-            name="log10 max|Δθ| (deg) vs τ, per order (timeline delay_tau)",
+            name=f"log10 {measured} vs τ, per order (timeline delay_tau)",
             contents=[f"/overview/{p}/by_tau/**" for p in names],
             plot_legend=legend,
         ),
@@ -353,7 +404,7 @@ def sweep_blueprint(points: Mapping[tuple, str], full: Sequence[str], groups: Se
                 origin="/runs", name=f"{s}, every run ({KEY_RATE_HZ:g} Hz; timeline sim_time)",
                 contents=[f"/runs/**/{s}"], plot_legend=rrb.PlotLegend(visible=False),
             )
-            for s in EVERY_RUN_SIGNALS
+            for s in signals
         ],
         name="every run",
     )  # fmt: skip
@@ -492,7 +543,11 @@ def blueprint_for(
     for i in full_ids:
         if i in logs:
             groups.update(dict.fromkeys(full_rate_groups(logs[i], with_states)))
-    return sweep_blueprint(points, full, list(groups))
+    signals: dict[str, None] = dict.fromkeys(EVERY_RUN_SIGNALS)
+    for r in rows:
+        if r.get(CHANNEL) and r["run_id"] in logs:
+            signals.update(dict.fromkeys(key_signals(r, logs[r["run_id"]])))
+    return sweep_blueprint(points, full, list(groups), list(signals), swept_channel(rows))
 
 
 def is_sweep_folder(path: str | Path) -> bool:

@@ -234,3 +234,29 @@ def test_a_channel_sweep_resumes_and_a_resumed_padé_run_compares_to_the_roll_ch
         "--resume",
     )
     assert other.returncode == 2 and "belongs to another sweep" in other.stderr
+
+
+@pytest.mark.jsbsim
+def test_the_review_labels_the_channel_and_shows_its_signals(pitl, roll_sweep, tmp_path):
+    from rerun.chunk import RrdReader
+
+    from sim.review.sweep import key_signals, summary_markdown
+
+    _, rows = rows_of(roll_sweep / "summary.csv")
+    text = summary_markdown(rows, ["channel"], {("roll",): "p0"}, "")
+    assert "Channel swept: **roll**" in text and "| p0 | roll |" in text
+    assert "Channel swept" not in summary_markdown([{**r, "channel": ""} for r in rows], [], {(): "all"}, "")
+    (base,) = [r for r in rows if r["delay"] == "exact"]
+    log = load_run(roll_sweep / "runs" / f"{base['run_id']}.mcap")
+    assert key_signals(base, log) == ("theta", "elevator_cmd", "phi", "roll_aileron_change")
+    rrd = tmp_path / "r.rrd"
+    res = pitl("review", roll_sweep, "-o", rrd)
+    assert res.returncode == 0, res.stderr
+    reader = RrdReader(str(rrd))
+    (recording,) = reader.recordings()
+    phi = []
+    for c in reader.stream(store=recording).to_chunks():
+        if c.entity_path == "/runs/p0/tau_0_25/exact/phi" and not c.is_static:
+            batch = c.to_record_batch()
+            phi += [float(v.values[0]) for v in batch.column("Scalars:scalars")]
+    np.testing.assert_array_equal(phi, log.signals["phi"][::12])  # 120 Hz thinned to 10 Hz
