@@ -117,3 +117,8 @@ def test_a_property_error_shows_its_message_without_quotes():
     assert str(err) == "the model has no property 'a/b'"  # a KeyError would show repr()
     assert str(PropertyError()) == ""
     assert isinstance(err, KeyError) and isinstance(err, PitlError)
+
+
+@pytest.mark.parametrize("check", [check_positive, check_nonnegative, check_finite])
+def test_a_non_number_is_named_by_every_check(check):
+    _refused(lambda: check("1.5", "w"), "w must be a real number, got '1.5'", ConfigTypeError)
