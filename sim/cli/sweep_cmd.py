@@ -229,6 +229,10 @@ def _sweep(args: argparse.Namespace, stack: contextlib.ExitStack, pool, figures)
         duration=args.duration,
         channel=args.channel,
     )
+    if args.predict and args.channel not in (None, "pitch"):
+        raise UsageError(
+            f"--predict: the prediction is of the pitch loop's order; not with --channel {args.channel}"
+        )
     out = writable_dir(args.out)
     settings = _settings(args, orders, taus, grid)
     with contextlib.ExitStack() as locked:

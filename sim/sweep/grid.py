@@ -22,6 +22,14 @@ PITCH = "pitch"
 GLIDE_PATH = "glide_path"
 """A glide-path task's outer loop (``task.outer_pilot.delay``)."""
 
+
+def logged_signals() -> frozenset[str]:
+    """The signals a run's log holds under their own name (a measured ``p`` is not one)."""
+    from sim.engine.plan import LOCALIZER_COLUMNS, LOGGED_COLUMNS  # the engine: loaded when needed
+
+    return frozenset(name for name, _ in (*LOGGED_COLUMNS, *LOCALIZER_COLUMNS))
+
+
 MAX_POINTS = 100_000
 """Most runs one sweep may have; every range and the grid's product is counted against it
 before anything is expanded."""
@@ -378,7 +386,8 @@ def delay_path(config: Mapping[str, Any], channel: str | None) -> tuple[str, ...
     Raises
     ------
     ConfigError
-        ``channel`` is none of the run's channels (the message names them).
+        ``channel`` is none of the run's channels (the message names them), or it measures a
+        signal the log does not hold (``p``: its deviation could not be compared).
     """
     if channel is None or channel == PITCH:
         return ("pilot",)
@@ -387,7 +396,15 @@ def delay_path(config: Mapping[str, Any], channel: str | None) -> tuple[str, ...
         raise ConfigError(
             f"--channel: {config['name']!r} has no channel {channel!r}; its channels are {', '.join(names)}"
         )
-    return ("task", "outer_pilot") if channel == GLIDE_PATH else ("task", "channels", channel)
+    if channel == GLIDE_PATH:
+        return ("task", "outer_pilot")
+    measured = config["task"]["channels"][channel]["measured"]
+    if measured not in logged_signals():  # the deviation compares the logged measured signal
+        raise ConfigError(
+            f"--channel: channel {channel!r} measures {measured!r}, which the log does not hold, so "
+            "its deviation cannot be compared; sweep a channel measuring a logged signal"
+        )
+    return ("task", "channels", channel)
 
 
 def _table(config: Mapping[str, Any], path: Sequence[str]) -> Mapping[str, Any]:

@@ -142,6 +142,14 @@ def _layout(fig) -> None:
     )
 
 
+def _deviation_label(key: tuple) -> str:
+    """The deviation's axis label: of θ, or of a swept channel's measured signal (docs/sweeps.md)."""
+    channel = dict(key).get("channel")
+    if channel in (None, "", "pitch"):
+        return "max |Δθ| from exact (deg)"
+    return f"max |Δ| of {channel}'s measured signal from exact"
+
+
 def _title(key: tuple) -> str:
     return ", ".join(f"{k}={v}" for k, v in key) or "all runs"
 
@@ -192,7 +200,7 @@ def plot_heatmap(rows: Sequence[dict], path: Path) -> None:
             image = ax.imshow(
                 np.where(grid > 0, grid, np.nan), origin="lower", aspect="auto", norm=norm, cmap="viridis"
             )
-            fig.colorbar(image, ax=ax, label="max |Δθ| from exact (deg)")
+            fig.colorbar(image, ax=ax, label=_deviation_label(key))
         ax.set_xticks(*_ticks(taus))
         ax.set_yticks(*_ticks([float(o) for o in orders]))
         ax.set_xlabel("pilot delay τ (s)")
@@ -240,7 +248,7 @@ def plot_deviation(rows: Sequence[dict], path: Path) -> None:
             ax.autoscale()
             fig.colorbar(collection, ax=ax, label="pilot delay τ (s)")
         ax.set_xlabel("Padé order")
-        ax.set_ylabel("max |Δθ| from exact (deg)")
+        ax.set_ylabel(_deviation_label(key))
         ax.set_title(_title(key) + note.format(i=i + 1))
         ax.grid(alpha=0.3, which="both")
     _layout(fig)

@@ -97,6 +97,12 @@ def test_an_unknown_channel_names_the_scenarios_channels():
     )
 
 
+def test_a_channel_measuring_an_unlogged_signal_is_refused():
+    # roll rate p is read but not logged under its name: no deviation could be compared
+    with pytest.raises(ConfigError, match=r"channel 'roll' measures 'p', which the log does not hold"):
+        build_points("roll_step", [1], [0.2], overrides=['task.channels.roll.measured="p"'], channel="roll")
+
+
 def test_the_summary_has_a_channel_column_only_with_channel():
     assert columns([]) == BASE_COLUMNS + TAIL_COLUMNS  # a sweep without --channel: as before
     assert columns(["k"], channel=True) == [*BASE_COLUMNS, "channel", "k", *TAIL_COLUMNS]
@@ -198,6 +204,8 @@ def test_an_unknown_channel_is_a_one_line_usage_error(pitl_main, tmp_path):
         == "pitl: error: --channel: 'roll_step' has no channel 'yaw'; its channels are pitch, roll\n"
     )
     assert not (tmp_path / "summary.csv").exists()
+    res = pitl_main(*SWEEP, "--predict", "--out", tmp_path)
+    assert res.returncode == 2 and "--predict: the prediction is of the pitch loop's order" in res.stderr
 
 
 @pytest.mark.jsbsim
