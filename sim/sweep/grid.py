@@ -327,6 +327,10 @@ def build_points(
         base = RunSpec.from_scenario(scenario, extra, duration=duration)
         config = base.to_dict()
         path = delay_path(config, channel)
+        swept = ".".join((*path, "delay"))
+        for key in keys:
+            if key.startswith(swept):
+                raise ConfigError(f"--grid: {key!r} is swept by --orders/--taus (--channel {channel})")
         dmethod = method or _table(config, path)["delay"]["method"]
         for tau in taus:
             baseline = SweepPoint(

@@ -103,6 +103,11 @@ def test_a_channel_measuring_an_unlogged_signal_is_refused():
         build_points("roll_step", [1], [0.2], overrides=['task.channels.roll.measured="p"'], channel="roll")
 
 
+def test_the_swept_channels_delay_is_no_grid_key():
+    with pytest.raises(ConfigError, match=r"'task.channels.roll.delay.tau' is swept by --orders/--taus"):
+        build_points("roll_step", [1], [0.2], {"task.channels.roll.delay.tau": ["0.1"]}, channel="roll")
+
+
 def test_the_summary_has_a_channel_column_only_with_channel():
     assert columns([]) == BASE_COLUMNS + TAIL_COLUMNS  # a sweep without --channel: as before
     assert columns(["k"], channel=True) == [*BASE_COLUMNS, "channel", "k", *TAIL_COLUMNS]
