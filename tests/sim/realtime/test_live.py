@@ -26,6 +26,7 @@ from sim.engine.run import run
 from sim.logs.recorder import McapRecorder
 from sim.logs.run_log import load_run
 from sim.realtime.live import LIVE_FLUSH_S, LiveRecorder, LiveStream, open_stream, parse_live
+from sim.realtime.pilot import stick_builder
 from sim.realtime.session import fly
 from tests.conftest import PROCESS_WAIT_S
 
@@ -164,7 +165,7 @@ def test_a_slow_view_is_decimated_but_the_log_is_not(tmp_path: Path) -> None:
     live = LiveRecorder(
         mcap, stream, "slow", clock=SlowClock(per_call=LIVE_FLUSH_S)
     )  # sends take a whole block
-    result = run(spec, recorder=live, flush_every_s=LIVE_FLUSH_S)
+    result = run(spec, recorder=live, flush_every_s=LIVE_FLUSH_S, user_pilot=stick_builder(spec))
     assert result.status == "completed"
     steps = round(2.0 / spec.dt) + 1
     assert load_run(tmp_path / "slow.mcap").signals["time"].size == steps  # the log has every row
@@ -255,7 +256,9 @@ def test_closing_the_viewer_ends_the_run_interrupted_with_every_row_logged(tmp_p
 
     closer = threading.Thread(target=close_after_half_a_second, daemon=True)
     closer.start()
-    result = run(spec, tmp_path, recorder, pacer=pacer, flush_every_s=LIVE_FLUSH_S)
+    result = run(
+        spec, tmp_path, recorder, pacer=pacer, flush_every_s=LIVE_FLUSH_S, user_pilot=stick_builder(spec)
+    )
     closer.join(timeout=60)
     assert result.status == "interrupted" and "viewer was closed" in result.reason, result.reason
     log = load_run(tmp_path / "closed.mcap")
