@@ -68,6 +68,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_override_argument(
         p, "--fix", help="hold a parameter at a value, e.g. Tf=0.01 (repeatable; crossover needs element=...)"
     )
+    p.add_argument(
+        "--channel",
+        metavar="NAME",
+        help="logs: identify this channel (pitch or a [task.channels.NAME] table's name): its "
+        "NAME_error, NAME_pilot_output and NAME_command, at its own sum-of-sines lines (or its "
+        "command's spectrum); the flown values are its pilot's (default: the pitch loop's columns "
+        "and the [task] command's lines)",
+    )
     p.add_argument("--time", help="CSV: the time column (s)")
     p.add_argument("--error", help="CSV: the error column (pilot input); logs: default 'error'")
     p.add_argument("--output", help="CSV: the pilot output column; logs: default 'pilot_output'")
@@ -96,6 +104,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def handle(args: argparse.Namespace) -> int:
+    from sim.engine.plan import PITCH_CHANNEL
     from sim.studies.identify import identify_inputs, load_inputs, plot_identification, store_beside_logs
 
     out = None if args.no_plots else writable_dir(args.out)
@@ -107,6 +116,7 @@ def handle(args: argparse.Namespace) -> int:
         output=args.output,
         forcing=args.forcing,
         frequencies=args.frequencies,
+        channel=args.channel,
     )
     ident = usage_checked(
         identify_inputs,
@@ -119,7 +129,8 @@ def handle(args: argparse.Namespace) -> int:
     )
     result = ident.result
     stored = store_beside_logs(ident)
-    plots = [] if out is None else plot_identification(ident, out, _stem(Path(args.inputs[0])))
+    name = _stem(Path(args.inputs[0])) + ("" if args.channel in (None, PITCH_CHANNEL) else f"_{args.channel}")
+    plots = [] if out is None else plot_identification(ident, out, name)
     if args.json:
         result = dict(result, plots=[str(p) for p in plots], stored=[str(p) for p in stored])
         print_json(result)
@@ -139,11 +150,14 @@ def _stem(path: Path) -> str:
 
 def _print(result: dict) -> None:
     window = result["window_s"]
+    channel = f"channel {result['channel']}: " if result.get("channel") else ""
     print(
-        f"{result['model']} fitted to {len(result['frequencies_rad_s'])} forcing lines of "
+        f"{channel}{result['model']} fitted to {len(result['frequencies_rad_s'])} forcing lines of "
         f"{result['n_records']} record(s), window {window[0]:g}..{window[1]:g} s"
     )
     truth = result.get("truth") or {}
+    if channel and truth.get("kind"):
+        print(f"flown: {truth['kind']} (the {result['channel']} channel's pilot)")
     true_params = dict(truth.get("params") or {})
     if truth.get("delay"):
         true_params["tau"] = truth["delay"].get("tau")

@@ -3,6 +3,9 @@
 A pitl log gives e (``error``), u (``pilot_output``), the forcing signal (``command``) and
 the forcing frequencies (from the spec's sum-of-sines command); a CSV file gives the columns
 named by the caller and the lines from ``frequencies`` or the forcing columns' spectra.
+With a channel (``pitl identify LOG --channel NAME``), a log gives that channel's error,
+pilot output and command (:func:`sim.review.recording.logged_channels`), the lines of its own
+sum-of-sines command (or its command's spectrum) and its own pilot table as the truth.
 The numerics are :mod:`pilots.identification`; this module reads the inputs, writes the
 result (``<log stem>.identify.json`` beside each log) and the plots, and runs the Padé-bias
 study.
@@ -37,7 +40,7 @@ from pilots.identification.fitting import DEFAULT_STARTS
 from scenarios.schema import Field, MapOf, number, shown, string, validate
 from scenarios.user_files import check_items, is_finite_number, load_json, read_text
 from sim.logs.encoding import PARTIAL_SUFFIX
-from sim.logs.run_log import identification_path
+from sim.logs.run_log import IDENTIFICATION_SUFFIX, identification_path
 
 ERROR_COLUMN, OUTPUT_COLUMN, FORCING_COLUMN = "error", "pilot_output", "command"
 """Signals of a pitl log used as e, u and the (target) forcing."""
@@ -56,13 +59,17 @@ class Source:
     frequencies : list of ndarray or None
         Forcing lines per set (from a log's spec), or None.
     pilot : dict or None
-        The pilot table of a log's spec (the truth), or None.
+        The pilot table of a log's spec (the truth), or None: with ``channel``, that
+        channel's (its ``kind``, ``params`` and ``delay``).
+    channel : str or None
+        The channel identified (``--channel``), or None.
     """
 
     path: Path
     record: Record
     frequencies: list[np.ndarray] | None = None
     pilot: dict[str, Any] | None = None
+    channel: str | None = None
 
     @property
     def is_log(self) -> bool:
@@ -133,12 +140,70 @@ def sum_of_sines_lines(spec: Mapping[str, Any], where: str) -> list[np.ndarray]:
     return [sum_of_sines_components(command)[0]]
 
 
+CHANNEL_PILOT_KEYS = ("kind", "params", "delay", "remnant")
+"""The keys of a ``[task.channels.NAME]`` table that describe its pilot (the truth shown)."""
+
+
+def log_channel(log: Any, channel: str) -> tuple[tuple[str, str, str], list[np.ndarray] | None, dict | None]:
+    """A log's channel: its signals, forcing lines and pilot table.
+
+    Parameters
+    ----------
+    log : RunLog
+        The log (:func:`sim.logs.run_log.load_run`).
+    channel : str
+        ``pitch`` (the ``[pilot]`` loop, in the columns logs always had) or the name of a
+        channel logging columns of its own (``NAME_error``, ``NAME_pilot_output``,
+        ``NAME_command``).
+
+    Returns
+    -------
+    (error, output, forcing) : tuple of str
+        The channel's columns used as e, u and the forcing.
+    lines : list of ndarray or None
+        The lines of the channel's own sum-of-sines command; None (found from the command's
+        spectrum) when its command is of another type or comes from another channel.
+    pilot : dict or None
+        The pilot that flew it: the ``[pilot]`` table for pitch, else the channel table's
+        :data:`CHANNEL_PILOT_KEYS`.
+
+    Raises
+    ------
+    ConfigError
+        The log has no channel ``channel`` (the message names its channels).
+    """
+    from scenarios.commands import sum_of_sines_components
+    from sim.engine.plan import PITCH_CHANNEL
+    from sim.review.recording import own_channels, pitch_channel
+
+    pitch = pitch_channel(log)
+    found = {c.name: c for c in ([pitch] if pitch is not None else []) + own_channels(log)}
+    if channel not in found:
+        names = ", ".join(found) or "none"
+        raise ConfigError(f"{log.path}: --channel: no channel {channel!r}; the log's channels: {names}")
+    ch = found[channel]
+    spec = log.spec if isinstance(log.spec, Mapping) else {}
+    task = spec.get("task") if isinstance(spec.get("task"), Mapping) else {}
+    if channel == PITCH_CHANNEL:
+        table: Mapping[str, Any] = task
+        pilot = dict(spec.get("pilot") or {}) or None
+    else:
+        table = (task.get("channels") or {}).get(channel) or {}
+        pilot = {k: table[k] for k in CHANNEL_PILOT_KEYS if k in table} or None
+    command = table.get("command")
+    lines = None
+    if isinstance(command, Mapping) and command.get("type") == "sum_of_sines":
+        lines = [sum_of_sines_components(command)[0]]
+    return (ch.error, ch.pilot_output, ch.command), lines, pilot
+
+
 def log_source(
     path: str | os.PathLike[str],
     error: str = ERROR_COLUMN,
     output: str = OUTPUT_COLUMN,
     forcing: Sequence[str] = (FORCING_COLUMN,),
     frequencies: Sequence[Sequence[float]] | None = None,
+    channel: str | None = None,
 ) -> Source:
     """A pitl log as an identification input.
 
@@ -152,18 +217,27 @@ def log_source(
         Forcing signals (instruments; the first is the target).
     frequencies : sequence of sequence of float, optional
         Forcing lines instead of the spec's.
+    channel : str, optional
+        A channel of the log (:func:`log_channel`): its error, pilot output and command take
+        the place of ``error``, ``output`` and ``forcing``, its lines and pilot those of the
+        ``[pilot]`` loop.
 
     Raises
     ------
     LogError
         Not a readable pitl log.
     ConfigError
-        A signal missing, or no forcing lines.
+        A signal missing, no forcing lines, or no channel ``channel``.
     """
     from sim.logs.run_log import load_run
 
     log = load_run(path)
     where = str(log.path)
+    pilot = dict(log.spec.get("pilot") or {}) or None
+    channel_lines: list[np.ndarray] | None = None
+    if channel is not None:
+        (error, output, forcing_name), channel_lines, pilot = log_channel(log, channel)
+        forcing = (forcing_name,)
     cols = {"time": "time", "error": error, "output": output}
     for flag, name in cols.items():
         if name not in log.signals:
@@ -173,7 +247,7 @@ def log_source(
             raise ConfigError(f"{where}: no forcing signal {name!r}; signals: {', '.join(log.signals)}")
     lines = [np.asarray(f, dtype=float) for f in frequencies] if frequencies else None
     if lines is None:
-        lines = sum_of_sines_lines(log.spec, where)
+        lines = channel_lines if channel is not None else sum_of_sines_lines(log.spec, where)
     record = Record(
         log.signals["time"],
         log.signals[error],
@@ -182,7 +256,7 @@ def log_source(
         name=where,
         labels=("time", error, output, *forcing),
     )
-    return Source(Path(path), record, lines, dict(log.spec.get("pilot") or {}) or None)
+    return Source(Path(path), record, lines, pilot, channel)
 
 
 def csv_source(
@@ -260,6 +334,7 @@ def load_inputs(
     output: str | None = None,
     forcing: Sequence[str] = (),
     frequencies: Sequence[Sequence[float]] | None = None,
+    channel: str | None = None,
 ) -> list[Source]:
     """Read every input: ``.mcap`` files as pitl logs, any other file as CSV.
 
@@ -274,16 +349,27 @@ def load_inputs(
         Forcing columns or signals (logs: default ``command``).
     frequencies : sequence of sequence of float, optional
         Forcing lines per set (rad/s), instead of the spec's or the forcing spectra.
+    channel : str, optional
+        A channel of every log (see :func:`log_source`); not with ``error``, ``output``,
+        ``forcing`` (the channel names them) nor with a CSV input.
 
     Raises
     ------
     ConfigError
-        No inputs, a CSV input without ``time``/``error``/``output``, or a bad input.
+        No inputs, a CSV input without ``time``/``error``/``output``, a channel with signals
+        named or with a CSV input, or a bad input.
     LogError
         An unreadable log.
     """
     if not paths:
         raise ConfigError("give at least one INPUT (a pitl .mcap log or a CSV file)")
+    if channel is not None:
+        named = [f"--{k}" for k, v in (("error", error), ("output", output), ("forcing", forcing)) if v]
+        if named:
+            raise ConfigError(f"--channel {channel} names its own signals: not with {', '.join(named)}")
+        csvs = [str(p) for p in paths if not is_log_path(p)]
+        if csvs:
+            raise ConfigError(f"--channel: {csvs[0]} is not a pitl .mcap log (a CSV file has no channels)")
     sources = []
     for p in paths:
         if not Path(p).is_file():
@@ -296,6 +382,7 @@ def load_inputs(
                     output or OUTPUT_COLUMN,
                     forcing or (FORCING_COLUMN,),
                     frequencies,
+                    channel,
                 )
             )
         else:
@@ -369,7 +456,8 @@ def identify_inputs(
         With ``result`` the JSON: ``model``, ``params``, ``stderr``, ``vaf_pct``, ``cost``,
         ``frequencies_rad_s``, ``describing_function`` ([re, im] per line), ``coherence``,
         and ``describing_function_stderr``, ``sets``, ``free``, ``window_s``,
-        ``n_records``, ``inputs``, ``truth`` (a log's pilot table).
+        ``n_records``, ``inputs``, ``truth`` (a log's pilot table: its channel's
+        with ``--channel``), and ``channel`` when one was given.
 
     Raises
     ------
@@ -416,7 +504,7 @@ def result_dict(ident: Identification) -> dict[str, Any]:
     """
     df, fitted = ident.describing_function, ident.fit
     truths = [s.pilot for s in ident.sources if s.pilot]
-    return {
+    result = {
         "model": fitted.model.label,
         "params": {k: (v if isinstance(v, str) else float(v)) for k, v in fitted.params.items()},  # type: ignore[arg-type]
         "stderr": {k: float(v) for k, v in fitted.stderr.items()},
@@ -433,6 +521,10 @@ def result_dict(ident: Identification) -> dict[str, Any]:
         "inputs": [str(s.path) for s in ident.sources],
         "truth": truths[0] if truths else None,
     }
+    channel = ident.sources[0].channel if ident.sources else None
+    if channel is not None:  # a result without --channel keeps the keys it always had
+        result["channel"] = channel
+    return result
 
 
 _ANY_NUMBER = Field((float, int))
@@ -452,6 +544,7 @@ RESULT_SCHEMA = {
     "n_records": Field((int,), None),
     "inputs": Field((list,), None),
     "truth": Field((dict,), None),
+    "channel": Field((str,), None),
 }
 """The keys of a stored identification (:func:`result_dict`) and their types (:mod:`scenarios.schema`)."""
 
@@ -555,6 +648,8 @@ def load_result(path: str | os.PathLike[str]) -> dict[str, Any]:
 def store_beside_logs(ident: Identification) -> list[Path]:
     """Write the JSON result beside every log input (``<log stem>.identify.json``).
 
+    A channel other than pitch is stored as ``<log stem>.<channel>.identify.json``, so that
+    identifying it leaves the pitch loop's result (the one the review shows) as it was.
     Each file is written anew and renamed into place (a symlink or FIFO there is replaced).
 
     Parameters
@@ -562,10 +657,16 @@ def store_beside_logs(ident: Identification) -> list[Path]:
     ident : Identification
         The identification.
     """
+    from sim.engine.plan import PITCH_CHANNEL
+
     written = []
     for s in ident.sources:
         if s.is_log:
             path = identification_path(s.path)
+            if s.channel not in (None, PITCH_CHANNEL):
+                path = path.with_name(
+                    f"{path.name.removesuffix(IDENTIFICATION_SUFFIX)}.{s.channel}{IDENTIFICATION_SUFFIX}"
+                )
             _replace_file(path, json.dumps(ident.result, indent=2) + "\n")
             written.append(path)
     return written
@@ -747,6 +848,7 @@ def pade_bias_table(rows: Sequence[Mapping[str, Any]]) -> str:
 
 
 __all__ = [
+    "CHANNEL_PILOT_KEYS",
     "Identification",
     "Source",
     "check_result",
@@ -755,6 +857,7 @@ __all__ = [
     "identify_inputs",
     "load_inputs",
     "load_result",
+    "log_channel",
     "log_source",
     "pade_bias",
     "pade_bias_table",
