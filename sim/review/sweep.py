@@ -54,7 +54,13 @@ CHANNEL = "channel"
 
 
 def swept_channel(rows: Sequence[Mapping[str, str]]) -> str | None:
-    """The channel a ``--channel`` sweep swept (None: a sweep of the pitch loop without the column)."""
+    """The channel a ``--channel`` sweep swept (None: a sweep of the pitch loop without the column).
+
+    Parameters
+    ----------
+    rows : sequence of mapping
+        ``summary.csv`` rows.
+    """
     names = sorted({r[CHANNEL] for r in rows if r.get(CHANNEL)})
     return ", ".join(names) or None
 

@@ -249,6 +249,9 @@ class SweepPoint:
         The ``--grid`` values of this point (TOML literals).
     baseline_id : str or None
         run_id of the exact run with the same τ and grid values (None for a baseline).
+    channel : str or None
+        The channel whose delay is swept (``--channel``); None: the pitch channel, and the
+        summary has no ``channel`` column (the sweep is today's).
     """
 
     spec: RunSpec
@@ -257,8 +260,6 @@ class SweepPoint:
     grid: Mapping[str, str] = field(default_factory=dict)
     baseline_id: str | None = None
     channel: str | None = None
-    """The channel whose delay is swept (``--channel``); None: the pitch channel, and the
-    summary has no ``channel`` column (the sweep is today's)."""
 
     @functools.cached_property
     def run_id(self) -> str:
