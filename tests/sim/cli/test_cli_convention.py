@@ -249,6 +249,7 @@ FREE_TEXT = {
     ("sweep", "--scheduler"): "a Dask scheduler's address (probed when the sweep starts)",
     **{("identify", f): "a column of the CSV inputs" for f in ("--time", "--error", "--output", "--forcing")},
     ("identify", "--free"): "parameter names of the --model",
+    **{(c, "--channel"): "a channel the scenario or log names" for c in ("sweep", "identify")},
 }
 
 
