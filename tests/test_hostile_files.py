@@ -74,7 +74,11 @@ SWEEP_CASES = [
         SWEEP_HEAD + '[sweep.grid]\n"pilot.delay.tau" = [1]\n',
         ["'sweep.grid'", "swept by --orders/--taus"],
     ),
-    ("an unknown key", SWEEP_HEAD + "foo = 1\n", ["unknown key 'sweep.foo'", "allowed: duration_s"]),
+    (
+        "an unknown key",
+        SWEEP_HEAD + "foo = 1\n",
+        ["unknown key 'sweep.foo'", "allowed: ", "channel", "duration_s"],
+    ),
     ("a key beside [sweep]", "duration_s = 3\n" + SWEEP_HEAD, ["unknown key 'duration_s'", "allowed: sweep"]),
     ("deep arrays", SWEEP_HEAD + "x = " + "[" * 100_000 + "\n", ["invalid TOML", "nested too deeply"]),
     ("Latin-1 text", (SWEEP_HEAD + "# café\n").encode("latin-1"), ["not a TOML file", "not UTF-8"]),
