@@ -6,6 +6,7 @@ its own; the step and impulse responses of both realisations through ``scipy.sig
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -89,3 +90,16 @@ def test_the_leading_numerator_threshold_at_its_tie(lead, dropped):
     assert bool(ours_warned) is dropped
     assert all(a.tobytes() == b.tobytes() for a, b in zip(ours, theirs, strict=True))
     assert ours[3].tolist() == [[0.0 if dropped else lead]]  # dropped: no feedthrough
+
+
+def test_an_empty_numerator_is_scipys_null_system():
+    ours, theirs = tf2ss([], [1.0, 2.0]), scipy.signal.tf2ss([], [1.0, 2.0])
+    for a, b in zip(ours, theirs, strict=True):
+        assert a.shape == b.shape == (0,) and a.dtype == b.dtype
+
+
+def test_the_improper_message_is_scipys_whole():
+    message = "Improper transfer function. `num` is longer than `den`."
+    for realise in (tf2ss, scipy.signal.tf2ss):
+        with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+            realise([1.0, 2.0, 3.0], [1.0, 1.0])
