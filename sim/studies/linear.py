@@ -286,6 +286,7 @@ def fly_linear(model: PitchModel, spec: RunSpec, engine: str = "auto") -> Linear
     """
     from sim.engine.loop import COMPILED_AVAILABLE, RunState, fly_compiled, fly_python
     from sim.engine.plan import Trim, plan
+    from sim.engine.run import resolve_remnant_rms
     from sim.engine.tasks import DEFAULT_POSITION, make_task
 
     if spec.config["task"]["type"] != "pitch" or spec.pilot_spec() is None:
@@ -307,6 +308,7 @@ def fly_linear(model: PitchModel, spec: RunSpec, engine: str = "auto") -> Linear
         READS["psi"]: heading,
     }
     ac = LinearAircraft(model, spec.dt, values)
+    resolve_remnant_rms(spec)  # a [pilot.remnant] ratio is of the JSBSim run's pilot output, as for run()
     the_plan = plan(spec, task, trim, ac.engine_count)
     run_state = RunState(the_plan, ac, None)
     compiled = engine == "auto" and COMPILED_AVAILABLE

@@ -116,3 +116,22 @@ def test_predicted_critical_gain_brackets_the_nonlinear_pio(prediction, tmp_path
     assert growth_rate(above.signals) > 0
     period = 2 * math.pi / prediction.exact.pio_freq_rad_s
     assert above.metrics["pio"]["period_s"] == pytest.approx(period, rel=0.1)
+
+
+def test_a_remnant_ratio_on_the_linear_loop_is_that_of_the_jsbsim_run(tmp_path):
+    """A ``[pilot.remnant]`` ratio scales the remnant to the JSBSim run's pilot output, as run() does.
+
+    The same linear run with the ratio, and with the RMS that an ordinary JSBSim run without
+    remnant gives (sqrt(ratio) * RMS(pilot_output), computed here), flies the same samples.
+    """
+    remnant = ["pilot.remnant.Tn=0.1"]
+    spec = RunSpec.from_scenario("pitch_sum_of_sines", ["pilot.remnant.ratio=0.2", *remnant], duration=5)
+    reference = run(RunSpec.from_scenario("pitch_sum_of_sines", duration=5), tmp_path / "ref")
+    rms = math.sqrt(0.2) * float(np.sqrt(np.mean(np.square(reference.signals["pilot_output"]))))
+    given = RunSpec.from_scenario("pitch_sum_of_sines", [f"pilot.remnant.rms={rms!r}", *remnant], duration=5)
+    model = linearise(spec, tmp_path / "lin")
+    with_ratio, with_rms = fly_linear(model, spec), fly_linear(model, given)
+    assert with_ratio.status == with_rms.status == "completed"
+    assert np.any(with_ratio.signals["remnant"] != 0)
+    for name, values in with_rms.signals.items():
+        np.testing.assert_allclose(with_ratio.signals[name], values, rtol=1e-12, atol=1e-15, err_msg=name)
