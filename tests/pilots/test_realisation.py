@@ -103,3 +103,16 @@ def test_the_improper_message_is_scipys_whole():
     for realise in (tf2ss, scipy.signal.tf2ss):
         with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
             realise([1.0, 2.0, 3.0], [1.0, 1.0])
+
+
+def test_a_static_gain_with_two_outputs_is_scipys():
+    num, den = [[4.0], [6.0]], [2.0]
+    for a, b in zip(tf2ss(num, den), scipy.signal.tf2ss(num, den), strict=True):
+        assert a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+def test_the_rank_message_is_scipys_whole():
+    message = "Denominator polynomial must be rank-1 array."
+    for realise in (tf2ss, scipy.signal.tf2ss):
+        with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+            realise([1.0], [[1.0, 2.0]])
