@@ -7,9 +7,11 @@ jsbsim, mcap"``, measured in every round. Each round runs the floor and every co
 a rotated order; the ratio is taken within the round; medians over the rounds with their
 distribution-free 95 % confidence intervals. The commands' CPU time (user + system, the
 command and every process it waited for, from ``RUSAGE_CHILDREN``) is shown beside, against the
-floor's own CPU time: on a host with N cores no command can end before CPU / N, so that ratio
-over N is the host's ceiling for the wall ratio (a command that draws in a side process uses
-more CPU than wall time). CPU ratios hardly move with the machine's load; wall ratios do.
+floor's own CPU time (which hardly moves with the machine's load; wall ratios do), and the
+host's ceiling: on N cores no command can end before its CPU time / N, so CPU / N over the
+floor's wall time is the lowest wall ratio this host allows (a command that draws in a side
+process uses more CPU than wall time; the floor's own CPU exceeds its wall time, as OpenBLAS
+starts its threads).
 Targets (issue 24): demo ≤ 8, hq ≤ 8, analyze ≤ 12, convergence ≤ 15, paper ≤ 25× the floor.
 """
 
@@ -109,6 +111,7 @@ def rows(samples: dict[tuple[str, str], dict[str, list[float]]]) -> list[list[st
     for (tree, command), s in samples.items():
         ratio = median_with_ci([w / f for w, f in zip(s["wall"], s["floor"], strict=True)])
         cpu = statistics.median(c / f for c, f in zip(s["cpu"], s["floor_cpu"], strict=True))
+        ceiling = statistics.median(c / cores / f for c, f in zip(s["cpu"], s["floor"], strict=True))
         out.append(
             [
                 tree,
@@ -117,7 +120,7 @@ def rows(samples: dict[tuple[str, str], dict[str, list[float]]]) -> list[list[st
                 f"{statistics.median(s['wall']):.2f}",
                 f"{ratio['median_ratio']:.1f} ({ratio['ci_lo']:.1f}-{ratio['ci_hi']:.1f})",
                 f"{cpu:.1f}",
-                f"{cpu / cores:.1f}",
+                f"{ceiling:.1f}",
                 f"≤ {TARGETS[command]}",
             ]
         )
@@ -131,7 +134,7 @@ HEADERS = [
     "wall s",
     "wall / floor, median (95 % CI)",
     "CPU / floor's CPU",
-    "ceiling: that / cores",
+    "ceiling: CPU / cores / floor",
     "target",
 ]
 
