@@ -75,6 +75,7 @@ class Job:
 def _child(conn: Connection, parent_pid: int, preload: Sequence[str]) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    sys.unraisablehook = _unraisable
     die_with_parent(parent_pid)
     for name in preload:
         try:
@@ -98,6 +99,17 @@ def _child(conn: Connection, parent_pid: int, preload: Sequence[str]) -> None:
 
 def _exit_on_sigterm(signum: int, frame: object) -> None:
     raise SystemExit(1)
+
+
+def _unraisable(unraisable: Any) -> None:
+    """Where Python cannot raise (a weakref callback of the import system, a ``__del__``).
+
+    SIGTERM's ``SystemExit`` landing there would be printed and then ignored, and the child
+    would go on: it ends at once instead (nothing is being written there). Anything else stays
+    silent: the child never prints.
+    """
+    if isinstance(unraisable.exc_value, SystemExit):
+        os._exit(1)
 
 
 def _picklable(exc: Exception) -> Exception:
@@ -216,6 +228,7 @@ class SideProcess:
         pid, conn = self._pid, self._conn
         self._pid = self._conn = None
         if abort:
+            conn.close()  # a child that is not in a job ends on the pipe's end, signal or not
             _signal(pid, signal.SIGTERM)
         else:
             try:
@@ -229,7 +242,8 @@ class SideProcess:
                 os.waitpid(pid, 0)
                 break
             time.sleep(0.005)
-        conn.close()
+        if not abort:
+            conn.close()
 
     def __enter__(self) -> SideProcess:
         return self

@@ -146,3 +146,42 @@ def _zombie(pid: int) -> bool:
         return Path(f"/proc/{pid}/stat").read_text().split()[2] == "Z"
     except OSError:
         return True
+
+
+BOMB = """
+import os, signal, time
+
+
+class Bomb:
+    def __del__(self):
+        os.kill(os.getpid(), signal.SIGTERM)  # its SystemExit is raised here, where Python cannot
+        for _ in range(1000):
+            pass
+
+
+Bomb()
+time.sleep(60)  # an exit that was swallowed goes on importing
+"""
+
+
+def test_a_sigterm_where_python_cannot_raise_ends_the_child_silently(tmp_path):
+    """A SIGTERM landing in a __del__ or an import-lock callback ends the child, printing nothing."""
+    (tmp_path / "pitl_bomb.py").write_text(BOMB)
+    script = (
+        "import sys, time\n"
+        f"sys.path.insert(0, {str(tmp_path)!r})\n"
+        "from sim.side_process import SideProcess, SideProcessDied\n"
+        "side = SideProcess(['pitl_bomb'])\n"
+        "t0 = time.monotonic()\n"
+        "try:\n"
+        "    side.submit(int, '1').result()\n"
+        "except SideProcessDied:\n"
+        "    print('died', time.monotonic() - t0)\n"
+        "side.close()\n"
+    )
+    res = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=PROCESS_WAIT_S
+    )
+    assert res.stderr == ""
+    word, seconds = res.stdout.split()
+    assert word == "died" and float(seconds) < 30  # not the 60 s the import would have slept
